@@ -1,0 +1,21 @@
+# m3p_core: the single-threaded, deterministic library. No TBB here (see parallel/).
+
+file(GLOB_RECURSE M3P_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/m3p/*.cpp)
+
+# Built-in scenarios: every profiles/scenarios/*.yaml is embedded into the library, so that
+# `m3p run --scenario six_corridor` works from any directory.
+file(GLOB M3P_BUILTIN_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/profiles/scenarios/*.yaml)
+set(M3P_BUILTIN_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.cpp)
+add_custom_command(
+  OUTPUT ${M3P_BUILTIN_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${M3P_BUILTIN_CPP} "-DINPUTS=${M3P_BUILTIN_SCENARIOS}"
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_scenarios.cmake
+  DEPENDS ${M3P_BUILTIN_SCENARIOS} ${CMAKE_CURRENT_SOURCE_DIR}/embed_scenarios.cmake
+  COMMENT "Embedding built-in scenarios")
+
+add_library(m3p_core STATIC ${M3P_CORE_SOURCES} ${M3P_BUILTIN_CPP})
+target_include_directories(m3p_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_include_directories(m3p_core SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
+target_link_libraries(m3p_core PUBLIC Eigen3::Eigen ${OMPL_LIBRARIES} Boost::headers
+                               PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(m3p_core PUBLIC M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

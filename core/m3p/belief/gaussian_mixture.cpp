@@ -1,0 +1,181 @@
+#include "m3p/belief/gaussian_mixture.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+
+#include "m3p/common/error.hpp"
+
+namespace m3p {
+
+std::size_t GaussianMixture::MostLikely() const {
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < modes_.size(); ++i)
+    if (modes_[i].weight > modes_[best].weight) best = i;
+  return best;
+}
+
+void GaussianMixture::Predict(const UnicycleModel& model, const Control& u, const Executor& ex) {
+  ex.ForEach(modes_.size(), 256, [&](std::size_t i) { EkfPredict(model, u, &modes_[i].g); });
+}
+
+void GaussianMixture::Normalize() {
+  double sum = 0.0;
+  for (const Mode& m : modes_) sum += m.weight;
+  if (!(sum > 0.0) || !std::isfinite(sum)) {
+    for (Mode& m : modes_) m.weight = 1.0 / static_cast<double>(modes_.size());
+    return;
+  }
+  for (Mode& m : modes_) m.weight /= sum;
+}
+
+int GaussianMixture::Prune(double threshold) {
+  if (modes_.size() <= 1) return 0;
+  const std::size_t best = MostLikely();
+  std::vector<Mode> kept;
+  kept.reserve(modes_.size());
+  for (std::size_t i = 0; i < modes_.size(); ++i)
+    if (i == best || modes_[i].weight >= threshold) kept.push_back(modes_[i]);
+  const int removed = static_cast<int>(modes_.size() - kept.size());
+  modes_ = std::move(kept);
+  Normalize();
+  return removed;
+}
+
+int GaussianMixture::RemoveImpossible(const CollisionMap& map) {
+  std::vector<Mode> kept;
+  for (const Mode& m : modes_)
+    if (!map.IsPointBlocked(Position(m.g.mean))) kept.push_back(m);
+  const int removed = static_cast<int>(modes_.size() - kept.size());
+  if (kept.empty()) return 0;  // every hypothesis is impossible: keep the belief rather than nothing
+  modes_ = std::move(kept);
+  Normalize();
+  return removed;
+}
+
+Mode MergeModes(const std::vector<const Mode*>& parts) {
+  M3P_CHECK(!parts.empty(), "MergeModes: nothing to merge");
+  const Mode* heaviest = parts.front();
+  double wsum = 0.0;
+  for (const Mode* m : parts) {
+    wsum += m->weight;
+    if (m->weight > heaviest->weight) heaviest = m;
+  }
+  const Pose ref = heaviest->g.mean;
+  Pose mean = Pose::Zero();
+  for (const Mode* m : parts) {
+    Pose d = m->g.mean - ref;
+    d[2] = WrapAngle(d[2]);
+    mean += (m->weight / wsum) * d;
+  }
+  mean += ref;
+  mean[2] = WrapAngle(mean[2]);
+  Mat3 cov = Mat3::Zero();
+  for (const Mode* m : parts) {
+    Pose d = m->g.mean - mean;
+    d[2] = WrapAngle(d[2]);
+    cov += (m->weight / wsum) * (m->g.cov + d * d.transpose());
+  }
+  Symmetrize(&cov);
+  Mode out = *heaviest;
+  out.g.mean = mean;
+  out.g.cov = cov;
+  out.weight = wsum;
+  return out;
+}
+
+int GaussianMixture::Merge(double distance_m, double angle_rad) {
+  if (modes_.size() <= 1) return 0;
+  std::vector<std::size_t> order(modes_.size());
+  std::iota(order.begin(), order.end(), 0);
+  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return modes_[a].weight > modes_[b].weight; });
+  std::vector<char> used(modes_.size(), 0);
+  std::vector<Mode> merged;
+  int absorbed = 0;
+  const double d2 = distance_m * distance_m;
+  for (std::size_t oi = 0; oi < order.size(); ++oi) {
+    const std::size_t a = order[oi];
+    if (used[a]) continue;
+    used[a] = 1;
+    std::vector<const Mode*> group{&modes_[a]};
+    for (std::size_t oj = oi + 1; oj < order.size(); ++oj) {
+      const std::size_t b = order[oj];
+      if (used[b]) continue;
+      const Pose& ma = modes_[a].g.mean;
+      const Pose& mb = modes_[b].g.mean;
+      if ((ma.head<2>() - mb.head<2>()).squaredNorm() <= d2 && std::abs(WrapAngle(ma[2] - mb[2])) <= angle_rad) {
+        used[b] = 1;
+        group.push_back(&modes_[b]);
+      }
+    }
+    absorbed += static_cast<int>(group.size()) - 1;
+    merged.push_back(group.size() == 1 ? modes_[a] : MergeModes(group));
+  }
+  // Keep the original relative order of the survivors (by the index of their heaviest part is
+  // what `order` gives; restore index order for stable reporting).
+  std::stable_sort(merged.begin(), merged.end(), [](const Mode& x, const Mode& y) { return x.label < y.label; });
+  modes_ = std::move(merged);
+  Normalize();
+  return absorbed;
+}
+
+GmmUpdateStats GaussianMixture::Update(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                                       const GmmParams& params, double dt_s, const Executor& ex) {
+  return UpdateImpl(sensor, z, params, dt_s, params.delta_w, false, ex);
+}
+
+GmmUpdateStats GaussianMixture::UpdateRelative(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                                               const GmmParams& params, double dt_s, double relative_delta_w,
+                                               const Executor& ex) {
+  return UpdateImpl(sensor, z, params, dt_s, relative_delta_w, true, ex);
+}
+
+GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                                           const GmmParams& params, double dt_s, double threshold, bool relative,
+                                           const Executor& ex) {
+  GmmUpdateStats stats;
+  stats.modes_before = static_cast<int>(modes_.size());
+  if (modes_.empty()) return stats;
+  const std::size_t n = modes_.size();
+  std::vector<MeasurementFit> fits(n);
+  ex.ForEach(n, params.parallel_grain, [&](std::size_t i) {
+    fits[i] = UpdateWithObservations(sensor, z, params.measurement, &modes_[i].g);
+  });
+
+  // Eq. 2 in the log domain, then Algorithm 2's gamma.
+  std::vector<double> logw(n);
+  double max_logw = -std::numeric_limits<double>::infinity();
+  for (std::size_t i = 0; i < n; ++i) {
+    logw[i] = std::log(modes_[i].weight) - 0.5 * fits[i].mahalanobis_sq;
+    max_logw = std::max(max_logw, logw[i]);
+  }
+  double sum = 0.0;
+  for (std::size_t i = 0; i < n; ++i) sum += std::exp(logw[i] - max_logw);
+  for (std::size_t i = 0; i < n; ++i) {
+    double w = std::exp(logw[i] - max_logw) / sum;  // w'_{i,k+1}, normalised
+    const MeasurementFit& f = fits[i];
+    Mode& m = modes_[i];
+    if (f.n_predicted != f.n_observed || f.n_predicted != f.n_matched) {
+      const double alpha = std::max(1 + f.n_observed - f.n_matched, 1 + f.n_predicted - f.n_matched);
+      m.beta += dt_s;
+      w *= std::exp(-params.gamma_rate * alpha * m.beta);
+    } else {
+      m.beta = std::max(0.0, m.beta - 1.0);
+    }
+    m.weight = std::max(w, std::numeric_limits<double>::min());
+  }
+  Normalize();
+  if (relative) {
+    double wmax = 0.0;
+    for (const Mode& m : modes_) wmax = std::max(wmax, m.weight);
+    stats.pruned = Prune(threshold * wmax);
+  } else {
+    stats.pruned = Prune(threshold);
+  }
+  stats.merged = Merge(params.merge_distance_m, params.merge_angle_rad);
+  stats.modes_after = static_cast<int>(modes_.size());
+  return stats;
+}
+
+}  // namespace m3p

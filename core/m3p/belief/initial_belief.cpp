@@ -1,0 +1,102 @@
+#include "m3p/belief/initial_belief.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "m3p/common/rng.hpp"
+
+namespace m3p {
+
+std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
+                                     std::uint64_t seed, std::size_t* lattice_poses) {
+  Rng rng(seed, StreamPurpose::kLattice);
+  const double ox = rng.Uniform(0.0, params.spacing_m);
+  const double oy = rng.Uniform(0.0, params.spacing_m);
+  const double oth = rng.Uniform(0.0, params.heading_step_rad);
+  const Bounds& b = map.bounds();
+  const int nh = std::max(1, static_cast<int>(std::round(2.0 * kPi / params.heading_step_rad)));
+  std::vector<Pose> out;
+  std::size_t count = 0;
+  for (double y = b.y_min + oy; y <= b.y_max; y += params.spacing_m) {
+    for (double x = b.x_min + ox; x <= b.x_max; x += params.spacing_m) {
+      count += nh;
+      if (!map.IsDiskFree(Vec2(x, y), robot_radius_m)) continue;
+      for (int k = 0; k < nh; ++k) out.emplace_back(x, y, WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
+    }
+  }
+  if (lattice_poses) *lattice_poses = count;
+  return out;
+}
+
+InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_radius_m, const LandmarkSensor& sensor,
+                                          const UnicycleModel& motion, const GmmParams& gmm,
+                                          const InitialBeliefParams& params, std::uint64_t seed, const SenseFn& sense,
+                                          const Executor& ex) {
+  InitialBeliefResult result;
+  const std::vector<Pose> samples = SampleLatticePoses(map, robot_radius_m, params, seed, &result.lattice_poses);
+  result.samples = samples.size();
+
+  Mat3 sigma0 = Mat3::Zero();
+  sigma0(0, 0) = sigma0(1, 1) = params.sigma_position_m * params.sigma_position_m;
+  sigma0(2, 2) = params.sigma_heading_rad * params.sigma_heading_rad;
+
+  std::vector<LandmarkObservation> z;
+  sense(0, &z);
+
+  // Prefilter: the likelihood at each sample's prior, without updating it.
+  std::vector<double> score(samples.size());
+  ex.ForEach(samples.size(), params.parallel_grain, [&](std::size_t i) {
+    Gaussian g{samples[i], sigma0};
+    score[i] = -0.5 * UpdateWithObservations(sensor, z, gmm.measurement, &g, /*update_state=*/false).mahalanobis_sq;
+  });
+  double best = -std::numeric_limits<double>::infinity();
+  for (double s : score) best = std::max(best, s);
+  std::vector<Mode> modes;
+  for (std::size_t i = 0; i < samples.size(); ++i) {
+    if (score[i] < best - params.prefilter_log_ratio) continue;
+    Mode m;
+    m.g = Gaussian{samples[i], sigma0};
+    m.weight = 1.0;
+    m.label = static_cast<int>(i);
+    modes.push_back(m);
+  }
+  result.prefilter_survivors = modes.size();
+  GaussianMixture belief(std::move(modes));
+
+  GmmParams inner = gmm;
+  inner.measurement.iterations = std::max(1, params.iekf_iterations);
+  const Control stay(0.0, 0.0);
+  int stable = 0;
+  int last_count = -1;
+  for (int it = 0; it < params.max_iterations; ++it) {
+    if (it > 0) {
+      sense(it, &z);
+      belief.Predict(motion, stay, ex);
+    }
+    belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w, ex);
+    const int count = static_cast<int>(belief.size());
+    result.modes_per_iteration.push_back(count);
+    result.iterations = it + 1;
+    stable = (count == last_count) ? stable + 1 : 1;
+    last_count = count;
+    if (stable >= params.stable_iterations) {
+      result.converged = true;
+      break;
+    }
+  }
+  belief.Prune(gmm.delta_w);
+  // Stable, readable labels: modes numbered 0.. in order of their position (x, then y).
+  auto& ms = belief.mutable_modes();
+  std::sort(ms.begin(), ms.end(), [](const Mode& a, const Mode& b) {
+    if (a.g.mean[0] != b.g.mean[0]) return a.g.mean[0] < b.g.mean[0];
+    return a.g.mean[1] < b.g.mean[1];
+  });
+  for (std::size_t i = 0; i < ms.size(); ++i) ms[i].label = static_cast<int>(i);
+  for (Mode& m : ms) m.beta = 0.0;
+  belief.Normalize();
+  result.belief = std::move(belief);
+  return result;
+}
+
+}  // namespace m3p

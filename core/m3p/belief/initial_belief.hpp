@@ -1,0 +1,71 @@
+#pragma once
+// Algorithm 1 of the paper: generating the multi-modal belief once the robot knows it is lost.
+//
+//   1. Sample valid states uniformly: a regular lattice over the bounds (spacing_m in x and y,
+//      heading_step_rad in heading) shifted by a seeded random offset, keeping the poses whose robot
+//      disk is collision free. A lattice rather than independent draws guarantees that every pose
+//      lies within half a cell of a sample, so each true hypothesis has a sample in its basin.
+//   2. Each sample becomes a mode N(sample, Sigma_0) with uniform weight.
+//   3. While the number of modes has not converged: the stationary robot senses, every mode is
+//      updated (its EKF and its weight, Algorithm 2), light modes are removed and near-identical
+//      ones merged.
+//
+// Choices where the paper is silent (documented in profiles/ALGORITHMS.md):
+//   - Before the first full update every sample is scored by the association counts and the
+//     Mahalanobis distance at its prior, and samples more than `prefilter_log_ratio` below the best
+//     are dropped; only survivors pay for the EKF update. This is a cheaper evaluation of the same
+//     likelihood, lenient enough never to drop a sample in a true basin.
+//   - While thousands of samples remain, "below delta_w" is read relative to the heaviest mode (no
+//     mode of 10^4 can reach 1% of the total); the final belief is pruned with the absolute delta_w.
+//   - Updates inside Algorithm 1 are iterated EKF updates (iekf_iterations): a sample up to half a
+//     cell off its hypothesis is far outside the EKF's linear range.
+//   - Converged = the same number of modes for `stable_iterations` consecutive observations.
+
+#include <cstdint>
+#include <functional>
+#include <vector>
+
+#include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/common/executor.hpp"
+#include "m3p/geometry/collision_map.hpp"
+#include "m3p/models/landmark_sensor.hpp"
+#include "m3p/models/unicycle.hpp"
+
+namespace m3p {
+
+struct InitialBeliefParams {
+  double spacing_m = 0.5;                 ///< lattice spacing in x and y
+  double heading_step_rad = 0.5235987756; ///< lattice spacing in heading (30 degrees)
+  double sigma_position_m = 0.3;          ///< Sigma_0 position std
+  double sigma_heading_rad = 0.3490658504;///< Sigma_0 heading std (20 degrees)
+  double prefilter_log_ratio = 13.8;      ///< drop samples with log-likelihood below best - this
+  double relative_delta_w = 0.01;         ///< prune below this fraction of the heaviest mode
+  int iekf_iterations = 5;
+  int max_iterations = 40;
+  int stable_iterations = 3;
+  std::size_t parallel_grain = 256;       ///< samples per task in the prefilter
+};
+
+struct InitialBeliefResult {
+  GaussianMixture belief;
+  std::size_t lattice_poses = 0;       ///< lattice points inside the bounds
+  std::size_t samples = 0;             ///< valid (collision-free) samples
+  std::size_t prefilter_survivors = 0; ///< samples that entered the first full update
+  int iterations = 0;                  ///< observations used
+  bool converged = false;
+  std::vector<int> modes_per_iteration;
+};
+
+/// Returns the robot's observation number `iteration` (0, 1, ...) while it stands still.
+using SenseFn = std::function<void(int iteration, std::vector<LandmarkObservation>* z)>;
+
+/// Step 1: the valid lattice poses, in lattice order.
+std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
+                                     std::uint64_t seed, std::size_t* lattice_poses = nullptr);
+
+InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_radius_m, const LandmarkSensor& sensor,
+                                          const UnicycleModel& motion, const GmmParams& gmm,
+                                          const InitialBeliefParams& params, std::uint64_t seed, const SenseFn& sense,
+                                          const Executor& ex = Serial());
+
+}  // namespace m3p

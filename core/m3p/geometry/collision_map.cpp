@@ -1,0 +1,198 @@
+#include "m3p/geometry/collision_map.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <map>
+#include <tuple>
+
+#include "m3p/common/error.hpp"
+
+namespace m3p {
+
+namespace {
+
+// Key of an undirected edge with exactly equal endpoints (mesh diagonals share vertices exactly).
+using EdgeKey = std::tuple<double, double, double, double>;
+
+EdgeKey Key(const Vec2& a, const Vec2& b) {
+  if (std::tie(a.x(), a.y()) < std::tie(b.x(), b.y())) return {a.x(), a.y(), b.x(), b.y()};
+  return {b.x(), b.y(), a.x(), a.y()};
+}
+
+}  // namespace
+
+CollisionMap::CollisionMap(World world) : CollisionMap(std::move(world), Options{}) {}
+
+CollisionMap::CollisionMap(World world, Options options) : world_(std::move(world)), options_(options) {
+  M3P_CHECK(options_.cell_m > 0.0 && options_.max_radius_m > 0.0, "CollisionMap: bad options");
+  M3P_CHECK(world_.bounds.Width() > 0.0 && world_.bounds.Height() > 0.0, "CollisionMap: empty bounds");
+  for (Polygon& poly : world_.obstacles) MakeCounterClockwise(&poly);
+
+  // Collect edges; an undirected edge used once forwards and once backwards (by two CCW polygons)
+  // separates two obstacles and is interior to their union.
+  std::map<EdgeKey, std::pair<int, int>> uses;  // key -> (forward uses, backward uses)
+  std::vector<std::pair<Segment, EdgeKey>> all;
+  for (const Polygon& poly : world_.obstacles) {
+    const std::size_t n = poly.vertices.size();
+    for (std::size_t i = 0; i < n; ++i) {
+      const Vec2& a = poly.vertices[i];
+      const Vec2& b = poly.vertices[(i + 1) % n];
+      if ((a - b).norm() == 0.0) continue;
+      const EdgeKey k = Key(a, b);
+      const bool forward = std::tie(a.x(), a.y()) < std::tie(b.x(), b.y());
+      auto& u = uses[k];
+      (forward ? u.first : u.second)++;
+      all.push_back({Segment{a, b}, k});
+    }
+  }
+  std::map<EdgeKey, bool> emitted;
+  for (const auto& [seg, k] : all) {
+    const auto& u = uses[k];
+    if (u.first > 0 && u.second > 0) continue;  // interior edge
+    if (emitted[k]) continue;                   // exact duplicate on the same side
+    emitted[k] = true;
+    edges_.push_back(seg);
+  }
+
+  const Bounds& b = world_.bounds;
+  nx_ = std::max(1, static_cast<int>(std::ceil(b.Width() / options_.cell_m)));
+  ny_ = std::max(1, static_cast<int>(std::ceil(b.Height() / options_.cell_m)));
+  const double half_diag = 0.5 * std::sqrt(2.0) * options_.cell_m;
+  // A quarter-cell of slack lets IsCapsuleFree sample the segment at quarter-cell steps.
+  const double reach = options_.max_radius_m + half_diag + 0.25 * options_.cell_m;
+
+  std::vector<std::vector<std::uint32_t>> lists(static_cast<std::size_t>(nx_) * ny_);
+  for (std::size_t e = 0; e < edges_.size(); ++e) {
+    const Segment& s = edges_[e];
+    const int ix0 = std::max(0, static_cast<int>(std::floor((std::min(s.a.x(), s.b.x()) - reach - b.x_min) / options_.cell_m)));
+    const int ix1 = std::min(nx_ - 1, static_cast<int>(std::floor((std::max(s.a.x(), s.b.x()) + reach - b.x_min) / options_.cell_m)));
+    const int iy0 = std::max(0, static_cast<int>(std::floor((std::min(s.a.y(), s.b.y()) - reach - b.y_min) / options_.cell_m)));
+    const int iy1 = std::min(ny_ - 1, static_cast<int>(std::floor((std::max(s.a.y(), s.b.y()) + reach - b.y_min) / options_.cell_m)));
+    for (int iy = iy0; iy <= iy1; ++iy) {
+      for (int ix = ix0; ix <= ix1; ++ix) {
+        const Vec2 c(b.x_min + (ix + 0.5) * options_.cell_m, b.y_min + (iy + 0.5) * options_.cell_m);
+        // Any point of the cell is within half_diag of its centre: this keeps every edge within
+        // max_radius_m of some point of the cell.
+        if (PointSegmentDistance(c, s.a, s.b) <= reach) lists[CellIndex(ix, iy)].push_back(static_cast<std::uint32_t>(e));
+      }
+    }
+  }
+  cell_begin_.resize(lists.size() + 1);
+  cell_begin_[0] = 0;
+  for (std::size_t i = 0; i < lists.size(); ++i) {
+    cell_begin_[i + 1] = cell_begin_[i] + static_cast<std::uint32_t>(lists[i].size());
+    cell_edges_.insert(cell_edges_.end(), lists[i].begin(), lists[i].end());
+  }
+  centre_inside_.resize(lists.size());
+  for (int iy = 0; iy < ny_; ++iy)
+    for (int ix = 0; ix < nx_; ++ix) {
+      const Vec2 c(b.x_min + (ix + 0.5) * options_.cell_m, b.y_min + (iy + 0.5) * options_.cell_m);
+      centre_inside_[CellIndex(ix, iy)] = InsideObstacleExact(c) ? 1 : 0;
+    }
+}
+
+bool CollisionMap::CellOf(const Vec2& p, int* ix, int* iy) const {
+  const Bounds& b = world_.bounds;
+  if (!(p.x() >= b.x_min && p.x() <= b.x_max && p.y() >= b.y_min && p.y() <= b.y_max)) return false;
+  *ix = std::min(nx_ - 1, static_cast<int>((p.x() - b.x_min) / options_.cell_m));
+  *iy = std::min(ny_ - 1, static_cast<int>((p.y() - b.y_min) / options_.cell_m));
+  return true;
+}
+
+bool CollisionMap::InsideObstacleExact(const Vec2& p) const {
+  for (const Polygon& poly : world_.obstacles)
+    if (poly.Contains(p)) return true;
+  return false;
+}
+
+bool CollisionMap::InsideObstacle(const Vec2& p, int cell, double known_free_radius) const {
+  // If no edge lies within known_free_radius of p and the cell centre is closer than that, the
+  // segment p -> centre crosses no edge, so p shares the centre's status.
+  const int iy = cell / nx_, ix = cell % nx_;
+  const Vec2 c(world_.bounds.x_min + (ix + 0.5) * options_.cell_m, world_.bounds.y_min + (iy + 0.5) * options_.cell_m);
+  if ((p - c).norm() < known_free_radius) return centre_inside_[cell] != 0;
+  return InsideObstacleExact(p);
+}
+
+bool CollisionMap::IsDiskFree(const Vec2& p, double radius) const {
+  M3P_CHECK(radius <= options_.max_radius_m, "CollisionMap::IsDiskFree: radius above max_radius_m");
+  const Bounds& b = world_.bounds;
+  if (p.x() - radius < b.x_min || p.x() + radius > b.x_max || p.y() - radius < b.y_min || p.y() + radius > b.y_max)
+    return false;
+  int ix, iy;
+  if (!CellOf(p, &ix, &iy)) return false;
+  const int cell = CellIndex(ix, iy);
+  for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    const Segment& s = edges_[cell_edges_[k]];
+    if (PointSegmentDistance(p, s.a, s.b) <= radius) return false;
+  }
+  return !InsideObstacle(p, cell, radius);
+}
+
+bool CollisionMap::IsPointBlocked(const Vec2& p) const {
+  int ix, iy;
+  if (!CellOf(p, &ix, &iy)) return true;
+  const int cell = CellIndex(ix, iy);
+  double nearest = options_.max_radius_m;
+  for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    const Segment& s = edges_[cell_edges_[k]];
+    nearest = std::min(nearest, PointSegmentDistance(p, s.a, s.b));
+  }
+  if (nearest <= 0.0) return true;
+  return InsideObstacle(p, cell, nearest);
+}
+
+double CollisionMap::Clearance(const Vec2& p) const {
+  int ix, iy;
+  if (!CellOf(p, &ix, &iy)) return 0.0;
+  const Bounds& b = world_.bounds;
+  double d = std::min({options_.max_radius_m, p.x() - b.x_min, b.x_max - p.x(), p.y() - b.y_min, b.y_max - p.y()});
+  const int cell = CellIndex(ix, iy);
+  double nearest_edge = options_.max_radius_m;
+  for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    const Segment& s = edges_[cell_edges_[k]];
+    nearest_edge = std::min(nearest_edge, PointSegmentDistance(p, s.a, s.b));
+  }
+  if (nearest_edge <= 0.0 || InsideObstacle(p, cell, nearest_edge)) return 0.0;
+  return std::min(d, nearest_edge);
+}
+
+bool CollisionMap::IsCapsuleFree(const Vec2& a, const Vec2& b, double radius) const {
+  if (!IsDiskFree(a, radius) || !IsDiskFree(b, radius)) return false;
+  // The bounds are convex, so the end disks being inside keeps the whole capsule inside. With both
+  // ends outside every obstacle, the capsule is free iff no edge comes within `radius` of ab.
+  const Bounds& bd = world_.bounds;
+  const double len = (b - a).norm();
+  // Visit the cells under the segment by sampling it at a quarter cell; every point of ab lies in
+  // a visited cell's neighbourhood because each cell lists edges within max_radius of itself.
+  const int steps = std::max(1, static_cast<int>(std::ceil(len / (0.25 * options_.cell_m))));
+  int last_cell = -1;
+  for (int i = 0; i <= steps; ++i) {
+    const Vec2 q = a + (b - a) * (static_cast<double>(i) / steps);
+    const int ix = std::clamp(static_cast<int>((q.x() - bd.x_min) / options_.cell_m), 0, nx_ - 1);
+    const int iy = std::clamp(static_cast<int>((q.y() - bd.y_min) / options_.cell_m), 0, ny_ - 1);
+    const int cell = CellIndex(ix, iy);
+    if (cell == last_cell) continue;
+    last_cell = cell;
+    for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+      const Segment& s = edges_[cell_edges_[k]];
+      if (SegmentSegmentDistance(a, b, s.a, s.b) <= radius) return false;
+    }
+  }
+  return true;
+}
+
+std::vector<int> CollisionMap::EdgesWithin(const Vec2& p, double radius) const {
+  std::vector<int> out;
+  for (std::size_t e = 0; e < edges_.size(); ++e)
+    if (PointSegmentDistance(p, edges_[e].a, edges_[e].b) <= radius) out.push_back(static_cast<int>(e));
+  return out;
+}
+
+bool CollisionMap::SegmentCrossesAny(const Vec2& a, const Vec2& b, const std::vector<int>& candidates) const {
+  for (int e : candidates)
+    if (SegmentsIntersect(a, b, edges_[e].a, edges_[e].b)) return true;
+  return false;
+}
+
+}  // namespace m3p

@@ -1,0 +1,71 @@
+#pragma once
+// Exact, fast collision queries for a disk robot among polygonal obstacles.
+//
+// Built once from a World; afterwards every query is const and touches only immutable data, so a
+// CollisionMap is safe to share between threads. The map keeps a uniform grid over the bounds;
+// each cell lists (CSR layout) the obstacle edges within `max_radius_m` of the cell, and whether the
+// cell centre lies inside an obstacle. A disk query tests the edges of one cell (exact point-segment
+// distances) and decides inside/outside from the precomputed centre status, which is exact whenever
+// the disk radius exceeds the cell half-diagonal (the segment from the query point to the cell
+// centre then cannot cross an edge); smaller radii fall back to exact point-in-polygon tests. Edges
+// shared by two obstacles on opposite sides (the diagonals of a triangulated mesh) are interior to
+// the obstacle union and are dropped.
+
+#include <cstdint>
+#include <vector>
+
+#include "m3p/geometry/world.hpp"
+
+namespace m3p {
+
+class CollisionMap {
+ public:
+  struct Options {
+    double cell_m = 0.5;        ///< grid cell size
+    double max_radius_m = 1.5;  ///< largest disk radius (and clearance) any query may ask about
+  };
+
+  explicit CollisionMap(World world);
+  CollisionMap(World world, Options options);
+
+  const World& world() const { return world_; }
+  const Bounds& bounds() const { return world_.bounds; }
+  const std::vector<Segment>& edges() const { return edges_; }
+  const Options& options() const { return options_; }
+
+  /// True when the disk of `radius` (<= max_radius_m) centred at p lies inside the bounds and does
+  /// not intersect (touch counts) any obstacle.
+  bool IsDiskFree(const Vec2& p, double radius) const;
+
+  /// True when the disk swept along segment ab (a capsule) is free; exact.
+  bool IsCapsuleFree(const Vec2& a, const Vec2& b, double radius) const;
+
+  /// True when p lies inside an obstacle (boundary included) or outside the bounds.
+  bool IsPointBlocked(const Vec2& p) const;
+
+  /// Distance from p to the nearest obstacle edge or bound, capped at max_radius_m; 0 when p is
+  /// inside an obstacle or outside the bounds.
+  double Clearance(const Vec2& p) const;
+
+  /// Indices (into edges()) of the edges within `radius` of p; brute force, for precomputation.
+  std::vector<int> EdgesWithin(const Vec2& p, double radius) const;
+
+  /// True when the open segment ab crosses an obstacle edge (brute force over `candidates`).
+  bool SegmentCrossesAny(const Vec2& a, const Vec2& b, const std::vector<int>& candidates) const;
+
+ private:
+  int CellIndex(int ix, int iy) const { return iy * nx_ + ix; }
+  bool CellOf(const Vec2& p, int* ix, int* iy) const;
+  bool InsideObstacleExact(const Vec2& p) const;
+  bool InsideObstacle(const Vec2& p, int cell, double known_free_radius) const;
+
+  World world_;
+  Options options_;
+  std::vector<Segment> edges_;
+  int nx_ = 0, ny_ = 0;
+  std::vector<std::uint32_t> cell_begin_;  // CSR offsets, size nx*ny+1
+  std::vector<std::uint32_t> cell_edges_;
+  std::vector<std::uint8_t> centre_inside_;
+};
+
+}  // namespace m3p

@@ -1,0 +1,166 @@
+#include "m3p/models/landmark_sensor.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "m3p/common/error.hpp"
+
+namespace m3p {
+
+LandmarkSensor::LandmarkSensor(std::vector<Landmark> landmarks, SensorParams params, const CollisionMap& map,
+                               double max_margin_m)
+    : landmarks_(std::move(landmarks)), p_(params), map_(&map), max_margin_m_(max_margin_m) {
+  M3P_CHECK(p_.range_m > 0.0, "LandmarkSensor: range must be positive");
+  const Bounds& b = map.bounds();
+  cell_m_ = p_.range_m + max_margin_m_;
+  x0_ = b.x_min - cell_m_;
+  y0_ = b.y_min - cell_m_;
+  nx_ = static_cast<int>(std::ceil((b.Width() + 2 * cell_m_) / cell_m_)) + 1;
+  ny_ = static_cast<int>(std::ceil((b.Height() + 2 * cell_m_) / cell_m_)) + 1;
+  cells_.assign(static_cast<std::size_t>(nx_) * ny_, {});
+  occluders_.resize(landmarks_.size());
+  for (std::size_t i = 0; i < landmarks_.size(); ++i) {
+    const Vec2& l = landmarks_[i].position;
+    const int ix = std::clamp(static_cast<int>((l.x() - x0_) / cell_m_), 0, nx_ - 1);
+    const int iy = std::clamp(static_cast<int>((l.y() - y0_) / cell_m_), 0, ny_ - 1);
+    cells_[iy * nx_ + ix].push_back(static_cast<int>(i));
+    occluders_[i] = map.EdgesWithin(l, p_.range_m + 2.0 * max_margin_m_);
+  }
+}
+
+template <typename Fn>
+void LandmarkSensor::ForEachNear(const Vec2& p, double radius, Fn&& fn) const {
+  // radius <= cell_m_, so the 3x3 block around p's cell holds every candidate.
+  const int cx = static_cast<int>(std::floor((p.x() - x0_) / cell_m_));
+  const int cy = static_cast<int>(std::floor((p.y() - y0_) / cell_m_));
+  const double r2 = radius * radius;
+  for (int iy = std::max(0, cy - 1); iy <= std::min(ny_ - 1, cy + 1); ++iy)
+    for (int ix = std::max(0, cx - 1); ix <= std::min(nx_ - 1, cx + 1); ++ix)
+      for (int i : cells_[iy * nx_ + ix]) {
+        const double d2 = (landmarks_[i].position - p).squaredNorm();
+        if (d2 <= r2) fn(i, std::sqrt(d2));
+      }
+}
+
+Mat23 LandmarkSensor::Jacobian(const Pose& x, const Vec2& l) {
+  const Vec2 d = l - Position(x);
+  const double r2 = d.squaredNorm();
+  const double r = std::sqrt(r2);
+  Mat23 h;
+  h << -d.x() / r, -d.y() / r, 0.0, d.y() / r2, -d.x() / r2, -1.0;
+  return h;
+}
+
+Mat2 LandmarkSensor::NoiseCovariance(double distance_m) const {
+  const double sr = p_.eta_range * distance_m + p_.sigma_range_m;
+  const double sb = p_.eta_bearing * distance_m + p_.sigma_bearing_rad;
+  Mat2 r = Mat2::Zero();
+  r(0, 0) = sr * sr;
+  r(1, 1) = sb * sb;
+  return r;
+}
+
+namespace {
+// The sight line stops 1 mm short of the landmark, so that a landmark mounted on a wall is visible
+// from the wall's free side.
+Vec2 SightEnd(const Vec2& p, const Vec2& l) {
+  const Vec2 d = l - p;
+  const double n = d.norm();
+  return n > 2e-3 ? Vec2(l - d * (1e-3 / n)) : p;
+}
+}  // namespace
+
+bool LandmarkSensor::LineOfSight(const Vec2& p, int index) const {
+  return !map_->SegmentCrossesAny(p, SightEnd(p, landmarks_[index].position), occluders_[index]);
+}
+
+bool LandmarkSensor::IsVisible(const Pose& x, int index) const {
+  const Vec2 p = Position(x);
+  const Vec2 d = landmarks_[index].position - p;
+  const double dist = d.norm();
+  if (dist > p_.range_m || dist <= 0.0) return false;
+  if (p_.half_fov_rad < kPi && std::abs(WrapAngle(std::atan2(d.y(), d.x()) - x[2])) > p_.half_fov_rad) return false;
+  return LineOfSight(p, index);
+}
+
+void LandmarkSensor::VisibleLandmarks(const Pose& x, std::vector<int>* out) const {
+  out->clear();
+  ForEachNear(Position(x), p_.range_m, [&](int i, double) {
+    if (IsVisible(x, i)) out->push_back(i);
+  });
+  std::sort(out->begin(), out->end());
+}
+
+void LandmarkSensor::Observe(const Pose& x, std::vector<LandmarkObservation>* out) const {
+  thread_local std::vector<int> visible;
+  VisibleLandmarks(x, &visible);
+  out->clear();
+  for (int i : visible) {
+    const Vec2 z = Measure(x, landmarks_[i].position);
+    out->push_back({landmarks_[i].id, z[0], z[1]});
+  }
+}
+
+void LandmarkSensor::ObserveNoisy(const Pose& x, Rng& rng, std::vector<LandmarkObservation>* out) const {
+  thread_local std::vector<int> visible;
+  VisibleLandmarks(x, &visible);
+  out->clear();
+  for (int i : visible) {
+    const Vec2 z = Measure(x, landmarks_[i].position);
+    const Mat2 r = NoiseCovariance(z[0]);
+    const double nr = std::sqrt(r(0, 0)) * rng.Normal();
+    const double nb = std::sqrt(r(1, 1)) * rng.Normal();
+    out->push_back({landmarks_[i].id, z[0] + nr, WrapAngle(z[1] + nb)});
+  }
+}
+
+void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double margin_rad,
+                                    std::vector<PredictedLandmark>* out) const {
+  out->clear();
+  margin_m = std::clamp(margin_m, 0.0, max_margin_m_);
+  const Vec2 p = Position(mean);
+  ForEachNear(p, p_.range_m + margin_m, [&](int i, double dist) {
+    if (dist <= 1e-9) return;
+    Visibility vis = dist < p_.range_m - margin_m ? Visibility::kYes : Visibility::kMaybe;
+    const Vec2 l = landmarks_[i].position;
+    const Vec2 d = l - p;
+    if (p_.half_fov_rad < kPi) {
+      const double off = std::abs(WrapAngle(std::atan2(d.y(), d.x()) - mean[2]));
+      const double slack = margin_rad + std::atan2(margin_m, dist);
+      if (off > p_.half_fov_rad + slack) return;
+      if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
+    }
+    const std::vector<int>& occ = occluders_[i];
+    if (!occ.empty()) {
+      const bool centre_clear = !map_->SegmentCrossesAny(p, SightEnd(p, l), occ);
+      if (margin_m <= 0.0) {
+        if (!centre_clear) return;
+      } else if (centre_clear) {
+        // Certain only if no occluder reaches into the cone of sight lines from the disk of radius
+        // margin_m around p to l: at fraction t along the line the cone is margin_m * (1 - t) wide.
+        // The line is cut into four pieces, each tested against the cone's width at its start.
+        const Vec2 end = SightEnd(p, l);
+        for (int e : occ) {
+          const Segment& s = map_->edges()[e];
+          for (int k = 0; k < 4 && vis == Visibility::kYes; ++k) {
+            const double t0 = 0.25 * k, t1 = 0.25 * (k + 1);
+            if (SegmentSegmentDistance(p + t0 * (end - p), p + t1 * (end - p), s.a, s.b) < margin_m * (1.0 - t0))
+              vis = Visibility::kMaybe;
+          }
+          if (vis != Visibility::kYes) break;
+        }
+      } else {
+        // Blocked at the mean: certainly blocked if the lines from both lateral offsets are blocked.
+        const Vec2 n = Vec2(-d.y(), d.x()) / dist * margin_m;
+        const bool left_blocked = map_->SegmentCrossesAny(p + n, SightEnd(p + n, l), occ);
+        const bool right_blocked = map_->SegmentCrossesAny(p - n, SightEnd(p - n, l), occ);
+        if (left_blocked && right_blocked) return;
+        vis = Visibility::kMaybe;
+      }
+    }
+    out->push_back({i, landmarks_[i].id, vis});
+  });
+  std::sort(out->begin(), out->end(), [](const PredictedLandmark& a, const PredictedLandmark& b) { return a.landmark < b.landmark; });
+}
+
+}  // namespace m3p

@@ -1,0 +1,112 @@
+#pragma once
+// Landmark observation model, eq. 11 of the paper: each visible landmark i yields
+//   z_i = [ |d_i|, atan2(d_iy, d_ix) - theta ]^T + v_i,   d_i = L_i - p,
+//   v_i ~ N(0, R_i),  R_i = diag((eta_r |d_i| + sigma_r)^2, (eta_theta |d_i| + sigma_theta)^2),
+// together with the landmark's ID (IDs need not be unique). A landmark is visible when it lies within
+// the sensor range, within the half field of view about the heading, and in clear line of sight
+// (no obstacle edge crosses the segment robot -> landmark).
+//
+// Two kinds of visibility: the exact one, used for the true robot and for noise-free most-likely
+// observations, and a margin-aware one used to predict what a belief mode should see. A mode is
+// uncertain, so a landmark near the range limit, the edge of the field of view or a shadow boundary
+// may or may not be seen; such landmarks are `kMaybe` and neither their presence nor their absence
+// is held against the mode (see belief/association.hpp).
+//
+// Thread safety: all methods are const and touch only immutable data.
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "m3p/common/rng.hpp"
+#include "m3p/common/types.hpp"
+#include "m3p/geometry/collision_map.hpp"
+
+namespace m3p {
+
+struct Landmark {
+  int id = 0;          ///< appearance ID, shared by look-alike landmarks
+  Vec2 position;       ///< [m]
+};
+
+struct SensorParams {
+  double range_m = 2.0;              ///< maximum range
+  double half_fov_rad = kPi;         ///< half field of view about the heading (pi = omnidirectional)
+  double sigma_range_m = 0.05;       ///< sigma_r of eq. 11
+  double sigma_bearing_rad = 0.0174532925199;  ///< sigma_theta of eq. 11 (1 degree)
+  double eta_range = 0.0;            ///< eta_r of eq. 11 [m/m]
+  double eta_bearing = 0.0;          ///< eta_theta of eq. 11 [rad/m]
+};
+
+/// One landmark measurement: what the robot senses (the physical landmark behind it is unknown).
+struct LandmarkObservation {
+  int id = 0;
+  double range_m = 0.0;
+  double bearing_rad = 0.0;
+};
+
+enum class Visibility : unsigned char { kNo = 0, kMaybe = 1, kYes = 2 };
+
+/// A landmark a belief mode expects to see.
+struct PredictedLandmark {
+  int landmark = 0;        ///< index into the landmark list
+  int id = 0;
+  Visibility visibility = Visibility::kYes;
+};
+
+using Mat23 = Eigen::Matrix<double, 2, 3>;
+
+class LandmarkSensor {
+ public:
+  /// `max_margin_m` bounds the position margin of PredictVisible (it sizes the landmark-local
+  /// occluder lists).
+  LandmarkSensor(std::vector<Landmark> landmarks, SensorParams params, const CollisionMap& map,
+                 double max_margin_m = 1.0);
+
+  const std::vector<Landmark>& landmarks() const { return landmarks_; }
+  const SensorParams& params() const { return p_; }
+  const CollisionMap& map() const { return *map_; }
+
+  /// h(x, 0) for landmark position l: (range, wrapped bearing).
+  static Vec2 Measure(const Pose& x, const Vec2& l) {
+    const Vec2 d = l - Position(x);
+    return Vec2(d.norm(), WrapAngle(std::atan2(d.y(), d.x()) - x[2]));
+  }
+  /// H = dh/dx at x for landmark l (requires l != position of x).
+  static Mat23 Jacobian(const Pose& x, const Vec2& l);
+  /// R_i for a landmark at distance d.
+  Mat2 NoiseCovariance(double distance_m) const;
+
+  /// Exact visibility of landmark `index` from x.
+  bool IsVisible(const Pose& x, int index) const;
+
+  /// Noise-free observation h(x, 0) of every visible landmark, ordered by landmark index.
+  void Observe(const Pose& x, std::vector<LandmarkObservation>* out) const;
+  /// A noisy observation h(x, v) of every visible landmark (visibility is decided at x).
+  void ObserveNoisy(const Pose& x, Rng& rng, std::vector<LandmarkObservation>* out) const;
+
+  /// Indices of the visible landmarks from x, ascending (exact visibility).
+  void VisibleLandmarks(const Pose& x, std::vector<int>* out) const;
+
+  /// Landmarks a mode at `mean` should see, with margins: `margin_m` on position and
+  /// `margin_rad` on heading. Landmarks that are certainly invisible are omitted.
+  void PredictVisible(const Pose& mean, double margin_m, double margin_rad, std::vector<PredictedLandmark>* out) const;
+
+ private:
+  template <typename Fn>
+  void ForEachNear(const Vec2& p, double radius, Fn&& fn) const;
+  bool LineOfSight(const Vec2& p, int index) const;
+
+  std::vector<Landmark> landmarks_;
+  SensorParams p_;
+  const CollisionMap* map_;
+  double max_margin_m_;
+  // Spatial hash of landmarks: uniform grid with cell size = range + max margin.
+  double cell_m_ = 1.0;
+  int nx_ = 1, ny_ = 1;
+  double x0_ = 0.0, y0_ = 0.0;
+  std::vector<std::vector<int>> cells_;
+  // Obstacle edges that can occlude each landmark (within range + margin of it).
+  std::vector<std::vector<int>> occluders_;
+};
+
+}  // namespace m3p

@@ -1,0 +1,23 @@
+#include "m3p/planning/roadmap_nodes.hpp"
+
+#include "m3p/common/rng.hpp"
+
+namespace m3p {
+
+std::vector<Pose> SampleRoadmapNodes(const CollisionMap& map, double robot_radius_m, const RoadmapNodeParams& params,
+                                     std::uint64_t seed) {
+  Rng rng(seed, StreamPurpose::kRoadmapNodes);
+  const Bounds& b = map.bounds();
+  const double r = robot_radius_m + params.clearance_m;
+  std::vector<Pose> nodes;
+  nodes.reserve(params.count);
+  const long long max_attempts = static_cast<long long>(params.count) * params.max_attempts_per_node;
+  for (long long attempt = 0; attempt < max_attempts && static_cast<int>(nodes.size()) < params.count; ++attempt) {
+    const Vec2 p(rng.Uniform(b.x_min, b.x_max), rng.Uniform(b.y_min, b.y_max));
+    const double theta = rng.Uniform(-kPi, kPi);
+    if (map.IsDiskFree(p, r)) nodes.emplace_back(p.x(), p.y(), theta);
+  }
+  return nodes;
+}
+
+}  // namespace m3p

@@ -1,0 +1,124 @@
+#include "m3p/planning/uniqueness_graph.hpp"
+
+#include <algorithm>
+#include <limits>
+
+namespace m3p {
+
+UniquenessGraph::UniquenessGraph(std::vector<Pose> nodes, const LandmarkSensor& sensor, UniquenessGraphParams params)
+    : nodes_(std::move(nodes)) {
+  const std::size_t n = nodes_.size();
+  visible_.resize(n);
+  for (std::size_t i = 0; i < n; ++i) sensor.VisibleLandmarks(nodes_[i], &visible_[i]);
+  edges_.resize(n);
+  const double sep2 = params.min_separation_m * params.min_separation_m;
+  for (std::size_t a = 0; a < n; ++a) {
+    if (visible_[a].empty()) continue;
+    for (std::size_t b = a + 1; b < n; ++b) {
+      if (visible_[b].empty()) continue;
+      if ((nodes_[a].head<2>() - nodes_[b].head<2>()).squaredNorm() <= sep2) continue;
+      const int w = SharedIds(visible_[a], visible_[b], sensor.landmarks());
+      if (w <= 0) continue;
+      edges_[a].push_back({static_cast<int>(b), w});
+      edges_[b].push_back({static_cast<int>(a), w});
+    }
+  }
+  for (auto& e : edges_) std::sort(e.begin(), e.end(), [](const Edge& x, const Edge& y) { return x.to < y.to; });
+}
+
+int UniquenessGraph::SharedIds(const std::vector<int>& a, const std::vector<int>& b, const std::vector<Landmark>& landmarks) {
+  // Landmarks seen by only one of the two nodes, as sorted ID lists; the multiset intersection of
+  // the two lists is the look-alike count.
+  thread_local std::vector<int> ida, idb;
+  ida.clear();
+  idb.clear();
+  std::size_t i = 0, j = 0;
+  while (i < a.size() || j < b.size()) {
+    if (j == b.size() || (i < a.size() && a[i] < b[j])) {
+      ida.push_back(landmarks[a[i++]].id);
+    } else if (i == a.size() || b[j] < a[i]) {
+      idb.push_back(landmarks[b[j++]].id);
+    } else {  // same physical landmark
+      ++i;
+      ++j;
+    }
+  }
+  std::sort(ida.begin(), ida.end());
+  std::sort(idb.begin(), idb.end());
+  int shared = 0;
+  i = j = 0;
+  while (i < ida.size() && j < idb.size()) {
+    if (ida[i] < idb[j]) {
+      ++i;
+    } else if (idb[j] < ida[i]) {
+      ++j;
+    } else {
+      ++shared;
+      ++i;
+      ++j;
+    }
+  }
+  return shared;
+}
+
+std::size_t UniquenessGraph::num_edges() const {
+  std::size_t m = 0;
+  for (const auto& e : edges_) m += e.size();
+  return m / 2;
+}
+
+int UniquenessGraph::EdgeWeight(int a, int b) const {
+  const auto& e = edges_[a];
+  auto it = std::lower_bound(e.begin(), e.end(), b, [](const Edge& x, int v) { return x.to < v; });
+  return (it != e.end() && it->to == b) ? it->weight : 0;
+}
+
+std::vector<int> UniquenessGraph::NodesWithin(const Vec2& p, double radius) const {
+  std::vector<int> out;
+  const double r2 = radius * radius;
+  for (std::size_t i = 0; i < nodes_.size(); ++i)
+    if ((nodes_[i].head<2>() - p).squaredNorm() <= r2) out.push_back(static_cast<int>(i));
+  return out;
+}
+
+std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const UniquenessGraph& graph,
+                                   const TargetSelectionParams& params) {
+  const std::size_t m = mode_means.size();
+  const std::size_t n = graph.size();
+  // Neighbourhood membership: in[l][p] = node p is in N_l.
+  std::vector<std::vector<int>> hood(m);
+  std::vector<std::vector<char>> in(m, std::vector<char>(n, 0));
+  for (std::size_t l = 0; l < m; ++l) {
+    hood[l] = graph.NodesWithin(mode_means[l].head<2>(), params.neighbourhood_radius_m);
+    for (int p : hood[l]) in[l][p] = 1;
+  }
+  std::vector<int> targets(m, -1);
+  for (std::size_t i = 0; i < m; ++i) {
+    long best_w = std::numeric_limits<long>::max();
+    int best_seen = -1;
+    double best_d2 = 0.0;
+    const Vec2 mu = mode_means[i].head<2>();
+    for (int v : hood[i]) {
+      const int seen = static_cast<int>(graph.visible(v).size());
+      if (seen < params.min_visible_landmarks) continue;
+      const double d2 = (graph.node(v).head<2>() - mu).squaredNorm();
+      if (d2 < params.min_target_distance_m * params.min_target_distance_m) continue;
+      long w = 0;
+      for (std::size_t j = 0; j < m; ++j) {
+        if (j == i) continue;
+        for (const UniquenessGraph::Edge& e : graph.edges(v))
+          if (in[j][e.to]) w += e.weight;
+      }
+      const bool better = w < best_w || (w == best_w && (seen > best_seen || (seen == best_seen && d2 < best_d2)));
+      if (better) {
+        best_w = w;
+        best_seen = seen;
+        best_d2 = d2;
+        targets[i] = v;
+      }
+    }
+  }
+  return targets;
+}
+
+}  // namespace m3p

@@ -1,0 +1,38 @@
+#pragma once
+// Everything about an episode that is a choice of the planner rather than a fact of the world.
+// An episode is a function of (Scenario, PlannerConfig, seed). Defaults are documented in
+// profiles/ALGORITHMS.md.
+
+#include <string>
+
+#include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/belief/initial_belief.hpp"
+#include "m3p/belief/lost_detector.hpp"
+#include "m3p/planning/multimodal_planner.hpp"
+#include "m3p/planning/roadmap_nodes.hpp"
+#include "m3p/planning/uniqueness_graph.hpp"
+
+namespace m3p {
+
+struct ExecutionParams {
+  int max_steps = 6000;                ///< step limit of a recovery (dt each)
+  int lookahead_steps = 10;            ///< foresee mode collisions this many steps ahead ...
+  int min_steps_between_lookahead_replans = 10;  ///< ... but replan for them at most this often
+  bool remove_impossible_modes = true; ///< drop modes whose mean is inside an obstacle
+  double correct_position_m = 0.5;     ///< "correct": surviving mode this close to the truth ...
+  double correct_heading_rad = 0.3;    ///< ... in position and heading
+};
+
+struct PlannerConfig {
+  std::string planner = "nbm3p";             ///< "nbm3p" or "random"
+  std::string path_post_processor = "shortcut";
+  GmmParams gmm;
+  InitialBeliefParams initial_belief;
+  RoadmapNodeParams roadmap;
+  UniquenessGraphParams uniqueness;
+  Nbm3pParams nbm3p;
+  ExecutionParams execution;
+  LostDetectorParams lost_detector;
+};
+
+}  // namespace m3p

@@ -1,0 +1,59 @@
+#include "m3p/sim/record_json.hpp"
+
+#include <nlohmann/json.hpp>
+
+namespace m3p {
+
+namespace {
+nlohmann::json PoseJson(const Pose& p) { return nlohmann::json::array({p[0], p[1], p[2]}); }
+}  // namespace
+
+std::string RecoveryRecordToJson(const RecoveryRecord& r, int indent) {
+  nlohmann::json j;
+  j["scenario"] = r.scenario;
+  j["planner"] = r.planner;
+  j["seed"] = r.seed;
+  j["threads"] = r.threads;
+  j["localized"] = r.localized;
+  j["correct"] = r.correct;
+  j["collided"] = r.collided;
+  j["termination"] = r.termination;
+  j["steps"] = r.steps;
+  j["belief_generation_s"] = r.belief_generation_s;
+  j["planning_compute_s"] = r.planning_compute_s;
+  j["wall_s"] = r.wall_s;
+  j["initial_belief"] = {{"samples", r.initial_samples},
+                         {"prefilter_survivors", r.initial_prefilter_survivors},
+                         {"iterations", r.initial_iterations},
+                         {"modes", r.initial_modes}};
+  nlohmann::json means = nlohmann::json::array();
+  for (const Pose& p : r.initial_mode_means) means.push_back(PoseJson(p));
+  j["initial_belief"]["mode_means"] = means;
+  nlohmann::json replans = nlohmann::json::array();
+  for (const ReplanRecord& p : r.replans) {
+    replans.push_back({{"step", p.step},
+                       {"reason", p.reason},
+                       {"modes_before", p.modes_before},
+                       {"candidates", p.candidates},
+                       {"chosen", p.chosen},
+                       {"chosen_source_label", p.chosen_source_label},
+                       {"chosen_steps", p.chosen_steps},
+                       {"best_score", p.best_score},
+                       {"scores", p.scores},
+                       {"targets_s", p.targets_s},
+                       {"candidates_s", p.candidates_s},
+                       {"rollouts_s", p.rollouts_s},
+                       {"compute_s", p.compute_s}});
+  }
+  j["replans"] = replans;
+  j["mode_history"] = r.mode_history;
+  j["kidnap_pose"] = PoseJson(r.kidnap_pose);
+  j["final_true_pose"] = PoseJson(r.final_true_pose);
+  j["final_estimate"] = PoseJson(r.final_estimate);
+  j["final_error_m"] = r.final_error_m;
+  j["final_error_rad"] = r.final_error_rad;
+  j["uniqueness_graph"] = {{"nodes", r.uniqueness_nodes}, {"edges", r.uniqueness_edges}};
+  return j.dump(indent);
+}
+
+}  // namespace m3p

@@ -1,0 +1,40 @@
+#include "m3p/parallel/tbb_executor.hpp"
+
+#include <algorithm>
+#include <tbb/blocked_range.h>
+#include <tbb/info.h>
+#include <tbb/parallel_for.h>
+#include <tbb/partitioner.h>
+#include <tbb/task_arena.h>
+
+namespace m3p {
+
+struct TbbExecutor::Impl {
+  explicit Impl(int threads) : arena(threads) {}
+  mutable tbb::task_arena arena;
+};
+
+int DefaultThreadCount() { return std::max(1, tbb::info::default_concurrency()); }
+
+TbbExecutor::TbbExecutor(int threads)
+    : threads_(threads <= 0 ? DefaultThreadCount() : threads), impl_(std::make_unique<Impl>(threads_)) {}
+
+TbbExecutor::~TbbExecutor() = default;
+
+void TbbExecutor::ForRange(std::size_t n, std::size_t grain, const RangeBody& body) const {
+  if (n == 0) return;
+  grain = std::max<std::size_t>(1, grain);
+  if (threads_ == 1 || n <= grain) {
+    body(0, n);
+    return;
+  }
+  impl_->arena.execute([&] {
+    tbb::parallel_for(
+        tbb::blocked_range<std::size_t>(0, n, grain),
+        [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); }, tbb::simple_partitioner());
+  });
+}
+
+std::unique_ptr<Executor> MakeExecutor(int threads) { return std::make_unique<TbbExecutor>(threads); }
+
+}  // namespace m3p
