@@ -189,10 +189,4 @@ std::vector<int> CollisionMap::EdgesWithin(const Vec2& p, double radius) const {
   return out;
 }
 
-bool CollisionMap::SegmentCrossesAny(const Vec2& a, const Vec2& b, const std::vector<int>& candidates) const {
-  for (int e : candidates)
-    if (SegmentsIntersect(a, b, edges_[e].a, edges_[e].b)) return true;
-  return false;
-}
-
 }  // namespace m3p

@@ -50,9 +50,6 @@ class CollisionMap {
   /// Indices (into edges()) of the edges within `radius` of p; brute force, for precomputation.
   std::vector<int> EdgesWithin(const Vec2& p, double radius) const;
 
-  /// True when the open segment ab crosses an obstacle edge (brute force over `candidates`).
-  bool SegmentCrossesAny(const Vec2& a, const Vec2& b, const std::vector<int>& candidates) const;
-
  private:
   int CellIndex(int ix, int iy) const { return iy * nx_ + ix; }
   bool CellOf(const Vec2& p, int* ix, int* iy) const;

@@ -24,7 +24,10 @@ LandmarkSensor::LandmarkSensor(std::vector<Landmark> landmarks, SensorParams par
     const int ix = std::clamp(static_cast<int>((l.x() - x0_) / cell_m_), 0, nx_ - 1);
     const int iy = std::clamp(static_cast<int>((l.y() - y0_) / cell_m_), 0, ny_ - 1);
     cells_[iy * nx_ + ix].push_back(static_cast<int>(i));
-    occluders_[i] = map.EdgesWithin(l, p_.range_m + 2.0 * max_margin_m_);
+    for (int e : map.EdgesWithin(l, p_.range_m + 2.0 * max_margin_m_)) {
+      const Segment& sg = map.edges()[e];
+      occluders_[i].push_back({sg.a, sg.b, sg.a.cwiseMin(sg.b), sg.a.cwiseMax(sg.b)});
+    }
   }
 }
 
@@ -70,8 +73,17 @@ Vec2 SightEnd(const Vec2& p, const Vec2& l) {
 }
 }  // namespace
 
+bool LandmarkSensor::CrossesAny(const Vec2& p, const Vec2& q, const std::vector<Occluder>& occ) const {
+  const Vec2 lo = p.cwiseMin(q), hi = p.cwiseMax(q);
+  for (const Occluder& o : occ) {
+    if (o.hi.x() < lo.x() || o.lo.x() > hi.x() || o.hi.y() < lo.y() || o.lo.y() > hi.y()) continue;
+    if (SegmentsIntersect(p, q, o.a, o.b)) return true;
+  }
+  return false;
+}
+
 bool LandmarkSensor::LineOfSight(const Vec2& p, int index) const {
-  return !map_->SegmentCrossesAny(p, SightEnd(p, landmarks_[index].position), occluders_[index]);
+  return !CrossesAny(p, SightEnd(p, landmarks_[index].position), occluders_[index]);
 }
 
 bool LandmarkSensor::IsVisible(const Pose& x, int index) const {
@@ -130,9 +142,9 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
       if (off > p_.half_fov_rad + slack) return;
       if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
     }
-    const std::vector<int>& occ = occluders_[i];
+    const std::vector<Occluder>& occ = occluders_[i];
     if (!occ.empty()) {
-      const bool centre_clear = !map_->SegmentCrossesAny(p, SightEnd(p, l), occ);
+      const bool centre_clear = !CrossesAny(p, SightEnd(p, l), occ);
       if (margin_m <= 0.0) {
         if (!centre_clear) return;
       } else if (centre_clear) {
@@ -140,11 +152,13 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
         // margin_m around p to l: at fraction t along the line the cone is margin_m * (1 - t) wide.
         // The line is cut into four pieces, each tested against the cone's width at its start.
         const Vec2 end = SightEnd(p, l);
-        for (int e : occ) {
-          const Segment& s = map_->edges()[e];
+        const Vec2 lo = p.cwiseMin(end).array() - margin_m, hi = p.cwiseMax(end).array() + margin_m;
+        for (const Occluder& o : occ) {
+          if (o.hi.x() < lo.x() || o.lo.x() > hi.x() || o.hi.y() < lo.y() || o.lo.y() > hi.y()) continue;
+          if (SegmentSegmentDistance(p, end, o.a, o.b) >= margin_m) continue;
           for (int k = 0; k < 4 && vis == Visibility::kYes; ++k) {
             const double t0 = 0.25 * k, t1 = 0.25 * (k + 1);
-            if (SegmentSegmentDistance(p + t0 * (end - p), p + t1 * (end - p), s.a, s.b) < margin_m * (1.0 - t0))
+            if (SegmentSegmentDistance(p + t0 * (end - p), p + t1 * (end - p), o.a, o.b) < margin_m * (1.0 - t0))
               vis = Visibility::kMaybe;
           }
           if (vis != Visibility::kYes) break;
@@ -152,8 +166,8 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
       } else {
         // Blocked at the mean: certainly blocked if the lines from both lateral offsets are blocked.
         const Vec2 n = Vec2(-d.y(), d.x()) / dist * margin_m;
-        const bool left_blocked = map_->SegmentCrossesAny(p + n, SightEnd(p + n, l), occ);
-        const bool right_blocked = map_->SegmentCrossesAny(p - n, SightEnd(p - n, l), occ);
+        const bool left_blocked = CrossesAny(p + n, SightEnd(p + n, l), occ);
+        const bool right_blocked = CrossesAny(p - n, SightEnd(p - n, l), occ);
         if (left_blocked && right_blocked) return;
         vis = Visibility::kMaybe;
       }

@@ -105,8 +105,13 @@ class LandmarkSensor {
   int nx_ = 1, ny_ = 1;
   double x0_ = 0.0, y0_ = 0.0;
   std::vector<std::vector<int>> cells_;
-  // Obstacle edges that can occlude each landmark (within range + margin of it).
-  std::vector<std::vector<int>> occluders_;
+  // Obstacle edges that can occlude each landmark (within range + 2 x max margin of it), with their
+  // bounding boxes for quick rejection.
+  struct Occluder {
+    Vec2 a, b, lo, hi;
+  };
+  bool CrossesAny(const Vec2& p, const Vec2& q, const std::vector<Occluder>& occ) const;
+  std::vector<std::vector<Occluder>> occluders_;
 };
 
 }  // namespace m3p

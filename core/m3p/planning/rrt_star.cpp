@@ -133,11 +133,8 @@ void QuietOmpl() {
   std::call_once(once, [] { ompl::msg::setLogLevel(ompl::msg::LOG_WARN); });
 }
 
-}  // namespace
-
-PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
-                        const RrtStarParams& params, std::uint64_t stream_key) {
-  QuietOmpl();
+PlannedPath PlanOnce(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
+                     const RrtStarParams& params, int iterations, std::uint64_t stream_key) {
   PlannedPath out;
   const PlanValidity validity = MakePlanValidity(map, robot_radius_m, start, params);
   if (!validity.StateValid(Position(start)) || !validity.StateValid(Position(goal))) return out;
@@ -176,7 +173,7 @@ PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Po
   planner->setProblemDefinition(pdef);
   planner->setup();
 
-  ob::IterationTerminationCondition itc(static_cast<unsigned>(params.iterations));
+  ob::IterationTerminationCondition itc(static_cast<unsigned>(iterations));
   const ob::PlannerStatus status = planner->solve(itc);
   out.tree_size = static_cast<int>(planner->numIterations());
   if (status != ob::PlannerStatus::EXACT_SOLUTION || !pdef->hasExactSolution()) return out;
@@ -186,6 +183,20 @@ PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Po
   for (const ob::State* st : path->getStates()) {
     const auto* se2 = st->as<ob::SE2StateSpace::StateType>();
     out.waypoints.emplace_back(se2->getX(), se2->getY(), WrapAngle(se2->getYaw()));
+  }
+  return out;
+}
+
+}  // namespace
+
+PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
+                        const RrtStarParams& params, std::uint64_t stream_key) {
+  QuietOmpl();
+  PlannedPath out;
+  for (int a = 0; a < std::max(1, params.attempts); ++a) {
+    out = PlanOnce(map, robot_radius_m, start, goal, params, params.iterations << a, Mix64(stream_key + a));
+    out.attempts = a + 1;
+    if (out.solved) break;
   }
   return out;
 }

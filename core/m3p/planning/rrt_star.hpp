@@ -32,6 +32,7 @@ struct RrtStarParams {
   double goal_tolerance = 0.25;   ///< SE(2) distance at which the goal counts as reached
   double clearance_m = 0.15;      ///< inflation of the robot radius for planning
   double escape_radius_m = 1.0;
+  int attempts = 3;               ///< on failure, retry with twice the iterations (fresh stream)
 };
 
 struct PlannedPath {
@@ -39,8 +40,11 @@ struct PlannedPath {
   std::vector<Pose> waypoints;    ///< start ... goal
   double cost = 0.0;              ///< OMPL path-length cost
   int tree_size = 0;
+  int attempts = 0;               ///< RRT* runs used (1 + retries)
 };
 
+/// Plans with up to `attempts` RRT* runs: run a uses 2^a x iterations and the stream
+/// Mix64(stream_key + a), so the result stays a function of the key.
 PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
                         const RrtStarParams& params, std::uint64_t stream_key);
 

@@ -34,6 +34,8 @@ std::string RecoveryRecordToJson(const RecoveryRecord& r, int indent) {
     replans.push_back({{"step", p.step},
                        {"reason", p.reason},
                        {"modes_before", p.modes_before},
+                       {"targets", p.targets},
+                       {"candidate_labels", p.candidate_labels},
                        {"candidates", p.candidates},
                        {"chosen", p.chosen},
                        {"chosen_source_label", p.chosen_source_label},

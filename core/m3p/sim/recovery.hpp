@@ -27,6 +27,8 @@ struct ReplanRecord {
   int step = 0;                 ///< executed steps before this replan
   std::string reason;           ///< "initial", "modes_changed", "lookahead_collision", "policy_done"
   int modes_before = 0;
+  std::vector<int> targets;     ///< target node per mode (-1: none eligible)
+  std::vector<int> candidate_labels;  ///< source mode label of each candidate
   int candidates = 0;
   int chosen = -1;              ///< index into the candidates
   int chosen_source_label = -1; ///< label of the mode the chosen policy was planned from

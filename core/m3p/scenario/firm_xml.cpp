@@ -1,0 +1,437 @@
+// Import of the authors' FIRM-OMPL setup files (Setup*.xml and the OBJ meshes they name).
+//
+// Their XML is not well formed (TinyXML accepted it): attribute values may be unquoted
+// (`x = 7.0`), '=' may have spaces around it, there are several top-level elements, and a comment
+// may contain "<!--" (the first "-->" closes it). A full XML parser rejects such files, so this reads
+// them with a small tolerant tag scanner: comments are removed first, then every start tag
+// <Name attr = value .../> or <Name ...> is collected with its attributes (values quoted with ' or ",
+// or unquoted up to whitespace, '>' or "/>"); closing tags, declarations and text are skipped. The importer only looks tags up by name (the first one, or all of them for landmarks).
+
+#include <algorithm>
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <limits>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <string_view>
+#include <utility>
+#include <vector>
+
+#include "m3p/common/error.hpp"
+#include "m3p/scenario/scenario.hpp"
+
+namespace m3p {
+
+namespace {
+
+namespace fs = std::filesystem;
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw InputError(path, "", "cannot open the file");
+  std::ostringstream text;
+  text << in.rdbuf();
+  if (in.bad()) throw InputError(path, "", "cannot read the file");
+  return text.str();
+}
+
+bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v'; }
+
+/// The whole of `text` as a number; a leading '+' is allowed.
+std::optional<double> ParseDouble(std::string_view text) {
+  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+  double value = 0.0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return value;
+}
+
+std::optional<int> ParseInt(std::string_view text) {
+  if (!text.empty() && text.front() == '+') text.remove_prefix(1);
+  int value = 0;
+  const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
+  if (text.empty() || ec != std::errc() || end != text.data() + text.size()) return std::nullopt;
+  return value;
+}
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out.precision(10);
+  out << v;
+  return out.str();
+}
+
+void Warn(const std::string& source, const std::string& message) {
+  std::cerr << "m3p: warning: " << source << ": " << message << "\n";
+}
+
+// ---- The tolerant tag scanner ----------------------------------------------------------------
+
+struct XmlTag {
+  std::string name;
+  std::vector<std::pair<std::string, std::string>> attributes;  ///< in file order
+  int line = 0;                                                   ///< 1-based line of the '<'
+
+  const std::string* Find(std::string_view key) const {
+    for (const auto& [k, v] : attributes)
+      if (k == key) return &v;
+    return nullptr;
+  }
+};
+
+/// Replaces every comment, "<!--" up to the first "-->" after it, by spaces (newlines are kept, so
+/// line numbers stay those of the file). A "<!--" inside a comment opens nothing.
+std::string StripComments(std::string text, const std::string& source) {
+  std::size_t pos = 0;
+  while ((pos = text.find("<!--", pos)) != std::string::npos) {
+    const std::size_t end = text.find("-->", pos + 4);
+    if (end == std::string::npos) {
+      const int line = 1 + static_cast<int>(std::count(text.begin(), text.begin() + pos, '\n'));
+      throw InputError(source, "line " + std::to_string(line), "expected '-->' closing the comment opened here");
+    }
+    for (std::size_t i = pos; i < end + 3; ++i)
+      if (text[i] != '\n') text[i] = ' ';
+    pos = end + 3;
+  }
+  return text;
+}
+
+/// Scans the start tags of comment-free `text` (see the file comment for the accepted syntax).
+class TagScanner {
+ public:
+  TagScanner(const std::string& text, const std::string& source) : text_(text), source_(source) {}
+
+  std::vector<XmlTag> Scan() {
+    std::vector<XmlTag> tags;
+    while (SkipTo('<')) {
+      const int line = line_;
+      Advance();  // '<'
+      if (At('?')) {
+        SkipPast("?>", line);
+      } else if (At('!') || At('/')) {
+        SkipPast(">", line);
+      } else {
+        tags.push_back(ReadStartTag(line));
+      }
+    }
+    return tags;
+  }
+
+ private:
+  [[noreturn]] void Fail(int line, const std::string& expected) const {
+    throw InputError(source_, "line " + std::to_string(line), expected);
+  }
+
+  bool AtEnd() const { return pos_ >= text_.size(); }
+  bool At(char c) const { return !AtEnd() && text_[pos_] == c; }
+  void Advance() {
+    if (text_[pos_] == '\n') ++line_;
+    ++pos_;
+  }
+  void SkipSpace() {
+    while (!AtEnd() && IsSpace(text_[pos_])) Advance();
+  }
+  /// Moves to the next `c`; false when there is none.
+  bool SkipTo(char c) {
+    while (!AtEnd() && text_[pos_] != c) Advance();
+    return !AtEnd();
+  }
+  void SkipPast(std::string_view end, int line) {
+    while (!AtEnd() && text_.compare(pos_, end.size(), end) != 0) Advance();
+    if (AtEnd()) Fail(line, "expected '" + std::string(end) + "' closing the markup opened here");
+    for (std::size_t i = 0; i < end.size(); ++i) Advance();
+  }
+  /// Characters up to whitespace or any of `stops`.
+  std::string Word(std::string_view stops) {
+    const std::size_t begin = pos_;
+    while (!AtEnd() && !IsSpace(text_[pos_]) && stops.find(text_[pos_]) == std::string_view::npos) Advance();
+    return text_.substr(begin, pos_ - begin);
+  }
+
+  /// An unquoted attribute value: up to whitespace, '>' or "/>" (a '/' inside, as in a path, is kept).
+  std::string UnquotedValue() {
+    const std::size_t begin = pos_;
+    while (!AtEnd() && !IsSpace(text_[pos_]) && !At('>') && text_.compare(pos_, 2, "/>") != 0) Advance();
+    return text_.substr(begin, pos_ - begin);
+  }
+
+  XmlTag ReadStartTag(int line) {
+    XmlTag tag;
+    tag.line = line;
+    tag.name = Word("/>=<\"'");
+    if (tag.name.empty()) Fail(line, "expected an element name after '<'");
+    for (;;) {
+      SkipSpace();
+      if (AtEnd()) Fail(line, "expected '>' or '/>' closing <" + tag.name + ">");
+      if (At('>')) break;
+      if (At('/')) {
+        Advance();
+        if (!At('>')) Fail(line_, "expected '/>' in <" + tag.name + ">");
+        break;
+      }
+      std::string key = Word("/>=<\"'");
+      if (key.empty()) Fail(line_, "expected an attribute name in <" + tag.name + ">, got '" + text_[pos_] + "'");
+      SkipSpace();
+      std::string value;
+      if (At('=')) {
+        Advance();
+        SkipSpace();
+        if (At('"') || At('\'')) {
+          const char quote = text_[pos_];
+          const int value_line = line_;
+          Advance();
+          const std::size_t begin = pos_;
+          if (!SkipTo(quote)) Fail(value_line, "expected the closing quote of " + tag.name + "." + key);
+          value = text_.substr(begin, pos_ - begin);
+          Advance();
+        } else {
+          value = UnquotedValue();
+        }
+      }
+      tag.attributes.emplace_back(std::move(key), std::move(value));
+    }
+    Advance();  // '>'
+    return tag;
+  }
+
+  const std::string& text_;
+  const std::string& source_;
+  std::size_t pos_ = 0;
+  int line_ = 1;
+};
+
+// ---- OBJ meshes ------------------------------------------------------------------------------
+
+struct ObjMesh {
+  std::vector<Eigen::Vector3d> vertices;
+  std::vector<std::vector<int>> faces;  ///< 0-based vertex indices, in file order
+};
+
+/// Reads the 'v' and 'f' lines of an OBJ file; every other statement is ignored.
+ObjMesh ReadObj(const std::string& path) {
+  std::istringstream in(ReadFile(path));
+  ObjMesh mesh;
+  std::vector<int> face_lines;
+  std::string line;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    std::istringstream words(line);
+    std::string keyword;
+    if (!(words >> keyword)) continue;
+    const std::string where = "line " + std::to_string(line_no);
+    if (keyword == "v") {
+      Eigen::Vector3d v;
+      for (int k = 0; k < 3; ++k) {
+        std::string word;
+        const std::optional<double> x = (words >> word) ? ParseDouble(word) : std::nullopt;
+        if (!x) throw InputError(path, where, "expected 'v x y z' with three numbers, got '" + line + "'");
+        v[k] = *x;
+      }
+      mesh.vertices.push_back(v);
+    } else if (keyword == "f") {
+      std::vector<int> face;
+      std::string word;
+      while (words >> word) {
+        // "a", "a/b", "a//c" or "a/b/c": the vertex index is the part before the first '/'.
+        const std::optional<int> index = ParseInt(std::string_view(word).substr(0, word.find('/')));
+        if (!index || *index == 0) throw InputError(path, where, "expected a non-zero vertex index, got '" + word + "'");
+        // Negative indices count back from the last vertex read so far.
+        const int resolved = *index > 0 ? *index - 1 : static_cast<int>(mesh.vertices.size()) + *index;
+        if (resolved < 0) throw InputError(path, where, "vertex index " + word + " refers before the first vertex");
+        face.push_back(resolved);
+      }
+      if (face.size() < 3) throw InputError(path, where, "expected a face with at least 3 vertices");
+      mesh.faces.push_back(std::move(face));
+      face_lines.push_back(line_no);
+    }
+  }
+  if (mesh.vertices.empty()) throw InputError(path, "", "expected vertices ('v x y z' lines), found none");
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f)
+    for (const int index : mesh.faces[f])
+      if (index >= static_cast<int>(mesh.vertices.size()))
+        throw InputError(path, "line " + std::to_string(face_lines[f]),
+                         "expected vertex indices up to " + std::to_string(mesh.vertices.size()) + ", got " +
+                             std::to_string(index + 1));
+  return mesh;
+}
+
+// ---- The setup file --------------------------------------------------------------------------
+
+/// Looks up tags and attributes of one setup file; errors name the file, "<Element>.<attribute>"
+/// and the line.
+class SetupReader {
+ public:
+  SetupReader(std::string path, std::vector<XmlTag> tags) : path_(std::move(path)), tags_(std::move(tags)) {}
+
+  const std::string& path() const { return path_; }
+  const std::vector<XmlTag>& tags() const { return tags_; }
+
+  const XmlTag* First(std::string_view name) const {
+    for (const XmlTag& tag : tags_)
+      if (tag.name == name) return &tag;
+    return nullptr;
+  }
+  const XmlTag& Require(std::string_view name) const {
+    if (const XmlTag* tag = First(name)) return *tag;
+    throw InputError(path_, std::string(name), "missing (required): expected an element <" + std::string(name) + " .../>");
+  }
+
+  const std::string& Text(const XmlTag& tag, std::string_view key) const {
+    if (const std::string* value = tag.Find(key)) return *value;
+    throw InputError(path_, Field(tag, key), "missing (required) in <" + tag.name + "> at line " + std::to_string(tag.line));
+  }
+  double Number(const XmlTag& tag, std::string_view key) const {
+    const std::string& text = Text(tag, key);
+    if (const std::optional<double> v = ParseDouble(text)) return *v;
+    throw InputError(path_, Field(tag, key), "expected a number, got '" + text + "' (line " + std::to_string(tag.line) + ")");
+  }
+  /// The attribute's value, or `fallback` when the attribute is absent.
+  double Number(const XmlTag& tag, std::string_view key, double fallback) const {
+    return tag.Find(key) ? Number(tag, key) : fallback;
+  }
+  int Integer(const XmlTag& tag, std::string_view key) const {
+    const std::string& text = Text(tag, key);
+    if (const std::optional<int> v = ParseInt(text)) return *v;
+    throw InputError(path_, Field(tag, key), "expected an integer, got '" + text + "' (line " + std::to_string(tag.line) + ")");
+  }
+  Pose ReadPose(const XmlTag& tag) const {
+    return Pose(Number(tag, "x"), Number(tag, "y"), WrapAngle(Number(tag, "theta")));
+  }
+
+  /// The file an attribute names: as written (relative to the working directory), else relative to
+  /// the setup file's directory, else its bare file name in that directory.
+  std::optional<fs::path> ResolveModel(const XmlTag& tag, std::string_view key, std::string* tried) const {
+    const fs::path written(Text(tag, key));
+    const fs::path dir = fs::path(path_).parent_path();
+    for (const fs::path& candidate : {written, dir / written, dir / written.filename()}) {
+      std::error_code ec;
+      if (fs::is_regular_file(candidate, ec)) return candidate.lexically_normal();
+      *tried += (tried->empty() ? "'" : ", '") + candidate.lexically_normal().string() + "'";
+    }
+    return std::nullopt;
+  }
+
+  static std::string Field(const XmlTag& tag, std::string_view key) { return tag.name + "." + std::string(key); }
+
+ private:
+  std::string path_;
+  std::vector<XmlTag> tags_;
+};
+
+}  // namespace
+
+std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
+  const ObjMesh mesh = ReadObj(path);
+  double z_max = -std::numeric_limits<double>::infinity();
+  for (const Eigen::Vector3d& v : mesh.vertices) z_max = std::max(z_max, v.z());
+
+  std::vector<Polygon> footprints;
+  for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
+    const std::vector<int>& face = mesh.faces[f];
+    const bool on_top = std::all_of(face.begin(), face.end(),
+                                    [&](int i) { return std::abs(mesh.vertices[i].z() - z_max) < 1e-6; });
+    if (!on_top) continue;
+    Polygon polygon;
+    polygon.name = "obj_face_" + std::to_string(f + 1);
+    for (const int i : face) polygon.vertices.emplace_back(mesh.vertices[i].x(), mesh.vertices[i].y());
+    // Faces without footprint area (collinear vertices, as SketchUp leaves along some walls) cover
+    // nothing and would only add spurious edges.
+    if (std::abs(polygon.SignedArea()) < 1e-9) continue;
+    MakeCounterClockwise(&polygon);
+    footprints.push_back(std::move(polygon));
+  }
+  return footprints;
+}
+
+double ReadObjFootprintRadius(const std::string& path) {
+  const ObjMesh mesh = ReadObj(path);
+  Eigen::Vector3d lo = mesh.vertices.front(), hi = mesh.vertices.front();
+  for (const Eigen::Vector3d& v : mesh.vertices) {
+    lo = lo.cwiseMin(v);
+    hi = hi.cwiseMax(v);
+  }
+  return 0.5 * std::max(hi.x() - lo.x(), hi.y() - lo.y());
+}
+
+Scenario ImportFirmSetupXml(const std::string& path) {
+  const SetupReader xml(path, TagScanner(StripComments(ReadFile(path), path), path).Scan());
+
+  Scenario s;
+  s.source = path;
+  s.name = fs::path(path).stem().string();
+
+  for (const XmlTag& tag : xml.tags()) {
+    if (tag.name != "landmark") continue;
+    Landmark landmark;
+    landmark.id = xml.Integer(tag, "id");
+    landmark.position = Vec2(xml.Number(tag, "x"), xml.Number(tag, "y"));
+    s.landmarks.push_back(landmark);
+  }
+  if (s.landmarks.empty()) throw InputError(path, "landmark", "missing (required): expected <landmark id x y/> elements");
+
+  const XmlTag& camera = xml.Require("CamAruco2DObservationModel");
+  s.sensor.range_m = xml.Number(camera, "camera_range");
+  s.sensor.half_fov_rad = DegToRad(xml.Number(camera, "camera_half_fov"));
+  s.sensor.sigma_range_m = xml.Number(camera, "sigma_range");
+  s.sensor.sigma_bearing_rad = DegToRad(xml.Number(camera, "sigma_angle"));
+  s.sensor.eta_range = xml.Number(camera, "eta_rd");
+  s.sensor.eta_bearing = xml.Number(camera, "eta_thetad");
+  for (const char* key : {"eta_rphi", "eta_thetaphi"})
+    if (const double eta = xml.Number(camera, key, 0.0); eta != 0.0)
+      Warn(path, SetupReader::Field(camera, key) + " = " + Num(eta) +
+                     " ignored: noise that grows with the viewing angle is not modelled");
+
+  const XmlTag& motion = xml.Require("UnicycleMotionModel");
+  s.motion.sigma_v_mps = xml.Number(motion, "sigmaV");
+  s.motion.eta_v = xml.Number(motion, "etaV");
+  s.motion.sigma_omega_radps = xml.Number(motion, "sigmaOmega");
+  s.motion.eta_omega = xml.Number(motion, "etaOmega");
+  s.motion.v_max_mps = xml.Number(motion, "max_linear_velocity");
+  s.motion.omega_max_radps = xml.Number(motion, "max_angular_velocity");
+  s.motion.dt_s = xml.Number(motion, "dt");
+
+  const XmlTag& environment = xml.Require("Environment");
+  std::string tried;
+  const std::optional<fs::path> obj = xml.ResolveModel(environment, "environmentFile", &tried);
+  if (!obj)
+    throw InputError(path, SetupReader::Field(environment, "environmentFile"),
+                     "expected an OBJ file at one of " + tried + "; none exists");
+  s.world.obstacles = ReadObjTopFaces(obj->string());
+  if (s.world.obstacles.empty())
+    throw InputError(obj->string(), "", "expected top faces (the obstacle footprints) in the mesh, found none");
+  Bounds& b = s.world.bounds;
+  b.x_min = b.y_min = std::numeric_limits<double>::infinity();
+  b.x_max = b.y_max = -std::numeric_limits<double>::infinity();
+  for (const Polygon& polygon : s.world.obstacles)
+    for (const Vec2& v : polygon.vertices) {
+      b.x_min = std::min(b.x_min, v.x());
+      b.x_max = std::max(b.x_max, v.x());
+      b.y_min = std::min(b.y_min, v.y());
+      b.y_max = std::max(b.y_max, v.y());
+    }
+
+  if (const XmlTag* robot = xml.First("Robot")) {
+    tried.clear();
+    if (const std::optional<fs::path> mesh = xml.ResolveModel(*robot, "robotFile", &tried))
+      s.robot_radius_m = ReadObjFootprintRadius(mesh->string());
+    else
+      Warn(path, "robot mesh not found (tried " + tried + "); using the default radius " +
+                     Num(s.robot_radius_m) + " m");
+  } else {
+    Warn(path, "no <Robot robotFile=.../>; using the default radius " + Num(s.robot_radius_m) + " m");
+  }
+
+  if (const XmlTag* tag = xml.First("StartPose")) s.start = xml.ReadPose(*tag);
+  if (const XmlTag* tag = xml.First("GoalPose")) s.goal = xml.ReadPose(*tag);
+  if (const XmlTag* tag = xml.First("KidnappedState")) s.kidnap = xml.ReadPose(*tag);
+  if (const XmlTag* tag = xml.First("FIRMNodes")) s.min_roadmap_nodes = xml.Integer(*tag, "minNodes");
+
+  s.description = "Imported from the FIRM setup " + path + " with the world mesh " + obj->string() + ".";
+  ValidateScenario(s, /*require_kidnap=*/false);
+  return s;
+}
+
+}  // namespace m3p

@@ -1,0 +1,134 @@
+// ValidateScenario: the values no episode can run with. Fields are named as in m3p's YAML format
+// (profiles/SCENARIOS.md), whatever the scenario's source, and angles are reported in the unit of that
+// format (degrees for the sensor's field of view and bearing noise).
+
+#include <cmath>
+#include <sstream>
+#include <string>
+
+#include "m3p/common/error.hpp"
+#include "m3p/geometry/collision_map.hpp"
+#include "m3p/scenario/scenario.hpp"
+
+namespace m3p {
+
+namespace {
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out.precision(10);
+  out << v;
+  return out.str();
+}
+
+std::string Point(const Vec2& p) { return "(" + Num(p.x()) + ", " + Num(p.y()) + ")"; }
+
+std::string BoundsText(const Bounds& b) {
+  return "[" + Num(b.x_min) + ", " + Num(b.x_max) + "] x [" + Num(b.y_min) + ", " + Num(b.y_max) + "]";
+}
+
+class Validator {
+ public:
+  explicit Validator(const Scenario& s) : s_(s) {}
+
+  [[noreturn]] void Fail(const std::string& field, const std::string& expected) const {
+    throw InputError(s_.source, field, expected);
+  }
+
+  void Finite(const std::string& field, double v) const {
+    if (!std::isfinite(v)) Fail(field, "expected a finite number, got " + Num(v));
+  }
+  /// `shown` is the value in the unit of the field's name (v itself unless it was converted).
+  void Positive(const std::string& field, double v, double shown) const {
+    if (!(std::isfinite(v) && v > 0.0)) Fail(field, "expected a number > 0, got " + Num(shown));
+  }
+  void Positive(const std::string& field, double v) const { Positive(field, v, v); }
+  void NonNegative(const std::string& field, double v) const {
+    if (!(std::isfinite(v) && v >= 0.0)) Fail(field, "expected a number >= 0, got " + Num(v));
+  }
+
+  /// Position inside the bounds, robot disk free of the obstacles and inside the bounds.
+  void FreePose(const std::string& field, const Pose& pose, const CollisionMap& map) const {
+    Finite(field + ".x", pose.x());
+    Finite(field + ".y", pose.y());
+    Finite(field + ".theta_rad", pose.z());
+    const Vec2 p = Position(pose);
+    const Bounds& b = s_.world.bounds;
+    if (!b.Contains(p)) Fail(field, "expected a position inside the bounds " + BoundsText(b) + ", got " + Point(p));
+    const std::string what = "expected a pose whose robot disk (radius " + Num(s_.robot_radius_m) + " m) ";
+    const double r = s_.robot_radius_m;
+    if (p.x() - r < b.x_min || p.x() + r > b.x_max || p.y() - r < b.y_min || p.y() + r > b.y_max)
+      Fail(field, what + "lies inside the bounds " + BoundsText(b) + "; at " + Point(p) + " it crosses them");
+    if (!map.IsDiskFree(p, r)) Fail(field, what + "is collision free; " + Point(p) + " is in collision");
+  }
+
+ private:
+  const Scenario& s_;
+};
+
+}  // namespace
+
+void ValidateScenario(const Scenario& scenario, bool require_kidnap) {
+  const Validator v(scenario);
+
+  const UnicycleParams& m = scenario.motion;
+  v.Positive("motion.dt_s", m.dt_s);
+  v.Positive("motion.v_max_mps", m.v_max_mps);
+  v.Positive("motion.omega_max_radps", m.omega_max_radps);
+  v.NonNegative("motion.sigma_v_mps", m.sigma_v_mps);
+  v.NonNegative("motion.eta_v", m.eta_v);
+  v.NonNegative("motion.sigma_omega_radps", m.sigma_omega_radps);
+  v.NonNegative("motion.eta_omega", m.eta_omega);
+
+  const SensorParams& sp = scenario.sensor;
+  v.Positive("sensor.range_m", sp.range_m);
+  if (!(std::isfinite(sp.half_fov_rad) && sp.half_fov_rad > 0.0 && sp.half_fov_rad <= kPi))
+    v.Fail("sensor.half_fov_deg", "expected a number in (0, 180] (degrees), got " + Num(RadToDeg(sp.half_fov_rad)));
+  v.Positive("sensor.sigma_range_m", sp.sigma_range_m);
+  v.Positive("sensor.sigma_bearing_deg", sp.sigma_bearing_rad, RadToDeg(sp.sigma_bearing_rad));
+  v.NonNegative("sensor.eta_range", sp.eta_range);
+  v.NonNegative("sensor.eta_bearing", sp.eta_bearing);
+
+  // The collision map answers disk queries up to its max_radius_m.
+  const double max_radius_m = CollisionMap::Options{}.max_radius_m;
+  if (!(std::isfinite(scenario.robot_radius_m) && scenario.robot_radius_m > 0.0 &&
+        scenario.robot_radius_m <= max_radius_m))
+    v.Fail("robot.radius_m", "expected a number in (0, " + Num(max_radius_m) + "], got " + Num(scenario.robot_radius_m));
+
+  if (scenario.min_roadmap_nodes < 1)
+    v.Fail("roadmap.min_nodes", "expected an integer >= 1, got " + std::to_string(scenario.min_roadmap_nodes));
+
+  const Bounds& b = scenario.world.bounds;
+  v.Finite("world.bounds.x_min", b.x_min);
+  v.Finite("world.bounds.x_max", b.x_max);
+  v.Finite("world.bounds.y_min", b.y_min);
+  v.Finite("world.bounds.y_max", b.y_max);
+  if (!(b.x_min < b.x_max && b.y_min < b.y_max))
+    v.Fail("world.bounds", "expected x_min < x_max and y_min < y_max, got " + BoundsText(b));
+
+  for (std::size_t i = 0; i < scenario.world.obstacles.size(); ++i) {
+    const std::string path = "world.obstacles[" + std::to_string(i) + "].polygon";
+    const Polygon& polygon = scenario.world.obstacles[i];
+    if (polygon.vertices.size() < 3)
+      v.Fail(path, "expected at least 3 vertices, got " + std::to_string(polygon.vertices.size()));
+    for (std::size_t j = 0; j < polygon.vertices.size(); ++j)
+      if (!polygon.vertices[j].allFinite())
+        v.Fail(path + "[" + std::to_string(j) + "]", "expected finite coordinates, got " + Point(polygon.vertices[j]));
+  }
+
+  if (scenario.landmarks.empty()) v.Fail("landmarks", "expected at least one landmark, got none");
+  for (std::size_t i = 0; i < scenario.landmarks.size(); ++i) {
+    const std::string path = "landmarks[" + std::to_string(i) + "]";
+    v.Finite(path + ".x", scenario.landmarks[i].position.x());
+    v.Finite(path + ".y", scenario.landmarks[i].position.y());
+  }
+
+  if (require_kidnap && !scenario.kidnap) v.Fail("kidnap", "missing (required for a recovery run)");
+  if (!scenario.start && !scenario.goal && !scenario.kidnap) return;
+  const CollisionMap map(scenario.world);
+  if (scenario.start) v.FreePose("start", *scenario.start, map);
+  if (scenario.goal) v.FreePose("goal", *scenario.goal, map);
+  if (scenario.kidnap) v.FreePose("kidnap", *scenario.kidnap, map);
+}
+
+}  // namespace m3p
