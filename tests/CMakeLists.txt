@@ -1,0 +1,18 @@
+# GoogleTest suite: one executable per test source, each test registered with CTest.
+include(GoogleTest)
+
+# m3p_add_test(name source...): builds `name` from the sources, linked to m3p_core, m3p_parallel and gtest_main.
+function(m3p_add_test name)
+  add_executable(${name} ${ARGN})
+  target_link_libraries(${name} PRIVATE m3p_core m3p_parallel GTest::gtest_main)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+endfunction()
+
+m3p_add_test(scenario_test scenario_test.cpp)
+m3p_add_test(recovery_test recovery_test.cpp)
+
+# The command-line tests run the real m3p binary.
+m3p_add_test(cli_test cli_test.cpp)
+target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
+target_compile_definitions(cli_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
+add_dependencies(cli_test m3p)

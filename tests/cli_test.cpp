@@ -1,0 +1,136 @@
+// The m3p command line: bad input gets one clear line and exit code 2, nothing already written is
+// lost, and --json writes the documented keys.
+
+#include <gtest/gtest.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <sys/wait.h>
+
+namespace {
+
+namespace fs = std::filesystem;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("m3p_cli_" + std::to_string(::getpid()) + "_" +
+                                        ::testing::UnitTest::GetInstance()->current_test_info()->name());
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+
+  Result Run(const std::string& args) {
+    const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
+    const std::string cmd = std::string(M3P_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFile(out);
+    r.err = ReadFile(err);
+    return r;
+  }
+
+  fs::path Write(const std::string& name, const std::string& text) {
+    const fs::path p = dir_ / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+
+  // The shipped scenario with one line replaced (or removed when `with` is empty).
+  fs::path Variant(const std::string& name, const std::string& line_start, const std::string& with) {
+    std::istringstream in(ReadFile(fs::path(M3P_SOURCE_DIR) / "profiles/scenarios/six_corridor.yaml"));
+    std::string line, text;
+    bool replaced = false;
+    while (std::getline(in, line)) {
+      if (!replaced && line.rfind(line_start, 0) == 0) {
+        replaced = true;
+        if (!with.empty()) text += with + "\n";
+        continue;
+      }
+      text += line + "\n";
+    }
+    EXPECT_TRUE(replaced) << line_start;
+    return Write(name, text);
+  }
+
+  void ExpectInputError(const Result& r, const std::string& must_mention) {
+    EXPECT_EQ(r.code, 2) << r.err;
+    EXPECT_NE(r.err.find(must_mention), std::string::npos) << "stderr: " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << "one line expected: " << r.err;
+  }
+
+  fs::path dir_;
+};
+
+TEST_F(CliTest, UnknownScenarioIsExitTwo) { ExpectInputError(Run("run --scenario no_such_world"), "no_such_world"); }
+
+TEST_F(CliTest, MalformedYamlIsExitTwo) {
+  const fs::path p = Write("bad.yaml", "name: [unclosed\n  world: {");
+  ExpectInputError(Run("run --scenario " + p.string()), p.string());
+}
+
+TEST_F(CliTest, MissingFieldIsExitTwo) {
+  const fs::path p = Variant("missing.yaml", "  range_m:", "");
+  ExpectInputError(Run("run --scenario " + p.string()), "range_m");
+}
+
+TEST_F(CliTest, NegativeNoiseIsExitTwo) {
+  const fs::path p = Variant("negative.yaml", "  sigma_v_mps:", "  sigma_v_mps: -0.1");
+  ExpectInputError(Run("run --scenario " + p.string()), "sigma_v_mps");
+}
+
+TEST_F(CliTest, NanNoiseIsExitTwo) {
+  const fs::path p = Variant("nan.yaml", "  sigma_range_m:", "  sigma_range_m: .nan");
+  ExpectInputError(Run("run --scenario " + p.string()), "sigma_range_m");
+}
+
+TEST_F(CliTest, KidnapInCollisionIsExitTwo) {
+  const fs::path p = Variant("kidnap.yaml", "kidnap:", "kidnap: {x: 10.0, y: 34.0, theta_rad: 0.0}");
+  ExpectInputError(Run("run --scenario " + p.string()), "kidnap");
+}
+
+TEST_F(CliTest, BadFlagIsExitTwo) { EXPECT_EQ(Run("run --threads abc").code, 2); }
+
+// A failing run must not clobber an existing output file.
+TEST_F(CliTest, FailedRunKeepsExistingJson) {
+  const fs::path out = Write("out.json", "precious");
+  EXPECT_EQ(Run("run --scenario no_such_world --json " + out.string()).code, 2);
+  EXPECT_EQ(ReadFile(out), "precious");
+}
+
+TEST_F(CliTest, JsonHasTheDocumentedKeys) {
+  const fs::path out = dir_ / "run.json";
+  const Result r = Run("run --seed 2 --threads 2 --json " + out.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("Planning compute"), std::string::npos);
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(out));
+  for (const char* key : {"seed", "threads", "localized", "correct", "collided", "steps", "belief_generation_s",
+                          "planning_compute_s", "replans", "mode_history"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_EQ(j["seed"], 2);
+  EXPECT_EQ(j["threads"], 2);
+  ASSERT_FALSE(j["replans"].empty());
+  for (const char* key : {"modes_before", "targets_s", "candidates_s", "rollouts_s", "compute_s"})
+    EXPECT_TRUE(j["replans"][0].contains(key)) << key;
+  EXPECT_EQ(j["mode_history"].size(), j["steps"].get<std::size_t>() + 1);
+  EXPECT_EQ(j["mode_history"][0], 6);
+}
+
+}  // namespace
