@@ -38,13 +38,15 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
     out << Format("  m%zu  (%6.2f, %6.2f, %6.2f rad)\n", i, m[0], m[1], m[2]);
   }
   out << "\nReplans (compute per phase):\n";
-  out << "   #   step  reason               modes  cands  chosen      targets   candidates     rollouts        total\n";
+  out << "   #   step  reason               modes  cands  chosen      targets   candidates     rollouts        total  alive\n";
   for (std::size_t i = 0; i < r.replans.size(); ++i) {
     const ReplanRecord& p = r.replans[i];
     const std::string chosen = p.chosen >= 0 ? Format("from m%d", p.chosen_source_label) : std::string("none");
-    out << Format("  %2zu  %5d  %-19s  %5d  %5d  %-8s  %s  %s  %s  %s\n", i, p.step, p.reason.c_str(), p.modes_before,
+    std::string alive;
+    for (int l : p.mode_labels) alive += Format(alive.empty() ? "m%d" : " m%d", l);
+    out << Format("  %2zu  %5d  %-19s  %5d  %5d  %-8s  %s  %s  %s  %s  %s\n", i, p.step, p.reason.c_str(), p.modes_before,
                   p.candidates, chosen.c_str(), Ms(p.targets_s).c_str(), Ms(p.candidates_s).c_str(),
-                  Ms(p.rollouts_s).c_str(), Ms(p.compute_s).c_str());
+                  Ms(p.rollouts_s).c_str(), Ms(p.compute_s).c_str(), alive.c_str());
   }
   out << "\nMode count over time (step: modes):";
   int last = -1;

@@ -1,11 +1,12 @@
 // Import of the authors' FIRM-OMPL setup files (Setup*.xml and the OBJ meshes they name).
 //
-// Their XML is not well formed (TinyXML accepted it): attribute values may be unquoted
-// (`x = 7.0`), '=' may have spaces around it, there are several top-level elements, and a comment
-// may contain "<!--" (the first "-->" closes it). A full XML parser rejects such files, so this reads
-// them with a small tolerant tag scanner: comments are removed first, then every start tag
-// <Name attr = value .../> or <Name ...> is collected with its attributes (values quoted with ' or ",
-// or unquoted up to whitespace, '>' or "/>"); closing tags, declarations and text are skipped. The importer only looks tags up by name (the first one, or all of them for landmarks).
+// Their XML is not well formed (TinyXML accepted it): attribute values may be unquoted (`x = 7.0`), '=' may
+// have spaces around it, there are several top-level elements, and a comment may contain "<!--" (the first
+// "-->" closes it). A full XML parser rejects such files, so this reads them with a small tolerant tag
+// scanner: comments are removed first, then every start tag <Name attr = value .../> or <Name ...> is
+// collected with its attributes (values quoted with ' or ", or unquoted up to whitespace, '>' or "/>");
+// closing tags, declarations and text are skipped. The importer looks tags up by name only (the first
+// one, or all of them for landmarks).
 
 #include <algorithm>
 #include <charconv>
@@ -74,7 +75,7 @@ void Warn(const std::string& source, const std::string& message) {
 struct XmlTag {
   std::string name;
   std::vector<std::pair<std::string, std::string>> attributes;  ///< in file order
-  int line = 0;                                                   ///< 1-based line of the '<'
+  int line = 0;                                                 ///< 1-based line of the '<'
 
   const std::string* Find(std::string_view key) const {
     for (const auto& [k, v] : attributes)
@@ -237,7 +238,8 @@ ObjMesh ReadObj(const std::string& path) {
       while (words >> word) {
         // "a", "a/b", "a//c" or "a/b/c": the vertex index is the part before the first '/'.
         const std::optional<int> index = ParseInt(std::string_view(word).substr(0, word.find('/')));
-        if (!index || *index == 0) throw InputError(path, where, "expected a non-zero vertex index, got '" + word + "'");
+        if (!index || *index == 0)
+          throw InputError(path, where, "expected a non-zero vertex index, got '" + word + "'");
         // Negative indices count back from the last vertex read so far.
         const int resolved = *index > 0 ? *index - 1 : static_cast<int>(mesh.vertices.size()) + *index;
         if (resolved < 0) throw InputError(path, where, "vertex index " + word + " refers before the first vertex");
@@ -276,17 +278,20 @@ class SetupReader {
   }
   const XmlTag& Require(std::string_view name) const {
     if (const XmlTag* tag = First(name)) return *tag;
-    throw InputError(path_, std::string(name), "missing (required): expected an element <" + std::string(name) + " .../>");
+    throw InputError(path_, std::string(name),
+                     "missing (required): expected an element <" + std::string(name) + " .../>");
   }
 
   const std::string& Text(const XmlTag& tag, std::string_view key) const {
     if (const std::string* value = tag.Find(key)) return *value;
-    throw InputError(path_, Field(tag, key), "missing (required) in <" + tag.name + "> at line " + std::to_string(tag.line));
+    throw InputError(path_, Field(tag, key),
+                     "missing (required) in <" + tag.name + "> at line " + std::to_string(tag.line));
   }
   double Number(const XmlTag& tag, std::string_view key) const {
     const std::string& text = Text(tag, key);
     if (const std::optional<double> v = ParseDouble(text)) return *v;
-    throw InputError(path_, Field(tag, key), "expected a number, got '" + text + "' (line " + std::to_string(tag.line) + ")");
+    throw InputError(path_, Field(tag, key),
+                     "expected a number, got '" + text + "' (line " + std::to_string(tag.line) + ")");
   }
   /// The attribute's value, or `fallback` when the attribute is absent.
   double Number(const XmlTag& tag, std::string_view key, double fallback) const {
@@ -295,7 +300,8 @@ class SetupReader {
   int Integer(const XmlTag& tag, std::string_view key) const {
     const std::string& text = Text(tag, key);
     if (const std::optional<int> v = ParseInt(text)) return *v;
-    throw InputError(path_, Field(tag, key), "expected an integer, got '" + text + "' (line " + std::to_string(tag.line) + ")");
+    throw InputError(path_, Field(tag, key),
+                     "expected an integer, got '" + text + "' (line " + std::to_string(tag.line) + ")");
   }
   Pose ReadPose(const XmlTag& tag) const {
     return Pose(Number(tag, "x"), Number(tag, "y"), WrapAngle(Number(tag, "theta")));
@@ -331,8 +337,8 @@ std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
   std::vector<Polygon> footprints;
   for (std::size_t f = 0; f < mesh.faces.size(); ++f) {
     const std::vector<int>& face = mesh.faces[f];
-    const bool on_top = std::all_of(face.begin(), face.end(),
-                                    [&](int i) { return std::abs(mesh.vertices[i].z() - z_max) < 1e-6; });
+    const bool on_top =
+        std::all_of(face.begin(), face.end(), [&](int i) { return std::abs(mesh.vertices[i].z() - z_max) < 1e-6; });
     if (!on_top) continue;
     Polygon polygon;
     polygon.name = "obj_face_" + std::to_string(f + 1);
@@ -357,7 +363,8 @@ double ReadObjFootprintRadius(const std::string& path) {
 }
 
 Scenario ImportFirmSetupXml(const std::string& path) {
-  const SetupReader xml(path, TagScanner(StripComments(ReadFile(path), path), path).Scan());
+  const std::string text = StripComments(ReadFile(path), path);
+  const SetupReader xml(path, TagScanner(text, path).Scan());
 
   Scenario s;
   s.source = path;
@@ -370,7 +377,8 @@ Scenario ImportFirmSetupXml(const std::string& path) {
     landmark.position = Vec2(xml.Number(tag, "x"), xml.Number(tag, "y"));
     s.landmarks.push_back(landmark);
   }
-  if (s.landmarks.empty()) throw InputError(path, "landmark", "missing (required): expected <landmark id x y/> elements");
+  if (s.landmarks.empty())
+    throw InputError(path, "landmark", "missing (required): expected <landmark id x y/> elements");
 
   const XmlTag& camera = xml.Require("CamAruco2DObservationModel");
   s.sensor.range_m = xml.Number(camera, "camera_range");
@@ -418,8 +426,8 @@ Scenario ImportFirmSetupXml(const std::string& path) {
     if (const std::optional<fs::path> mesh = xml.ResolveModel(*robot, "robotFile", &tried))
       s.robot_radius_m = ReadObjFootprintRadius(mesh->string());
     else
-      Warn(path, "robot mesh not found (tried " + tried + "); using the default radius " +
-                     Num(s.robot_radius_m) + " m");
+      Warn(path,
+           "robot mesh not found (tried " + tried + "); using the default radius " + Num(s.robot_radius_m) + " m");
   } else {
     Warn(path, "no <Robot robotFile=.../>; using the default radius " + Num(s.robot_radius_m) + " m");
   }

@@ -40,10 +40,14 @@ std::string Index(const std::string& path, std::size_t i) { return path + "[" + 
 /// What a node holds, for "got ..." in messages.
 std::string Describe(const YAML::Node& node) {
   switch (node.Type()) {
-    case YAML::NodeType::Scalar: return "'" + node.Scalar() + "'";
-    case YAML::NodeType::Sequence: return "a sequence";
-    case YAML::NodeType::Map: return "a mapping";
-    default: return "nothing";
+    case YAML::NodeType::Scalar:
+      return "'" + node.Scalar() + "'";
+    case YAML::NodeType::Sequence:
+      return "a sequence";
+    case YAML::NodeType::Map:
+      return "a mapping";
+    default:
+      return "nothing";
   }
 }
 
@@ -55,8 +59,9 @@ class ScenarioYamlReader {
   Scenario Read(const YAML::Node& root) const {
     Scenario s;
     s.source = source_;
-    ExpectMap(root, "", {"name", "description", "world", "robot", "motion", "sensor", "landmarks", "start", "goal",
-                         "kidnap", "roadmap"});
+    ExpectMap(root, "",
+              {"name", "description", "world", "robot", "motion", "sensor", "landmarks", "start", "goal", "kidnap",
+               "roadmap"});
     s.name = String(Required(root, "", "name"), "name");
     if (const YAML::Node d = root["description"]) s.description = String(d, "description");
     s.world = ReadWorld(Required(root, "", "world"), "world");
@@ -66,8 +71,8 @@ class ScenarioYamlReader {
     s.robot_radius_m = Number(Required(robot, "robot", "radius_m"), "robot.radius_m");
 
     const YAML::Node motion = Required(root, "", "motion");
-    ExpectMap(motion, "motion", {"dt_s", "v_max_mps", "omega_max_radps", "sigma_v_mps", "eta_v", "sigma_omega_radps",
-                                 "eta_omega"});
+    ExpectMap(motion, "motion",
+              {"dt_s", "v_max_mps", "omega_max_radps", "sigma_v_mps", "eta_v", "sigma_omega_radps", "eta_omega"});
     auto motion_number = [&](const char* key) { return Number(Required(motion, "motion", key), Child("motion", key)); };
     s.motion.dt_s = motion_number("dt_s");
     s.motion.v_max_mps = motion_number("v_max_mps");
@@ -96,8 +101,8 @@ class ScenarioYamlReader {
       ExpectMap(l, path, {"id", "x", "y"});
       Landmark landmark;
       landmark.id = Integer(Required(l, path, "id"), Child(path, "id"));
-      landmark.position = Vec2(Number(Required(l, path, "x"), Child(path, "x")),
-                               Number(Required(l, path, "y"), Child(path, "y")));
+      landmark.position =
+          Vec2(Number(Required(l, path, "x"), Child(path, "x")), Number(Required(l, path, "y"), Child(path, "y")));
       s.landmarks.push_back(landmark);
     }
 
@@ -118,7 +123,8 @@ class ScenarioYamlReader {
   }
 
   /// Checks that `node` is a mapping whose keys are distinct scalars, all in `allowed`.
-  void ExpectMap(const YAML::Node& node, const std::string& path, std::initializer_list<std::string_view> allowed) const {
+  void ExpectMap(const YAML::Node& node, const std::string& path,
+                 std::initializer_list<std::string_view> allowed) const {
     if (!node.IsMap()) Fail(path, "expected a mapping, got " + Describe(node));
     std::set<std::string> seen;
     for (const auto& entry : node) {
@@ -172,7 +178,8 @@ class ScenarioYamlReader {
 
   Pose ReadPose(const YAML::Node& node, const std::string& path) const {
     ExpectMap(node, path, {"x", "y", "theta_rad"});
-    return Pose(Number(Required(node, path, "x"), Child(path, "x")), Number(Required(node, path, "y"), Child(path, "y")),
+    return Pose(Number(Required(node, path, "x"), Child(path, "x")),
+                Number(Required(node, path, "y"), Child(path, "y")),
                 WrapAngle(Number(Required(node, path, "theta_rad"), Child(path, "theta_rad"))));
   }
 
@@ -234,8 +241,9 @@ Scenario ParseScenarioYaml(const std::string& text, const std::string& source) {
   try {
     root = YAML::Load(text);
   } catch (const YAML::ParserException& e) {
-    throw InputError(source, "", "invalid YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
-                                     std::to_string(e.mark.column + 1) + ": " + e.msg);
+    throw InputError(source, "",
+                     "invalid YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
+                         std::to_string(e.mark.column + 1) + ": " + e.msg);
   }
   Scenario scenario = ScenarioYamlReader(source).Read(root);
   ValidateScenario(scenario, /*require_kidnap=*/false);

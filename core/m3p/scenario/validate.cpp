@@ -21,10 +21,18 @@ std::string Num(double v) {
   return out.str();
 }
 
-std::string Point(const Vec2& p) { return "(" + Num(p.x()) + ", " + Num(p.y()) + ")"; }
+std::string Point(const Vec2& p) {
+  std::ostringstream out;
+  out.precision(10);
+  out << "(" << p.x() << ", " << p.y() << ")";
+  return out.str();
+}
 
 std::string BoundsText(const Bounds& b) {
-  return "[" + Num(b.x_min) + ", " + Num(b.x_max) + "] x [" + Num(b.y_min) + ", " + Num(b.y_max) + "]";
+  std::ostringstream out;
+  out.precision(10);
+  out << "[" << b.x_min << ", " << b.x_max << "] x [" << b.y_min << ", " << b.y_max << "]";
+  return out.str();
 }
 
 class Validator {
@@ -93,7 +101,8 @@ void ValidateScenario(const Scenario& scenario, bool require_kidnap) {
   const double max_radius_m = CollisionMap::Options{}.max_radius_m;
   if (!(std::isfinite(scenario.robot_radius_m) && scenario.robot_radius_m > 0.0 &&
         scenario.robot_radius_m <= max_radius_m))
-    v.Fail("robot.radius_m", "expected a number in (0, " + Num(max_radius_m) + "], got " + Num(scenario.robot_radius_m));
+    v.Fail("robot.radius_m",
+           "expected a number in (0, " + Num(max_radius_m) + "], got " + Num(scenario.robot_radius_m));
 
   if (scenario.min_roadmap_nodes < 1)
     v.Fail("roadmap.min_nodes", "expected an integer >= 1, got " + std::to_string(scenario.min_roadmap_nodes));

@@ -34,6 +34,7 @@ std::string RecoveryRecordToJson(const RecoveryRecord& r, int indent) {
     replans.push_back({{"step", p.step},
                        {"reason", p.reason},
                        {"modes_before", p.modes_before},
+                       {"mode_labels", p.mode_labels},
                        {"targets", p.targets},
                        {"candidate_labels", p.candidate_labels},
                        {"candidates", p.candidates},

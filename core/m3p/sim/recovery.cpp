@@ -135,6 +135,7 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
       r.rollouts_s = Seconds(t2, t3);
       r.compute_s = Seconds(t0, t3);
       planning_s += r.compute_s;
+      for (const Mode& m : belief.modes()) r.mode_labels.push_back(m.label);
       r.targets = targets;
       for (const CandidatePolicy& c : candidates) r.candidate_labels.push_back(c.source_label);
       r.candidates = static_cast<int>(candidates.size());

@@ -27,6 +27,7 @@ struct ReplanRecord {
   int step = 0;                 ///< executed steps before this replan
   std::string reason;           ///< "initial", "modes_changed", "lookahead_collision", "policy_done"
   int modes_before = 0;
+  std::vector<int> mode_labels; ///< labels of the modes alive at this replan
   std::vector<int> targets;     ///< target node per mode (-1: none eligible)
   std::vector<int> candidate_labels;  ///< source mode label of each candidate
   int candidates = 0;
