@@ -37,6 +37,7 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(parallel)
+add_subdirectory(reports)
 add_subdirectory(bench)
 
 if(M3P_BUILD_TESTS)

@@ -9,6 +9,7 @@ packages=(
   libeigen3-dev libompl-dev libtbb-dev libceres-dev libbenchmark-dev libgtest-dev
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
+  libcairo2-dev pkg-config fonts-dejavu-core
 )
 
 missing=()

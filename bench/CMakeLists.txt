@@ -1,6 +1,6 @@
 # The m3p command line and the Google Benchmark micro-benchmarks.
 add_executable(m3p m3p_main.cpp report_text.cpp)
-target_link_libraries(m3p PRIVATE m3p_core m3p_parallel CLI11::CLI11)
+target_link_libraries(m3p PRIVATE m3p_core m3p_parallel m3p_render CLI11::CLI11)
 set_target_properties(m3p PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 if(M3P_BUILD_BENCHMARKS)

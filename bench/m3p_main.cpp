@@ -1,4 +1,5 @@
-// m3p: the command line. `m3p run` plays one kidnapped-robot recovery with NBM3P and reports it.
+// m3p: the command line. `m3p run` plays the paper's mission (FIRM, kidnapping, NBM3P recovery,
+// FIRM to the goal) or, with --mission recover, one kidnapped-robot recovery, and reports it.
 // Exit codes: 0 success, 1 internal error, 2 bad input (one line naming file, field and expectation).
 
 #include <CLI/CLI.hpp>
@@ -6,13 +7,17 @@
 #include <filesystem>
 #include <fstream>
 #include <iostream>
+#include <optional>
 #include <sstream>
 #include <string>
 
 #include "m3p/common/error.hpp"
+#include "m3p/firm/firm.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
+#include "m3p/render/episode_renderer.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/record_json.hpp"
+#include "m3p/sim/mission.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "report_text.hpp"
 
@@ -50,15 +55,29 @@ int main(int argc, char** argv) {
   int threads = 0;
   std::string json_path;
   std::string planner = "nbm3p";
+  std::string mission = "full";
+  std::string render_dir;
+  std::string roadmap_path;
+  std::string save_roadmap_path;
   bool quiet = false;
 
-  CLI::App* run = app.add_subcommand("run", "Run one recovery from the scenario's kidnap pose");
+  CLI::App* run = app.add_subcommand("run", "Run the mission (or, with --mission recover, one recovery)");
   run->add_option("--scenario", scenario_name, "Built-in scenario name or path (.yaml, or the authors' .xml)")
       ->capture_default_str();
   run->add_option("--seed", seed, "Run seed: the episode is a function of it")->capture_default_str();
   run->add_option("--threads", threads, "Worker threads (0: all hardware threads)")->capture_default_str();
   run->add_option("--json", json_path, "Write the episode record as JSON to this file");
   run->add_option("--planner", planner, "Multi-modal planner: nbm3p or random")->capture_default_str();
+  run->add_option("--mission", mission,
+                  "full: FIRM from start to goal with a kidnapping and an NBM3P recovery; recover: only the recovery "
+                  "from the kidnap pose")
+      ->check(CLI::IsMember({"full", "recover"}))
+      ->capture_default_str();
+  run->add_option("--render", render_dir, "Draw PNG pictures of the episode's stages into this directory");
+  run->add_option("--roadmap", roadmap_path,
+                  "Load the FIRM roadmap instead of building it: a file saved with --save-roadmap, or the authors' "
+                  "FIRMRoadMap_*.xml");
+  run->add_option("--save-roadmap", save_roadmap_path, "Save the FIRM roadmap (with edge statistics) to this file");
   run->add_flag("--quiet", quiet, "Print only the one-line result");
 
   CLI::App* list = app.add_subcommand("scenarios", "List the built-in scenarios");
@@ -87,14 +106,45 @@ int main(int argc, char** argv) {
     config.planner = planner;
     (void)m3p::MakeMultiModalPlanner(config);  // validates the name before any work
 
+    if (!save_roadmap_path.empty()) CheckWritable(save_roadmap_path);
+    const bool full = mission == "full";
+    if (full && (!scenario.start || !scenario.goal))
+      throw m3p::InputError(scenario.source, scenario.start ? "goal" : "start",
+                            "the full mission needs a start and a goal (or run with --mission recover)");
+    std::unique_ptr<m3p::EpisodeRenderer> renderer;
+    if (!render_dir.empty()) renderer = std::make_unique<m3p::EpisodeRenderer>(scenario, render_dir);
+
     const std::unique_ptr<m3p::Executor> executor = m3p::MakeExecutor(threads);
-    const m3p::RecoveryRecord record = m3p::RunRecovery(scenario, config, seed, *executor);
-    if (quiet) {
-      std::cout << m3p::OneLineSummary(record) << '\n';
+    const m3p::RecoveryWorld world(scenario, config, seed);
+    std::string json;
+    if (full) {
+      const m3p::FirmParams firm;
+      std::optional<m3p::FirmRoadmap> loaded;
+      if (!roadmap_path.empty()) {
+        const bool xml = std::filesystem::path(roadmap_path).extension() == ".xml";
+        loaded = xml ? m3p::ImportAuthorsFirmRoadmap(roadmap_path) : m3p::LoadFirmRoadmap(roadmap_path);
+      }
+      m3p::FirmRoadmap roadmap_out;
+      const m3p::MissionRecord record = m3p::RunMission(world, config, firm, m3p::MissionParams{}, seed, *executor,
+                                                        renderer.get(), loaded ? &*loaded : nullptr, &roadmap_out);
+      std::cout << (quiet ? m3p::OneLineSummary(record) + "\n" : m3p::MissionSummary(record, scenario));
+      if (!save_roadmap_path.empty()) m3p::SaveFirmRoadmap(roadmap_out, save_roadmap_path, scenario.name);
+      json = m3p::MissionRecordToJson(record);
     } else {
-      std::cout << m3p::RecoverySummary(record, scenario);
+      m3p::GaussianMixture belief;
+      m3p::RobotState robot{*scenario.kidnap, 0};
+      const m3p::RecoveryRecord record = m3p::Recover(world, config, seed, *executor, renderer.get(), &robot,
+                                                      config.execution.max_steps, &belief);
+      if (renderer) renderer->OnRecoveryEnd(record, &belief);
+      std::cout << (quiet ? m3p::OneLineSummary(record) + "\n" : m3p::RecoverySummary(record, scenario));
+      json = m3p::RecoveryRecordToJson(record);
     }
-    if (!json_path.empty()) WriteFileAtomically(json_path, m3p::RecoveryRecordToJson(record));
+    if (renderer && !quiet) {
+      std::cout << "Pictures:";
+      for (const std::string& p : renderer->written()) std::cout << ' ' << p;
+      std::cout << '\n';
+    }
+    if (!json_path.empty()) WriteFileAtomically(json_path, json);
     return 0;
   } catch (const m3p::InputError& e) {
     std::cerr << "m3p: " << e.what() << '\n';

@@ -74,4 +74,52 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
   return out.str();
 }
 
+std::string OneLineSummary(const MissionRecord& m) {
+  return Format("seed %llu: %s, %d steps, kidnapped at %d, lost detected at %d (delay %d), recovery %s%s, %s",
+                static_cast<unsigned long long>(m.seed), m.reached_goal ? "reached the goal" : "did NOT reach the goal",
+                m.steps, m.kidnapped_at_step, m.lost_detected_at_step,
+                m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0 ? m.lost_detected_at_step - m.kidnapped_at_step
+                                                                          : -1,
+                m.recovered ? "localized" : "not localized", m.recovered ? (m.recovery_correct ? " (correct)" : " (WRONG)") : "",
+                m.collided ? "COLLIDED" : "no collision");
+}
+
+std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
+  std::ostringstream out;
+  const double dt = scenario.motion.dt_s;
+  out << Format("m3p run: full mission on %s (%s), seed %llu, %d thread%s\n", m.scenario.c_str(), scenario.source.c_str(),
+                static_cast<unsigned long long>(m.seed), m.threads, m.threads == 1 ? "" : "s");
+  if (m.roadmap_loaded) {
+    out << Format("FIRM roadmap loaded: %d nodes, %d edges (start/goal joined in %.3f s)\n", m.roadmap_nodes,
+                  m.roadmap_edges, m.roadmap_build_s);
+  } else {
+    out << Format("FIRM roadmap built: %d nodes, %d edges with Monte Carlo statistics in %.3f s\n", m.roadmap_nodes,
+                  m.roadmap_edges, m.roadmap_build_s);
+  }
+  out << Format("Initial FIRM policy: %zu nodes from S to G\n", m.initial_policy_nodes.size());
+  out << "\nTimeline:\n   phase    steps            compute\n";
+  for (const MissionPhase& p : m.timeline)
+    out << Format("   %-6s  %5d-%-5d  %s\n", p.name.c_str(), p.start_step, p.end_step, Ms(p.compute_s).c_str());
+  out << Format("\nKidnapped at step %d; lost detected at step %d (%d steps later)\n", m.kidnapped_at_step,
+                m.lost_detected_at_step,
+                m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0 ? m.lost_detected_at_step - m.kidnapped_at_step
+                                                                          : -1);
+  if (m.lost_detected_at_step >= 0) {
+    out << "\n--- NBM3P recovery ---\n";
+    std::string rec = RecoverySummary(m.recovery, scenario);
+    out << rec.substr(rec.find('\n') + 1);
+    out << "--- end of recovery ---\n";
+    out << Format("Rejoined the roadmap in %.3f s (Monte Carlo edges of the new node); new policy: %zu nodes to G\n",
+                  m.rejoin_s, m.final_policy_nodes.size());
+  }
+  out << Format("\nMission: %s after %d steps (%.1f s of motion); %s; final distance to the goal %.3f m\n",
+                m.reached_goal ? "reached the goal" : ("ended: " + m.termination).c_str(), m.steps, m.steps * dt,
+                m.collided ? "COLLIDED" : "no collision", m.goal_error_m);
+  out << Format("Compute: roadmap %.3f s, dynamic programming %.4f s, belief generation %.3f s, NBM3P replans %.3f s; "
+                "episode wall time %.3f s\n",
+                m.roadmap_build_s, m.policy_solve_s, m.recovery.belief_generation_s,
+                m.recovery.planning_compute_s - m.recovery.belief_generation_s, m.wall_s);
+  return out.str();
+}
+
 }  // namespace m3p

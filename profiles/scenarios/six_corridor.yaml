@@ -51,6 +51,9 @@ sensor:                   # range and bearing to ID'd landmarks, eq. 11
 start: {x: 14.0, y: 36.0, theta_rad: 0.0}
 goal: {x: 7.0, y: 5.0, theta_rad: 0.0}
 kidnap: {x: 14.5, y: 37.0, theta_rad: 1.57}
+# The mission kidnaps the robot (once) when it first comes within 1 m of this point of the top hall,
+# en route from S to G, as in the paper (fig. 3).
+kidnap_trigger: {x: 21.0, y: 28.75, radius_m: 1.0}
 roadmap:
   min_nodes: 80
 landmarks:

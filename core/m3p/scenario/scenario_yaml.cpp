@@ -61,7 +61,7 @@ class ScenarioYamlReader {
     s.source = source_;
     ExpectMap(root, "",
               {"name", "description", "world", "robot", "motion", "sensor", "landmarks", "start", "goal", "kidnap",
-               "roadmap"});
+               "kidnap_trigger", "roadmap"});
     s.name = String(Required(root, "", "name"), "name");
     if (const YAML::Node d = root["description"]) s.description = String(d, "description");
     s.world = ReadWorld(Required(root, "", "world"), "world");
@@ -109,6 +109,18 @@ class ScenarioYamlReader {
     if (const YAML::Node n = root["start"]) s.start = ReadPose(n, "start");
     if (const YAML::Node n = root["goal"]) s.goal = ReadPose(n, "goal");
     if (const YAML::Node n = root["kidnap"]) s.kidnap = ReadPose(n, "kidnap");
+    if (const YAML::Node n = root["kidnap_trigger"]) {
+      ExpectMap(n, "kidnap_trigger", {"x", "y", "radius_m", "after_step"});
+      KidnapTrigger t;
+      if (n["x"] || n["y"]) {
+        t.center = Vec2(Number(Required(n, "kidnap_trigger", "x"), "kidnap_trigger.x"),
+                        Number(Required(n, "kidnap_trigger", "y"), "kidnap_trigger.y"));
+      }
+      if (const YAML::Node r = n["radius_m"]) t.radius_m = Number(r, "kidnap_trigger.radius_m");
+      if (const YAML::Node a = n["after_step"]) t.after_step = Integer(a, "kidnap_trigger.after_step");
+      if (!t.center && !t.after_step) Fail("kidnap_trigger", "expected x and y, or after_step (or both)");
+      s.kidnap_trigger = t;
+    }
 
     if (const YAML::Node roadmap = root["roadmap"]) {
       ExpectMap(roadmap, "roadmap", {"min_nodes"});

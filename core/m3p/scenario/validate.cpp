@@ -133,6 +133,16 @@ void ValidateScenario(const Scenario& scenario, bool require_kidnap) {
   }
 
   if (require_kidnap && !scenario.kidnap) v.Fail("kidnap", "missing (required for a recovery run)");
+  if (scenario.kidnap_trigger) {
+    const KidnapTrigger& t = *scenario.kidnap_trigger;
+    if (t.center) {
+      v.Finite("kidnap_trigger.x", t.center->x());
+      v.Finite("kidnap_trigger.y", t.center->y());
+    }
+    v.Positive("kidnap_trigger.radius_m", t.radius_m);
+    if (t.after_step && *t.after_step < 0)
+      v.Fail("kidnap_trigger.after_step", "expected an integer >= 0, got " + std::to_string(*t.after_step));
+  }
   if (!scenario.start && !scenario.goal && !scenario.kidnap) return;
   const CollisionMap map(scenario.world);
   if (scenario.start) v.FreePose("start", *scenario.start, map);

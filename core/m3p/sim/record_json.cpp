@@ -5,10 +5,10 @@
 namespace m3p {
 
 namespace {
-nlohmann::json PoseJson(const Pose& p) { return nlohmann::json::array({p[0], p[1], p[2]}); }
-}  // namespace
 
-std::string RecoveryRecordToJson(const RecoveryRecord& r, int indent) {
+nlohmann::json PoseJson(const Pose& p) { return nlohmann::json::array({p[0], p[1], p[2]}); }
+
+nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   nlohmann::json j;
   j["scenario"] = r.scenario;
   j["planner"] = r.planner;
@@ -56,6 +56,51 @@ std::string RecoveryRecordToJson(const RecoveryRecord& r, int indent) {
   j["final_error_m"] = r.final_error_m;
   j["final_error_rad"] = r.final_error_rad;
   j["uniqueness_graph"] = {{"nodes", r.uniqueness_nodes}, {"edges", r.uniqueness_edges}};
+  return j;
+}
+
+}  // namespace
+
+std::string RecoveryRecordToJson(const RecoveryRecord& r, int indent) { return RecoveryJson(r).dump(indent); }
+
+std::string MissionRecordToJson(const MissionRecord& m, int indent) {
+  nlohmann::json j;
+  j["mission"] = "full";
+  j["scenario"] = m.scenario;
+  j["seed"] = m.seed;
+  j["threads"] = m.threads;
+  j["reached_goal"] = m.reached_goal;
+  j["collided"] = m.collided;
+  j["termination"] = m.termination;
+  j["steps"] = m.steps;
+  j["kidnapped_at_step"] = m.kidnapped_at_step;
+  j["lost_detected_at_step"] = m.lost_detected_at_step;
+  j["detection_delay_steps"] =
+      (m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0) ? m.lost_detected_at_step - m.kidnapped_at_step : -1;
+  j["roadmap_loaded"] = m.roadmap_loaded;
+  j["roadmap_build_s"] = m.roadmap_build_s;
+  j["roadmap"] = {{"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}};
+  j["policy_solve_s"] = m.policy_solve_s;
+  j["rejoin_s"] = m.rejoin_s;
+  nlohmann::json timeline = nlohmann::json::array();
+  for (const MissionPhase& p : m.timeline)
+    timeline.push_back({{"phase", p.name},
+                        {"start_step", p.start_step},
+                        {"end_step", p.end_step},
+                        {"steps", p.end_step - p.start_step},
+                        {"compute_s", p.compute_s}});
+  j["timeline"] = timeline;
+  j["initial_policy_nodes"] = m.initial_policy_nodes;
+  j["final_policy_nodes"] = m.final_policy_nodes;
+  j["final_true_pose"] = PoseJson(m.final_true_pose);
+  j["goal_error_m"] = m.goal_error_m;
+  j["wall_s"] = m.wall_s;
+  // The recovery's own record, and its headline keys at the top level as for `--mission recover`.
+  const nlohmann::json rec = RecoveryJson(m.recovery);
+  j["recovery"] = rec;
+  j["localized"] = m.recovered;
+  j["correct"] = m.recovery_correct;
+  for (const char* key : {"belief_generation_s", "planning_compute_s", "replans", "mode_history"}) j[key] = rec[key];
   return j.dump(indent);
 }
 

@@ -49,9 +49,17 @@ RecoveryRecord RunRecovery(const Scenario& scenario, const PlannerConfig& config
 
 RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                            const Executor& executor, EpisodeObserver* observer) {
-  const Clock::time_point t_episode = Clock::now();
   const Scenario& sc = world.scenario();
   if (!sc.kidnap) throw InputError(sc.source, "kidnap", "a kidnap pose is required for a recovery run");
+  RobotState robot{*sc.kidnap, 0};
+  return Recover(world, config, seed, executor, observer, &robot, config.execution.max_steps);
+}
+
+RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                       const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                       GaussianMixture* final_belief) {
+  const Clock::time_point t_episode = Clock::now();
+  const Scenario& sc = world.scenario();
   const Models models = world.models();
   const double dt = world.motion().params().dt_s;
 
@@ -62,7 +70,7 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
   rec.threads = executor.NumThreads();
   rec.uniqueness_nodes = static_cast<int>(world.graph().size());
   rec.uniqueness_edges = static_cast<int>(world.graph().num_edges());
-  Pose truth = *sc.kidnap;
+  Pose& truth = robot->truth;
   rec.kidnap_pose = truth;
 
   const std::unique_ptr<MultiModalPlanner> planner = MakeMultiModalPlanner(config);
@@ -70,7 +78,8 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
 
   // Algorithm 1, with the robot standing at the kidnap pose.
   const SenseFn sense = [&](int iteration, std::vector<LandmarkObservation>* z) {
-    Rng rng(seed, StreamPurpose::kInitialSensing, {static_cast<std::uint64_t>(iteration)});
+    Rng rng(seed, StreamPurpose::kInitialSensing,
+            {static_cast<std::uint64_t>(robot->step), static_cast<std::uint64_t>(iteration)});
     world.sensor().ObserveNoisy(truth, rng, z);
   };
   Clock::time_point t0 = Clock::now();
@@ -113,7 +122,7 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
       rec.termination = "localized";
       break;
     }
-    if (step >= ep.max_steps) {
+    if (step >= max_steps) {
       rec.termination = "step_limit";
       break;
     }
@@ -160,9 +169,10 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
 
     // Execute one control on the true robot (Algorithm 3, line 6).
     const Control u = policy.controls[k++];
-    Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(step)});
+    Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot->step)});
     truth = world.motion().Propagate(truth, u, world.motion().SampleNoise(u, rng));
     ++step;
+    ++robot->step;
     if (!models.IsFree(truth)) {
       rec.collided = true;
       rec.termination = "collision";
@@ -175,7 +185,7 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
     belief.Update(world.sensor(), z, config.gmm, dt, executor);
     if (ep.remove_impossible_modes) belief.RemoveImpossible(world.map());
     rec.mode_history.push_back(static_cast<int>(belief.size()));
-    if (observer) observer->OnStep(step, truth, belief);
+    if (observer) observer->OnStep(robot->step, truth, belief);
 
     // Algorithm 3, line 7: replan on a change in the number of modes or a foreseen violation.
     if (belief.size() != before) {
@@ -203,6 +213,7 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
   rec.correct = rec.localized && !rec.collided && rec.final_error_m <= ep.correct_position_m &&
                 rec.final_error_rad <= ep.correct_heading_rad;
   rec.wall_s = Seconds(t_episode, Clock::now());
+  if (final_belief) *final_belief = std::move(belief);
   return rec;
 }
 

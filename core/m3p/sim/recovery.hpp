@@ -7,7 +7,7 @@
 //     updated every step, and a replan happens when the number of modes changes, when a look-ahead
 //     of `lookahead_steps` foresees a surviving mode colliding, or when the policy is used up.
 // The true robot's noise at step k comes from the stream (seed, kExecution, k), Algorithm 1's
-// sensing from (seed, kInitialSensing, iteration), candidates from (seed, kCandidate, replan, mode
+// sensing from (seed, kInitialSensing, step, iteration), candidates from (seed, kCandidate, replan, mode
 // label): the record is a function of (scenario, config, seed), whatever the executor's threads.
 // Timing and observation live here, in the runner, not in the algorithms.
 
@@ -98,7 +98,6 @@ class RecoveryWorld {
   const LandmarkSensor& sensor() const { return sensor_; }
   const UniquenessGraph& graph() const { return graph_; }
   Models models() const { return Models{&map_, &motion_, &sensor_, scenario_->robot_radius_m}; }
-  double build_s() const { return build_s_; }
 
  private:
   const Scenario* scenario_;
@@ -106,8 +105,21 @@ class RecoveryWorld {
   UnicycleModel motion_;
   LandmarkSensor sensor_;
   UniquenessGraph graph_;
-  double build_s_ = 0.0;
 };
+
+/// The true robot as the simulation sees it: its pose and the global step counter (the execution
+/// noise of step k comes from the stream (seed, kExecution, k)).
+struct RobotState {
+  Pose truth = Pose::Zero();
+  int step = 0;
+};
+
+/// Runs Algorithm 1 at robot->truth, then the receding-horizon loop until one mode is left, the
+/// true robot collides, or `max_steps` more steps have run. Advances *robot; the belief at the end
+/// is left in *final_belief when given. The record's steps and mode history count from this call.
+RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                       const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                       GaussianMixture* final_belief = nullptr);
 
 /// Runs one recovery from the scenario's kidnap pose.
 RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,

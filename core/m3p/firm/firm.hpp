@@ -1,0 +1,169 @@
+#pragma once
+// FIRM, the Gaussian belief-space planner the paper uses before the kidnapping and after the
+// recovery (Agha-mohammadi, Chakravorty, Amato, "FIRM: Sampling-based feedback motion planning
+// under motion uncertainty and imperfect measurements", IJRR 2014).
+//
+// Offline: a roadmap of belief nodes. Each node is a pose with the stationary covariance of the EKF
+// that watches the robot held at that pose by the node's stabilizer (the solution of the discrete
+// algebraic Riccati equation of the EKF linearised at the node). Edges join nearby nodes whose
+// nominal unicycle path (turn, drive, turn) is collision free; each edge carries a time-varying LQR
+// that tracks the nominal trajectory, followed by the target node's stabilizer until the belief is in
+// the node's funnel. Edge cost and success probability come from Monte Carlo simulation of that
+// closed loop with noisy motion and sensing. Online: dynamic programming over the roadmap gives a
+// feedback policy (node -> edge), and the same controllers execute it.
+//
+// Determinism: Monte Carlo run r of edge e draws from the stream (seed, kMonteCarlo, e, r); edges
+// are simulated in parallel through the Executor and reduced in edge order.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "m3p/belief/gaussian.hpp"
+#include "m3p/belief/measurement_update.hpp"
+#include "m3p/common/executor.hpp"
+#include "m3p/planning/models.hpp"
+
+namespace m3p {
+
+struct FirmParams {
+  int min_nodes = 80;                   ///< sampled nodes at least (start and goal come on top)
+  double node_clearance_m = 0.15;       ///< extra clearance of sampled nodes beyond the robot radius
+  double connection_radius_m = 6.0;     ///< connect nodes closer than this ...
+  int max_neighbours = 10;              ///< ... at most this many nearest ones per node
+  double edge_clearance_m = 0.05;       ///< nominal edge paths keep this clearance beyond the radius
+  int monte_carlo_runs = 10;            ///< closed-loop simulations per edge
+  double weight_information = 1.0;      ///< cost weight of the summed covariance trace
+  double weight_distance = 0.01;        ///< cost weight of the distance travelled [1/m]
+  double weight_time = 0.001;           ///< cost weight of the steps taken
+  double failure_cost = 200.0;          ///< cost-to-go of failure in dynamic programming
+  // Controllers.
+  double lqr_position_weight = 10.0;    ///< TV-LQR state cost on x, y
+  double lqr_heading_weight = 1.0;      ///< TV-LQR state cost on theta
+  double lqr_control_weight = 1.0;      ///< TV-LQR control cost
+  double stabilizer_position_gain = 1.0;///< node stabilizer: speed per metre of error [1/s]
+  double stabilizer_heading_gain = 1.5; ///< node stabilizer: turn rate per radian of error [1/s]
+  // Funnel: a belief has reached a node when its mean is within these bounds of the node and its
+  // covariance trace is at most funnel_covariance_factor x the node's stationary trace (plus slack).
+  double funnel_position_m = 0.1;
+  double funnel_heading_rad = 0.1;
+  double funnel_covariance_factor = 3.0;
+  int stabilizer_step_limit = 300;      ///< steps allowed in the stabilizer before an edge fails
+  double edge_step_factor = 2.0;        ///< edge step limit = factor x nominal steps + stabilizer limit
+  double unobservable_variance = 1.0;   ///< covariance of a node that cannot be localized (m^2, rad^2)
+  MeasurementUpdateParams measurement;  ///< the EKF's association and gating
+};
+
+struct FirmNode {
+  Pose pose = Pose::Zero();
+  Mat3 stationary_cov = Mat3::Identity();  ///< stationary (posterior) EKF covariance at the node
+  bool observable = true;                  ///< false: sees too few landmarks; large covariance
+  int visible_landmarks = 0;
+};
+
+struct FirmEdge {
+  int from = 0, to = 0;
+  double cost = 0.0;          ///< expected cost from Monte Carlo (successful and failed runs)
+  double success_prob = 0.0;  ///< fraction of runs that reached the target funnel
+  int runs = 0;
+  double length_m = 0.0;      ///< nominal path length
+  int nominal_steps = 0;
+};
+
+class FirmRoadmap {
+ public:
+  std::vector<FirmNode> nodes;
+  std::vector<FirmEdge> edges;
+  /// Outgoing edge indices per node (rebuilt by Index()).
+  std::vector<std::vector<int>> out_edges;
+
+  void Index();
+  /// Edge index from `a` to `b`, -1 if none.
+  int FindEdge(int a, int b) const;
+};
+
+/// A node for `pose`: its stationary covariance from the DARE of the EKF linearised there.
+FirmNode MakeFirmNode(const Models& models, const Pose& pose, const FirmParams& params);
+
+/// The stationary posterior covariance of the EKF of a robot held at `pose` (A = I, process noise
+/// Q(0)), by iterating the Riccati recursion to convergence. Returns false (and leaves `cov`
+/// untouched) when the landmarks visible at `pose` do not make the pose observable.
+bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov);
+
+/// Nominal controls of the edge a -> b (turn to b, drive, turn to b's heading).
+std::vector<Control> EdgeNominalControls(const Models& models, const Pose& a, const Pose& b);
+
+/// Builds the roadmap over `node_poses` (start and goal included by the caller): nodes, edges
+/// (collision-free nominal paths to the nearest neighbours) and Monte Carlo edge statistics, in
+/// parallel over edges.
+FirmRoadmap BuildFirmRoadmap(const Models& models, const std::vector<Pose>& node_poses, const FirmParams& params,
+                             std::uint64_t seed, const Executor& ex);
+
+/// Adds a node for `belief` (mean and covariance as given) and edges from it to its neighbours (and
+/// back), with Monte Carlo statistics; returns the new node's index. Used to join the localized
+/// belief to the roadmap after a recovery.
+int AddBeliefNode(FirmRoadmap* roadmap, const Models& models, const Gaussian& belief, const FirmParams& params,
+                  std::uint64_t seed, const Executor& ex);
+
+/// Monte Carlo statistics of one edge (runs with streams (seed, kMonteCarlo, edge_key, r)).
+void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, const FirmParams& params,
+                            std::uint64_t seed, std::uint64_t edge_key, FirmEdge* edge);
+
+struct FirmPolicy {
+  int goal = -1;
+  std::vector<double> cost_to_go;  ///< per node
+  std::vector<int> next_edge;      ///< per node: edge to take (-1 at the goal or when unreachable)
+  int iterations = 0;
+};
+
+/// Value iteration: J(goal) = 0, J(i) = min over edges e = (i, j) of
+///   cost_e + p_e J(j) + (1 - p_e) failure_cost.
+FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_cost);
+
+/// The node path the policy takes from `start` (start ... goal), empty when the goal is unreachable.
+std::vector<int> PolicyPath(const FirmRoadmap& roadmap, const FirmPolicy& policy, int start);
+
+// ---- Controllers (used by the Monte Carlo simulation and by the mission) ----
+
+/// Time-varying LQR tracking the nominal trajectory of an edge. Gains are computed once from the
+/// linearisation along the nominal trajectory (backward Riccati recursion).
+class EdgeController {
+ public:
+  EdgeController(const Models& models, const Pose& start, std::vector<Control> nominal, const FirmParams& params);
+  std::size_t size() const { return nominal_.size(); }
+  /// Control at step k (< size()) for the estimated pose: u_nom + K_k (x_nom - x_est), saturated.
+  Control Compute(std::size_t k, const Pose& estimate) const;
+  const std::vector<Pose>& nominal_trajectory() const { return trajectory_; }
+
+ private:
+  Models models_;  ///< a copy (Models is a cheap view), so a temporary Models may be passed
+  std::vector<Control> nominal_;
+  std::vector<Pose> trajectory_;
+  std::vector<Eigen::Matrix<double, 2, 3>> gains_;
+};
+
+/// Pose regulator of a node: turn towards the node and drive while far, then turn to its heading.
+class NodeStabilizer {
+ public:
+  NodeStabilizer(const Models& models, const FirmNode& node, const FirmParams& params);
+  Control Compute(const Pose& estimate) const;
+  /// Is the belief inside the node's funnel?
+  bool InFunnel(const Gaussian& belief) const;
+
+ private:
+  Models models_;  ///< a copy, as in EdgeController
+  FirmNode node_;
+  FirmParams params_;
+};
+
+// ---- Files ----
+
+/// Saves the roadmap with its edge statistics as JSON (format in profiles/FIRM.md).
+void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const std::string& scenario_name);
+/// Loads a roadmap saved by SaveFirmRoadmap; throws InputError naming the file and field.
+FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name = nullptr);
+/// Imports the authors' saved roadmap (FIRMRoadMap_*.xml: <node id x y theta c11..c33/>,
+/// <edge startVertexID endVertexID successProb cost/>).
+FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path);
+
+}  // namespace m3p
