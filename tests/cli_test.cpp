@@ -115,9 +115,9 @@ TEST_F(CliTest, FailedRunKeepsExistingJson) {
   EXPECT_EQ(ReadFile(out), "precious");
 }
 
-TEST_F(CliTest, JsonHasTheDocumentedKeys) {
+TEST_F(CliTest, RecoveryJsonHasTheDocumentedKeys) {
   const fs::path out = dir_ / "run.json";
-  const Result r = Run("run --seed 2 --threads 2 --json " + out.string());
+  const Result r = Run("run --mission recover --seed 2 --threads 2 --json " + out.string());
   ASSERT_EQ(r.code, 0) << r.err;
   EXPECT_NE(r.out.find("Planning compute"), std::string::npos);
   const nlohmann::json j = nlohmann::json::parse(ReadFile(out));

@@ -30,7 +30,7 @@ double EkfUpdateLandmark(const LandmarkSensor& sensor, const Vec2& landmark, con
 double InnovationMahalanobisSq(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z, const Gaussian& g);
 
 /// Symmetrises P in place (averages it with its transpose).
-inline void Symmetrize(Mat3* p) { *p = 0.5 * (*p + p->transpose()); }
+inline void Symmetrize(Mat3* p) { *p = (0.5 * (*p + p->transpose())).eval(); }
 
 /// Largest eigenvalue of the 2x2 position block of P (closed form).
 inline double MaxPositionVariance(const Mat3& p) {

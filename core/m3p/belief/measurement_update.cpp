@@ -129,21 +129,23 @@ MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::v
   fit.n_unexpected = fit.n_observed - fit.n_matched;
   fit.n_missed = certain - certain_matched;
 
-  if (!update_state) {
+  if (params.iterations <= 1) {
+    // Sequential updates (on a copy when the state is to be left alone): the summed NIS is the
+    // joint innovation's, with the correlation through the shared prior accounted for.
+    Gaussian scratch = *g;
+    Gaussian* target = update_state ? g : &scratch;
     for (const Association& a : assoc) {
       const LandmarkObservation& o = z[a.obs];
-      fit.matched_nis += InnovationMahalanobisSq(sensor, sensor.landmarks()[a.landmark].position, Vec2(o.range_m, o.bearing_rad), *g);
-    }
-  } else if (params.iterations <= 1) {
-    for (const Association& a : assoc) {
-      const LandmarkObservation& o = z[a.obs];
-      fit.matched_nis += EkfUpdateLandmark(sensor, sensor.landmarks()[a.landmark].position, Vec2(o.range_m, o.bearing_rad), g);
+      fit.matched_nis +=
+          EkfUpdateLandmark(sensor, sensor.landmarks()[a.landmark].position, Vec2(o.range_m, o.bearing_rad), target);
     }
   } else {
+    Gaussian scratch = *g;
+    Gaussian* target = update_state ? g : &scratch;
     constexpr int kMaxPerBatch = kMaxBatchRows / 2;
     for (std::size_t b = 0; b < assoc.size(); b += kMaxPerBatch) {
       const int count = static_cast<int>(std::min<std::size_t>(kMaxPerBatch, assoc.size() - b));
-      fit.matched_nis += IteratedBatchUpdate(sensor, z, assoc.data() + b, count, params.iterations, g);
+      fit.matched_nis += IteratedBatchUpdate(sensor, z, assoc.data() + b, count, params.iterations, target);
     }
   }
   fit.mahalanobis_sq = fit.matched_nis + params.unmatched_mahalanobis_sq * (fit.n_unexpected + fit.n_missed);

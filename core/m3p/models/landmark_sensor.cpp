@@ -137,10 +137,16 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
     const Vec2 l = landmarks_[i].position;
     const Vec2 d = l - p;
     if (p_.half_fov_rad < kPi) {
-      const double off = std::abs(WrapAngle(std::atan2(d.y(), d.x()) - mean[2]));
-      const double slack = margin_rad + std::atan2(margin_m, dist);
-      if (off > p_.half_fov_rad + slack) return;
-      if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
+      // From a point within margin_m the bearing of a landmark at distance dist turns by at most
+      // asin(margin_m / dist), and by any angle once margin_m >= dist.
+      if (margin_m >= dist) {
+        vis = Visibility::kMaybe;
+      } else {
+        const double off = std::abs(WrapAngle(std::atan2(d.y(), d.x()) - mean[2]));
+        const double slack = margin_rad + std::asin(margin_m / dist);
+        if (off > p_.half_fov_rad + slack) return;
+        if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
+      }
     }
     const std::vector<Occluder>& occ = occluders_[i];
     if (!occ.empty()) {
@@ -164,11 +170,28 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
           if (vis != Visibility::kYes) break;
         }
       } else {
-        // Blocked at the mean: certainly blocked if the lines from both lateral offsets are blocked.
-        const Vec2 n = Vec2(-d.y(), d.x()) / dist * margin_m;
-        const bool left_blocked = CrossesAny(p + n, SightEnd(p + n, l), occ);
-        const bool right_blocked = CrossesAny(p - n, SightEnd(p - n, l), occ);
-        if (left_blocked && right_blocked) return;
+        // Blocked at the mean. The boundary of the region from which l is visible consists of
+        // pieces of occluder edges and of shadow rays (from each occluder vertex, pointing away
+        // from l). If none of them comes within margin_m of p, the whole disk around p is in shadow.
+        const double reach = p_.range_m + 2.0 * max_margin_m_;
+        bool certain = true;
+        for (const Occluder& o : occ) {
+          if (PointSegmentDistance(p, o.a, o.b) < margin_m) {
+            certain = false;
+            break;
+          }
+          for (const Vec2& v : {o.a, o.b}) {
+            const Vec2 away = v - l;
+            const double n = away.norm();
+            if (n <= 1e-12) continue;
+            if (PointSegmentDistance(p, v, v + away * (reach / n)) < margin_m) {
+              certain = false;
+              break;
+            }
+          }
+          if (!certain) break;
+        }
+        if (certain) return;
         vis = Visibility::kMaybe;
       }
     }

@@ -1,0 +1,340 @@
+// Gaussian-mixture belief: eq. 2 weight update, Algorithm 2's duration factor, pruning, merging by
+// moment matching, impossible modes, invariants under random updates and executor determinism.
+
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+#include <cmath>
+#include <cstring>
+#include <vector>
+
+#include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/common/rng.hpp"
+#include "m3p/geometry/collision_map.hpp"
+#include "m3p/models/landmark_sensor.hpp"
+#include "m3p/models/unicycle.hpp"
+#include "m3p/parallel/tbb_executor.hpp"
+
+namespace {
+
+using namespace m3p;
+
+Mode MakeMode(const Pose& mean, double weight, const Mat3& cov = Mat3::Identity() * 1e-4, int label = 0) {
+  Mode m;
+  m.g.mean = mean;
+  m.g.cov = cov;
+  m.weight = weight;
+  m.label = label;
+  return m;
+}
+
+SensorParams Range(double r) {
+  SensorParams sp;
+  sp.range_m = r;
+  return sp;
+}
+
+LandmarkObservation Obs(int id, const Pose& x, const Vec2& l) {
+  const Vec2 z = LandmarkSensor::Measure(x, l);
+  return {id, z[0], z[1]};
+}
+
+// Eq. 2: w_i <- w_i exp(-D_i^2 / 2) / sum, with D_i^2 the innovation Mahalanobis distance of each mode.
+TEST(GaussianMixtureTest, UpdateImplementsEq2) {
+  const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
+  const LandmarkSensor sensor({{5, Vec2(4, 5)}, {5, Vec2(14, 5)}}, Range(2.0), map);
+  Mat3 pa = Mat3::Zero(), pb = Mat3::Zero();
+  pa.diagonal() << 0.01, 0.01, 0.005;
+  pb.diagonal() << 0.02, 0.015, 0.004;
+  GaussianMixture gmm({MakeMode(Pose(3, 5, 0), 0.3, pa, 0), MakeMode(Pose(13.1, 5.05, 0.02), 0.7, pb, 1)});
+  const LandmarkObservation z{5, 1.02, 0.01};
+  // D^2 by hand for each mode: nu^T (H P H^T + R)^-1 nu.
+  const auto d2 = [&](const Pose& mu, const Mat3& p, const Vec2& l) {
+    const Vec2 h = LandmarkSensor::Measure(mu, l);
+    const Mat23 hj = LandmarkSensor::Jacobian(mu, l);
+    const Mat2 s = hj * p * hj.transpose() + sensor.NoiseCovariance(h[0]);
+    const Vec2 nu(z.range_m - h[0], WrapAngle(z.bearing_rad - h[1]));
+    return nu.dot(s.inverse() * nu);
+  };
+  const double da = d2(Pose(3, 5, 0), pa, Vec2(4, 5)), db = d2(Pose(13.1, 5.05, 0.02), pb, Vec2(14, 5));
+  ASSERT_GT(std::abs(da - db), 0.1);  // the two modes fit differently
+  const double ua = 0.3 * std::exp(-0.5 * da), ub = 0.7 * std::exp(-0.5 * db);
+  GmmParams params;
+  const GmmUpdateStats st = gmm.Update(sensor, {z}, params, 0.1);
+  ASSERT_EQ(gmm.size(), 2u);
+  EXPECT_EQ(st.modes_before, 2);
+  EXPECT_EQ(st.modes_after, 2);
+  EXPECT_NEAR(gmm[0].weight, ua / (ua + ub), 1e-12);
+  EXPECT_NEAR(gmm[1].weight, ub / (ua + ub), 1e-12);
+  EXPECT_EQ(gmm[0].beta, 0.0);  // both modes agree with the observation counts: no gamma
+  EXPECT_EQ(gmm[1].beta, 0.0);
+
+  // A missed certain landmark contributes unmatched_mahalanobis_sq to D^2 (gamma switched off).
+  GaussianMixture miss({MakeMode(Pose(3, 5, 0), 0.4, pa, 0), MakeMode(Pose(9, 5, 0), 0.6, pa, 1)});
+  params.gamma_rate = 0.0;
+  params.measurement.unmatched_mahalanobis_sq = 2.0;
+  miss.Update(sensor, {}, params, 0.1);
+  const double va = 0.4 * std::exp(-1.0), vb = 0.6;
+  ASSERT_EQ(miss.size(), 2u);
+  EXPECT_NEAR(miss[0].weight, va / (va + vb), 1e-12);
+  EXPECT_NEAR(miss[1].weight, vb / (va + vb), 1e-12);
+}
+
+// World for Algorithm 2: mode A at (2, 5) sees only ID 1; mode B at (12, 5) sees IDs 2, 3 and 4.
+struct Alg2Fixture {
+  CollisionMap map{World{Bounds{0, 20, 0, 10}, {}}};
+  LandmarkSensor sensor{{{1, Vec2(3, 5)}, {2, Vec2(13, 5)}, {3, Vec2(13, 6)}, {4, Vec2(13, 4)}}, Range(2.0), map};
+  Pose a{2, 5, 0}, b{12, 5, 0};
+  GmmParams Params() const {
+    GmmParams p;
+    p.gamma_rate = 1.0;                          // large c to make gamma visible
+    p.measurement.unmatched_mahalanobis_sq = 0;  // isolate gamma from the D^2 penalty
+    p.delta_w = 1e-12;
+    return p;
+  }
+};
+
+// Algorithm 2: a mismatching mode has beta += dt and weight *= exp(-c alpha beta); an agreeing mode has
+// beta -= 1 floored at 0 and no penalty. Mode B predicts 3 and matches none of 1 observation: alpha = 4.
+TEST(GaussianMixtureTest, Algorithm2DurationFactor) {
+  const Alg2Fixture f;
+  Mode ma = MakeMode(f.a, 0.5, Mat3::Identity() * 1e-4, 0);
+  ma.beta = 2.5;
+  GaussianMixture gmm({ma, MakeMode(f.b, 0.5, Mat3::Identity() * 1e-4, 1)});
+  const std::vector<LandmarkObservation> z{Obs(1, f.a, Vec2(3, 5))};
+  const double dt = 0.5;
+  const double expected_beta_a[3] = {1.5, 0.5, 0.0};
+  const double expected_beta_b[3] = {0.5, 1.0, 1.5};
+  double log_ratio = 0.0;  // log(w_B / w_A)
+  for (int step = 0; step < 3; ++step) {
+    gmm.Update(f.sensor, z, f.Params(), dt);
+    ASSERT_EQ(gmm.size(), 2u);
+    log_ratio += -1.0 * 4 * expected_beta_b[step];
+    EXPECT_DOUBLE_EQ(gmm[0].beta, expected_beta_a[step]) << step;
+    EXPECT_DOUBLE_EQ(gmm[1].beta, expected_beta_b[step]) << step;
+    EXPECT_NEAR(std::log(gmm[1].weight / gmm[0].weight), log_ratio, 1e-9) << step;
+    EXPECT_NEAR(gmm[0].weight + gmm[1].weight, 1.0, 1e-12);
+  }
+}
+
+// Algorithm 2's alpha = max(1 + n_z - n_zh, 1 + n_h - n_zh): with one observation of B's ID 2,
+// A has alpha 2 (n_z = n_h = 1, n_zh = 0) and B has alpha 3 (n_h = 3, n_zh = 1).
+TEST(GaussianMixtureTest, Algorithm2AlphaFromCounts) {
+  const Alg2Fixture f;
+  GaussianMixture gmm({MakeMode(f.a, 0.5, Mat3::Identity() * 1e-4, 0), MakeMode(f.b, 0.5, Mat3::Identity() * 1e-4, 1)});
+  gmm.Update(f.sensor, {Obs(2, f.b, Vec2(13, 5))}, f.Params(), 0.5);
+  ASSERT_EQ(gmm.size(), 2u);
+  EXPECT_DOUBLE_EQ(gmm[0].beta, 0.5);
+  EXPECT_DOUBLE_EQ(gmm[1].beta, 0.5);
+  const double wa = std::exp(-1.0 * 2 * 0.5), wb = std::exp(-1.0 * 3 * 0.5);
+  EXPECT_NEAR(gmm[0].weight, wa / (wa + wb), 1e-12);
+  EXPECT_NEAR(gmm[1].weight, wb / (wa + wb), 1e-12);
+  // More observations than predictions: B sees its three plus A's ID 1 -> n_z = 4, n_h = n_zh = 3, alpha 2.
+  GaussianMixture only_b(
+      {MakeMode(f.b, 0.5, Mat3::Identity() * 1e-4, 1), MakeMode(Pose(8, 8, 0), 0.5, Mat3::Identity() * 1e-4, 2)});
+  const std::vector<LandmarkObservation> z{Obs(2, f.b, Vec2(13, 5)), Obs(3, f.b, Vec2(13, 6)), Obs(4, f.b, Vec2(13, 4)),
+                                           LandmarkObservation{1, 1.0, kPi}};
+  only_b.Update(f.sensor, z, f.Params(), 0.5);
+  ASSERT_EQ(only_b.size(), 2u);
+  // The mode at (8, 8) predicts nothing and sees 4: alpha = max(1 + 4, 1) = 5.
+  const double w1 = std::exp(-2 * 0.5), w2 = std::exp(-5 * 0.5);
+  EXPECT_NEAR(only_b[0].weight, w1 / (w1 + w2), 1e-12);
+  EXPECT_NEAR(only_b[1].weight, w2 / (w1 + w2), 1e-12);
+}
+
+// Prune removes modes below the threshold, renormalises, and never removes the heaviest.
+TEST(GaussianMixtureTest, Prune) {
+  GaussianMixture gmm({MakeMode(Pose(0, 0, 0), 0.5), MakeMode(Pose(1, 0, 0), 0.3), MakeMode(Pose(2, 0, 0), 0.195),
+                       MakeMode(Pose(3, 0, 0), 0.005)});
+  EXPECT_EQ(gmm.Prune(0.01), 1);
+  ASSERT_EQ(gmm.size(), 3u);
+  EXPECT_NEAR(gmm[0].weight, 0.5 / 0.995, 1e-15);
+  EXPECT_NEAR(gmm[1].weight, 0.3 / 0.995, 1e-15);
+  EXPECT_NEAR(gmm[2].weight, 0.195 / 0.995, 1e-15);
+  EXPECT_EQ(gmm[2].g.mean.x(), 2.0);
+  // Every mode below the threshold: the heaviest survives alone.
+  GaussianMixture all({MakeMode(Pose(0, 0, 0), 0.2), MakeMode(Pose(1, 0, 0), 0.45), MakeMode(Pose(2, 0, 0), 0.35)});
+  EXPECT_EQ(all.Prune(0.9), 2);
+  ASSERT_EQ(all.size(), 1u);
+  EXPECT_EQ(all[0].g.mean.x(), 1.0);
+  EXPECT_DOUBLE_EQ(all[0].weight, 1.0);
+  // Equal weights: the lowest index is the heaviest.
+  GaussianMixture tie({MakeMode(Pose(0, 0, 0), 0.5), MakeMode(Pose(1, 0, 0), 0.5)});
+  EXPECT_EQ(tie.MostLikely(), 0u);
+  EXPECT_EQ(tie.Prune(0.9), 1);
+  EXPECT_EQ(tie[0].g.mean.x(), 0.0);
+  // A single mode is never pruned.
+  GaussianMixture one({MakeMode(Pose(0, 0, 0), 1.0)});
+  EXPECT_EQ(one.Prune(2.0), 0);
+  EXPECT_EQ(one.size(), 1u);
+}
+
+// Merge: two modes within the thresholds become one, by moment matching (mean, sum w (P + d d^T), weight).
+TEST(GaussianMixtureTest, MergeByMomentMatching) {
+  Mat3 p0, p1;
+  p0 << 0.010, 0.002, 0.001, 0.002, 0.020, 0.000, 0.001, 0.000, 0.003;
+  p1 << 0.015, -0.001, 0.000, -0.001, 0.012, 0.002, 0.000, 0.002, 0.004;
+  const Pose m0(1.0, 1.0, 0.0), m1(1.02, 1.01, 0.01);
+  GaussianMixture gmm({MakeMode(m0, 0.5, p0, 0), MakeMode(m1, 0.3, p1, 1), MakeMode(Pose(5, 5, 0), 0.2, p0, 2)});
+  EXPECT_EQ(gmm.Merge(0.05, DegToRad(3)), 1);
+  ASSERT_EQ(gmm.size(), 2u);
+  const Pose mean = (0.5 * m0 + 0.3 * m1) / 0.8;
+  const Pose d0 = m0 - mean, d1 = m1 - mean;
+  const Mat3 cov = (0.5 * (p0 + d0 * d0.transpose()) + 0.3 * (p1 + d1 * d1.transpose())) / 0.8;
+  EXPECT_LT((gmm[0].g.mean - mean).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((gmm[0].g.cov - cov).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_NEAR(gmm[0].weight, 0.8, 1e-12);
+  EXPECT_EQ(gmm[0].label, 0);  // the heavier part's identity
+  EXPECT_NEAR(gmm[1].weight, 0.2, 1e-12);
+  EXPECT_EQ(gmm[1].g.mean, Pose(5, 5, 0));
+}
+
+// Merging across the +-pi seam: headings 3.13 and -3.13 average to pi, not 0.
+TEST(GaussianMixtureTest, MergeWrapsHeadings) {
+  const Mat3 p = Mat3::Identity() * 0.01;
+  GaussianMixture gmm({MakeMode(Pose(2, 2, 3.13), 0.5, p, 0), MakeMode(Pose(2, 2, -3.13), 0.5, p, 1)});
+  EXPECT_EQ(gmm.Merge(0.05, DegToRad(3)), 1);
+  ASSERT_EQ(gmm.size(), 1u);
+  const double h = gmm[0].g.mean[2];
+  EXPECT_GE(h, -kPi);
+  EXPECT_LT(h, kPi);
+  EXPECT_NEAR(std::abs(h), kPi, 1e-9);
+  const double half = kPi - 3.13;  // each heading is this far from pi
+  EXPECT_NEAR(gmm[0].g.cov(2, 2), 0.01 + half * half, 1e-12);
+  EXPECT_NEAR(gmm[0].g.cov(0, 0), 0.01, 1e-15);
+  EXPECT_NEAR(gmm[0].weight, 1.0, 1e-15);
+}
+
+// Modes just outside either threshold are not merged; just inside, they are.
+TEST(GaussianMixtureTest, MergeRespectsThresholds) {
+  const auto merged = [](const Pose& other) {
+    GaussianMixture gmm(
+        {MakeMode(Pose(1, 1, 0), 0.6, Mat3::Identity() * 1e-3, 0), MakeMode(other, 0.4, Mat3::Identity() * 1e-3, 1)});
+    return gmm.Merge(0.05, DegToRad(3));
+  };
+  EXPECT_EQ(merged(Pose(1.06, 1.0, 0.0)), 0);
+  EXPECT_EQ(merged(Pose(1.0, 1.0, DegToRad(4))), 0);
+  EXPECT_EQ(merged(Pose(1.0, 1.0, DegToRad(-4))), 0);
+  EXPECT_EQ(merged(Pose(1.03, 1.03, 0.0)), 1);
+  EXPECT_EQ(merged(Pose(1.0, 1.0, DegToRad(2.5))), 1);
+}
+
+// RemoveImpossible drops modes whose mean is inside an obstacle or outside the bounds.
+TEST(GaussianMixtureTest, RemoveImpossible) {
+  const CollisionMap map(
+      World{Bounds{0, 10, 0, 10}, {Polygon{"box", {Vec2(5, 5), Vec2(6, 5), Vec2(6, 6), Vec2(5, 6)}}}});
+  GaussianMixture gmm({MakeMode(Pose(5.5, 5.5, 0), 0.4), MakeMode(Pose(2, 2, 0), 0.3), MakeMode(Pose(5, 5.2, 0), 0.1),
+                       MakeMode(Pose(-1, 2, 0), 0.1), MakeMode(Pose(8, 8, 0), 0.1)});
+  EXPECT_EQ(gmm.RemoveImpossible(map), 3);
+  ASSERT_EQ(gmm.size(), 2u);
+  EXPECT_EQ(gmm[0].g.mean, Pose(2, 2, 0));
+  EXPECT_NEAR(gmm[0].weight, 0.75, 1e-15);
+  EXPECT_NEAR(gmm[1].weight, 0.25, 1e-15);
+  // If every mode is impossible the belief is kept as it is.
+  GaussianMixture none({MakeMode(Pose(5.5, 5.5, 0), 1.0)});
+  EXPECT_EQ(none.RemoveImpossible(map), 0);
+  EXPECT_EQ(none.size(), 1u);
+}
+
+std::vector<Landmark> RandomLandmarks(Rng& rng, int n) {
+  std::vector<Landmark> l;
+  for (int i = 0; i < n; ++i)
+    l.push_back({static_cast<int>(rng.UniformInt(5)), Vec2(rng.Uniform(0, 20), rng.Uniform(0, 10))});
+  return l;
+}
+
+GaussianMixture RandomMixture(Rng& rng, int n) {
+  std::vector<Mode> modes;
+  for (int i = 0; i < n; ++i) {
+    Mat3 c = Mat3::Zero();
+    c.diagonal() << 0.01, 0.01, 0.005;
+    modes.push_back(
+        MakeMode(Pose(rng.Uniform(1, 19), rng.Uniform(1, 9), rng.Uniform(-kPi, kPi)), rng.Uniform(0.1, 1.0), c, i));
+  }
+  return GaussianMixture(std::move(modes));
+}
+
+// Invariants after many random updates: weights positive summing to 1, SPD covariances, wrapped headings.
+TEST(GaussianMixtureTest, InvariantsUnderRandomUpdates) {
+  Rng rng(StreamKey(41, StreamPurpose::kMonteCarlo));
+  const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
+  const LandmarkSensor sensor(RandomLandmarks(rng, 40), Range(2.5), map);
+  const UnicycleModel model(UnicycleParams{});
+  GmmParams params;
+  Pose truth(10, 5, 0);
+  GaussianMixture gmm = RandomMixture(rng, 20);
+  std::vector<LandmarkObservation> z;
+  int updates = 0, multi = 0;
+  for (int step = 0; step < 600; ++step) {
+    if (gmm.size() <= 1) gmm = RandomMixture(rng, 20);
+    const Control u(rng.Uniform(0, 0.5), rng.Uniform(-0.6, 0.6));
+    truth = model.Propagate(truth, u, model.SampleNoise(u, rng));
+    truth[0] = std::clamp(truth[0], 1.0, 19.0);
+    truth[1] = std::clamp(truth[1], 1.0, 9.0);
+    gmm.Predict(model, u);
+    sensor.ObserveNoisy(truth, rng, &z);
+    gmm.Update(sensor, z, params, model.params().dt_s);
+    ++updates;
+    multi += gmm.size() > 1;
+    double sum = 0.0;
+    for (const Mode& m : gmm.modes()) {
+      ASSERT_GT(m.weight, 0.0);
+      sum += m.weight;
+      ASSERT_GE(m.g.mean[2], -kPi);
+      ASSERT_LT(m.g.mean[2], kPi);
+      ASSERT_EQ(Eigen::LLT<Mat3>(m.g.cov).info(), Eigen::Success);
+      ASSERT_LE((m.g.cov - m.g.cov.transpose()).cwiseAbs().maxCoeff(), 1e-12 * m.g.cov.cwiseAbs().maxCoeff());
+      ASSERT_GE(m.weight, params.delta_w * (1 - 1e-12));  // pruned below delta_w (the heaviest always exceeds it)
+    }
+    ASSERT_NEAR(sum, 1.0, 1e-12) << step;
+  }
+  EXPECT_GT(multi, 100);
+}
+
+void ExpectIdentical(const GaussianMixture& a, const GaussianMixture& b) {
+  ASSERT_EQ(a.size(), b.size());
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    EXPECT_EQ(std::memcmp(a[i].g.mean.data(), b[i].g.mean.data(), sizeof(double) * 3), 0) << i;
+    EXPECT_EQ(std::memcmp(a[i].g.cov.data(), b[i].g.cov.data(), sizeof(double) * 9), 0) << i;
+    EXPECT_EQ(std::memcmp(&a[i].weight, &b[i].weight, sizeof(double)), 0) << i;
+    EXPECT_EQ(std::memcmp(&a[i].beta, &b[i].beta, sizeof(double)), 0) << i;
+    EXPECT_EQ(a[i].label, b[i].label) << i;
+  }
+}
+
+// Predict and Update give bit-identical mixtures with the serial executor and TBB with 2 and 8 threads.
+TEST(GaussianMixtureTest, ExecutorDeterminism) {
+  Rng rng(StreamKey(42, StreamPurpose::kMonteCarlo));
+  const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
+  const LandmarkSensor sensor(RandomLandmarks(rng, 60), Range(2.5), map);
+  const UnicycleModel model(UnicycleParams{});
+  GmmParams params;
+  params.delta_w = 0.0;  // keep all modes alive (weights are floored at the smallest normal double)
+  const GaussianMixture start = RandomMixture(rng, 500);
+  const TbbExecutor tbb2(2), tbb8(8);
+  ASSERT_EQ(tbb2.NumThreads(), 2);
+  ASSERT_EQ(tbb8.NumThreads(), 8);
+  GaussianMixture serial = start, two = start, eight = start;
+  Pose truth(10, 5, 0.3);
+  std::vector<LandmarkObservation> z;
+  for (int step = 0; step < 5; ++step) {
+    const Control u(0.3, 0.1);
+    truth = model.Propagate(truth, u);
+    sensor.ObserveNoisy(truth, rng, &z);
+    serial.Predict(model, u, Serial());
+    two.Predict(model, u, tbb2);
+    eight.Predict(model, u, tbb8);
+    const GmmUpdateStats s1 = serial.Update(sensor, z, params, 0.1, Serial());
+    const GmmUpdateStats s2 = two.Update(sensor, z, params, 0.1, tbb2);
+    const GmmUpdateStats s8 = eight.Update(sensor, z, params, 0.1, tbb8);
+    EXPECT_EQ(s1.modes_after, s2.modes_after);
+    EXPECT_EQ(s1.modes_after, s8.modes_after);
+    EXPECT_EQ(s1.pruned, s8.pruned);
+    EXPECT_EQ(s1.merged, s8.merged);
+    ExpectIdentical(serial, two);
+    ExpectIdentical(serial, eight);
+  }
+  EXPECT_GT(serial.size(), 400u);  // enough modes for several parallel tasks
+}
+
+}  // namespace
