@@ -10,9 +10,16 @@ endfunction()
 
 m3p_add_test(scenario_test scenario_test.cpp)
 m3p_add_test(recovery_test recovery_test.cpp)
+m3p_add_test(geometry_test geometry_test.cpp)
+m3p_add_test(models_test models_test.cpp)
+m3p_add_test(ekf_test ekf_test.cpp)
+m3p_add_test(gmm_test gmm_test.cpp)
+m3p_add_test(planning_test planning_test.cpp)
+m3p_add_test(lost_detector_test lost_detector_test.cpp)
 
 # The command-line tests run the real m3p binary.
 m3p_add_test(cli_test cli_test.cpp)
 target_link_libraries(cli_test PRIVATE nlohmann_json::nlohmann_json)
 target_compile_definitions(cli_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
 add_dependencies(cli_test m3p)
+m3p_add_test(firm_test firm_test.cpp)

@@ -50,7 +50,16 @@ struct FirmParams {
   double funnel_covariance_factor = 3.0;
   int stabilizer_step_limit = 300;      ///< steps allowed in the stabilizer before an edge fails
   double edge_step_factor = 2.0;        ///< edge step limit = factor x nominal steps + stabilizer limit
-  double unobservable_variance = 1.0;   ///< covariance of a node that cannot be localized (m^2, rad^2)
+  // Covariance (x I) of a node that cannot be localized [m^2, rad^2]: its funnel bound and where the Monte
+  // Carlo of its edges starts. 1e-3 (3 cm, 1.8 deg) is of the order of 10 m of dead reckoning; a value
+  // near 1 makes every edge out of such a node fail, and six_corridor's halls are mostly unobservable.
+  double unobservable_variance = 1e-3;
+  // State-additive process noise (std per step) of the robot held at a node, added to G Q(0) G^T in the
+  // stationary covariance. At u = 0 the unicycle's noise moves the robot only along its heading, so
+  // without it the lateral variance of the Riccati recursion decays to 0 (as 1/k, never converging); this
+  // floor, like the authors' "wind" noise, makes the stationary covariance positive definite.
+  double node_state_noise_m = 1e-4;
+  double node_state_noise_rad = 1e-4;
   MeasurementUpdateParams measurement;  ///< the EKF's association and gating
 };
 
@@ -86,9 +95,10 @@ class FirmRoadmap {
 FirmNode MakeFirmNode(const Models& models, const Pose& pose, const FirmParams& params);
 
 /// The stationary posterior covariance of the EKF of a robot held at `pose` (A = I, process noise
-/// Q(0)), by iterating the Riccati recursion to convergence. Returns false (and leaves `cov`
-/// untouched) when the landmarks visible at `pose` do not make the pose observable.
-bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov);
+/// G Q(0) G^T plus the node state noise of `params`), by iterating the Riccati recursion to convergence.
+/// Returns false (and leaves `cov` untouched) when the landmarks visible at `pose` do not make the pose
+/// observable (the stacked measurement Jacobian has rank < 3).
+bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov, const FirmParams& params = FirmParams{});
 
 /// Nominal controls of the edge a -> b (turn to b, drive, turn to b's heading).
 std::vector<Control> EdgeNominalControls(const Models& models, const Pose& a, const Pose& b);

@@ -14,6 +14,9 @@ namespace m3p {
 
 namespace {
 
+/// (m + m^T) / 2, exactly symmetric (evaluated into a new matrix, so without Eigen's transpose aliasing).
+Mat3 Symmetric(const Mat3& m) { return 0.5 * (m + m.transpose()); }
+
 Control Saturate(const Control& u, const UnicycleParams& p) {
   return Control(std::clamp(u[0], -p.v_max_mps, p.v_max_mps), std::clamp(u[1], -p.omega_max_radps, p.omega_max_radps));
 }
@@ -45,8 +48,7 @@ EdgeController::EdgeController(const Models& models, const Pose& start, std::vec
     const Eigen::Matrix<double, 2, 3> bts = b.transpose() * s;
     const Mat2 lhs = r + bts * b;
     const Eigen::Matrix<double, 2, 3> gain = lhs.llt().solve(bts * a);
-    s = w + a.transpose() * s * (a - b * gain);
-    Symmetrize(&s);
+    s = Symmetric(w + a.transpose() * s * (a - b * gain));
     gains_[k] = gain;
   }
 }

@@ -35,6 +35,9 @@ int FirmRoadmap::FindEdge(int a, int b) const {
 
 namespace {
 
+/// (m + m^T) / 2, exactly symmetric (evaluated into a new matrix, so without Eigen's transpose aliasing).
+Mat3 Symmetric(const Mat3& m) { return 0.5 * (m + m.transpose()); }
+
 constexpr int kMaxRiccatiIterations = 100000;
 constexpr double kRiccatiTolerance = 1e-10;
 /// Smallest eigenvalue of sum H^T H, relative to the largest, for the stacked H to count as rank 3.
@@ -125,18 +128,19 @@ void EvaluateEdges(const Models& models, FirmRoadmap* roadmap, std::size_t first
 
 }  // namespace
 
-bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov) {
+bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov, const FirmParams& params) {
   Mat3 info;
   int visible = 0;
   if (!ObservationInformation(models, pose, &info, &visible)) return false;
   const Mat32 g = models.motion->NoiseJacobian(pose);
-  const Mat3 gqg = g * models.motion->NoiseCovariance(Control::Zero()) * g.transpose();
+  const double sp = params.node_state_noise_m, sa = params.node_state_noise_rad;
+  const Mat3 gqg = g * models.motion->NoiseCovariance(Control::Zero()) * g.transpose() +
+                   Eigen::Vector3d(sp * sp, sp * sp, sa * sa).asDiagonal().toDenseMatrix();
   // Start from the posterior of one update of an uninformed prior; the iterates then grow
   // monotonically to the stationary posterior.
   Mat3 p = info.inverse();
   for (int it = 0; it < kMaxRiccatiIterations; ++it) {
-    Mat3 next = ((p + gqg).inverse() + info).inverse();
-    Symmetrize(&next);
+    const Mat3 next = Symmetric(((p + gqg).inverse() + info).inverse());
     const double change = (next - p).norm() / next.norm();
     p = next;
     if (change < kRiccatiTolerance) break;
@@ -150,7 +154,7 @@ FirmNode MakeFirmNode(const Models& models, const Pose& pose, const FirmParams& 
   node.pose = Pose(pose[0], pose[1], WrapAngle(pose[2]));
   Mat3 info;
   ObservationInformation(models, node.pose, &info, &node.visible_landmarks);
-  node.observable = StationaryCovariance(models, node.pose, &node.stationary_cov);
+  node.observable = StationaryCovariance(models, node.pose, &node.stationary_cov, params);
   if (!node.observable) node.stationary_cov = params.unobservable_variance * Mat3::Identity();
   return node;
 }
