@@ -183,8 +183,9 @@ TEST(FirmControllers, StabilizerDrivesAPerturbedBeliefIntoTheFunnel) {
       const double turn = rng.Uniform01() < 0.5 ? -0.2 : 0.2;
       Pose truth = nodes[i].pose + Pose(0.3 * std::cos(direction), 0.3 * std::sin(direction), turn);
       ASSERT_TRUE(models.IsFree(truth));
-      Gaussian belief{truth + Pose(0.02 * rng.Normal(), 0.02 * rng.Normal(), 0.02 * rng.Normal()),
-                      Eigen::Vector3d(4e-4, 4e-4, 4e-4).asDiagonal()};
+      Pose error;
+      for (int j = 0; j < 3; ++j) error[j] = 0.02 * rng.Normal();
+      Gaussian belief{truth + error, Eigen::Vector3d(4e-4, 4e-4, 4e-4).asDiagonal()};
       EXPECT_FALSE(stabilizer.InFunnel(belief));
       int steps = 0;
       while (steps < params.stabilizer_step_limit && !stabilizer.InFunnel(belief)) {
@@ -251,7 +252,8 @@ FirmEdge Edge(int from, int to, double cost, double p) {
 // the risky edge wins (1 + 0.5 x 4 = 3).
 TEST(FirmPolicy, ValueIterationOnAHandMadeGraph) {
   const FirmRoadmap rm = HandMadeGraph(
-      {Edge(0, 1, 1.0, 0.5), Edge(0, 2, 2.0, 1.0), Edge(2, 1, 3.0, 1.0), Edge(1, 0, 1.0, 1.0), Edge(2, 0, 0.5, 1.0)}, 4);
+      {Edge(0, 1, 1.0, 0.5), Edge(0, 2, 2.0, 1.0), Edge(2, 1, 3.0, 1.0), Edge(1, 0, 1.0, 1.0), Edge(2, 0, 0.5, 1.0)},
+      4);
   const FirmPolicy safe = SolveFirmPolicy(rm, 1, 200.0);
   EXPECT_EQ(safe.goal, 1);
   EXPECT_EQ(safe.cost_to_go[1], 0.0);
@@ -515,18 +517,26 @@ TEST(FirmFiles, ImportsTheAuthorsRoadmap) {
   EXPECT_EQ(rm.edges[e].success_prob, 1.0);
   EXPECT_EQ(rm.edges[e].cost, 0.0318276);
   EXPECT_EQ(rm.edges[rm.FindEdge(3, 10)].success_prob, 0.5);
-  for (const FirmEdge& edge : rm.edges) EXPECT_EQ(edge.length_m, (Position(rm.nodes[edge.from].pose) - Position(rm.nodes[edge.to].pose)).norm());
+  for (const FirmEdge& edge : rm.edges)
+    EXPECT_EQ(edge.length_m, (Position(rm.nodes[edge.from].pose) - Position(rm.nodes[edge.to].pose)).norm());
+  // The imported roadmap is usable by dynamic programming (node 1 reaches node 0).
   const FirmPolicy policy = SolveFirmPolicy(rm, 0, 200.0);
   EXPECT_TRUE(std::isfinite(policy.cost_to_go[1]));
+  EXPECT_FALSE(PolicyPath(rm, policy, 1).empty());
 }
 
 TEST(FirmFiles, ImportMapsNonContiguousIdsAndReportsErrors) {
   const std::string path = TempPath("authors.xml");
   const std::string cov = R"(c11="1e-4" c12="0" c13="0" c21="0" c22="2e-4" c23="0" c31="0" c32="0" c33="3e-4")";
-  WriteText(path, "<?xml version=\"1.0\" ?>\n<Nodes>\n  <!-- a <node> in a comment is skipped -->\n"
-                  "  <node id=\"7\" x=\"1\" y=\"2\" theta=\"0.5\" " + cov + " />\n"
-                  "  <node id='3' x = \"4\" y=\"6\" theta=\"-1\" " + cov + "/>\n</Nodes>\n<Edges>\n"
-                  "  <edge startVertexID=\"3\" endVertexID=\"7\" successProb=\"0.25\" cost=\"12.5\" />\n</Edges>\n");
+  WriteText(path,
+            "<?xml version=\"1.0\" ?>\n<Nodes>\n  <!-- a <node> in a comment is skipped -->\n"
+            "  <node id=\"7\" x=\"1\" y=\"2\" theta=\"0.5\" " +
+                cov +
+                " />\n"
+                "  <node id='3' x = \"4\" y=\"6\" theta=\"-1\" " +
+                cov +
+                "/>\n</Nodes>\n<Edges>\n"
+                "  <edge startVertexID=\"3\" endVertexID=\"7\" successProb=\"0.25\" cost=\"12.5\" />\n</Edges>\n");
   const FirmRoadmap rm = ImportAuthorsFirmRoadmap(path);
   ASSERT_EQ(rm.nodes.size(), 2u);
   EXPECT_EQ(rm.nodes[0].pose, Pose(1, 2, 0.5));
@@ -539,8 +549,9 @@ TEST(FirmFiles, ImportMapsNonContiguousIdsAndReportsErrors) {
   EXPECT_EQ(rm.edges[0].cost, 12.5);
   EXPECT_EQ(rm.edges[0].length_m, 5.0);
 
-  WriteText(path, "<node id=\"1\" x=\"1\" y=\"2\" theta=\"0\" " + cov + "/>\n"
-                  "<edge startVertexID=\"1\" endVertexID=\"9\" successProb=\"1\" cost=\"1\"/>\n");
+  WriteText(path, "<node id=\"1\" x=\"1\" y=\"2\" theta=\"0\" " + cov +
+                      "/>\n"
+                      "<edge startVertexID=\"1\" endVertexID=\"9\" successProb=\"1\" cost=\"1\"/>\n");
   try {
     ImportAuthorsFirmRoadmap(path);
     ADD_FAILURE() << "an edge to an unknown id was accepted";

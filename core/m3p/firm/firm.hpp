@@ -12,8 +12,9 @@
 // closed loop with noisy motion and sensing. Online: dynamic programming over the roadmap gives a
 // feedback policy (node -> edge), and the same controllers execute it.
 //
-// Determinism: Monte Carlo run r of edge e draws from the stream (seed, kMonteCarlo, e, r); edges
-// are simulated in parallel through the Executor and reduced in edge order.
+// Determinism: Monte Carlo run r of edge (i, j) draws from the stream (seed, kMonteCarlo, key, r) with
+// key = i x 1,000,003 + j (independent of the edge's place in the list); edges are simulated in
+// parallel through the Executor, each writing its own FirmEdge. Design: profiles/FIRM.md.
 
 #include <cstdint>
 #include <string>

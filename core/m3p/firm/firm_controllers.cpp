@@ -14,9 +14,6 @@ namespace m3p {
 
 namespace {
 
-/// (m + m^T) / 2, exactly symmetric (evaluated into a new matrix, so without Eigen's transpose aliasing).
-Mat3 Symmetric(const Mat3& m) { return 0.5 * (m + m.transpose()); }
-
 Control Saturate(const Control& u, const UnicycleParams& p) {
   return Control(std::clamp(u[0], -p.v_max_mps, p.v_max_mps), std::clamp(u[1], -p.omega_max_radps, p.omega_max_radps));
 }
@@ -34,8 +31,8 @@ EdgeController::EdgeController(const Models& models, const Pose& start, std::vec
   const UnicycleModel& m = *models_.motion;
   const double dt = m.params().dt_s;
   trajectory_ = NominalTrajectory(m, start, nominal_);
-  const Mat3 w = Eigen::Vector3d(params.lqr_position_weight, params.lqr_position_weight, params.lqr_heading_weight)
-                     .asDiagonal();
+  const Mat3 w =
+      Eigen::Vector3d(params.lqr_position_weight, params.lqr_position_weight, params.lqr_heading_weight).asDiagonal();
   const Mat2 r = params.lqr_control_weight * Mat2::Identity();
   Mat3 s = w;
   gains_.resize(nominal_.size());
@@ -48,7 +45,8 @@ EdgeController::EdgeController(const Models& models, const Pose& start, std::vec
     const Eigen::Matrix<double, 2, 3> bts = b.transpose() * s;
     const Mat2 lhs = r + bts * b;
     const Eigen::Matrix<double, 2, 3> gain = lhs.llt().solve(bts * a);
-    s = Symmetric(w + a.transpose() * s * (a - b * gain));
+    s = w + a.transpose() * s * (a - b * gain);
+    Symmetrize(&s);
     gains_[k] = gain;
   }
 }

@@ -187,7 +187,8 @@ class TagReader {
 
  private:
   [[noreturn]] void Fail(std::string_view key, const std::string& expected) const {
-    throw InputError(source_, "line " + std::to_string(tag_.line) + ": " + tag_.name + "." + std::string(key), expected);
+    throw InputError(source_, "line " + std::to_string(tag_.line) + ": " + tag_.name + "." + std::string(key),
+                     expected);
   }
   std::string_view Raw(std::string_view key) const {
     for (const auto& [k, v] : tag_.attributes)
@@ -251,7 +252,8 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
   const JsonReader r(path);
   if (!j.is_object()) r.Fail("", "a JSON object");
   const json& format = r.Member(j, "format", "");
-  if (!format.is_string() || format.get<std::string>() != kFormatName) r.Fail("format", std::string("\"") + kFormatName + "\"");
+  if (!format.is_string() || format.get<std::string>() != kFormatName)
+    r.Fail("format", std::string("\"") + kFormatName + "\"");
   if (r.Integer(j, "version", "", 0) != kFormatVersion) r.Fail("version", std::to_string(kFormatVersion));
   const json& scenario = r.Member(j, "scenario", "");
   if (!scenario.is_string()) r.Fail("scenario", "a string");
@@ -312,7 +314,8 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
     const TagReader r(tag, path);
     const int id = r.Integer("id");
     if (!index_of_id.emplace(id, static_cast<int>(rm.nodes.size())).second)
-      throw InputError(path, "line " + std::to_string(tag.line) + ": node.id", "a unique id (" + std::to_string(id) + " repeats)");
+      throw InputError(path, "line " + std::to_string(tag.line) + ": node.id",
+                       "a unique id (" + std::to_string(id) + " repeats)");
     FirmNode node;
     node.pose = Pose(r.Number("x"), r.Number("y"), WrapAngle(r.Number("theta")));
     for (int row = 0; row < 3; ++row)

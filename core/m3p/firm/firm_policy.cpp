@@ -36,7 +36,7 @@ double Backup(const FirmRoadmap& roadmap, const std::vector<double>& j, int i, d
 }  // namespace
 
 // Jacobi value iteration from J = +inf (0 at the goal). The Bellman operator is monotone and the first
-// backup lowers J, so the iterates decrease monotonically to the smallest fixed point; nodes that cannot
+// backup lowers J, so the iterates decrease monotonically to the fixed point; nodes that cannot
 // reach the goal keep J = +inf and next_edge = -1.
 FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_cost) {
   const int n = static_cast<int>(roadmap.nodes.size());

@@ -21,7 +21,8 @@ void FirmRoadmap::Index() {
   const int n = static_cast<int>(nodes.size());
   for (std::size_t e = 0; e < edges.size(); ++e) {
     const FirmEdge& edge = edges[e];
-    M3P_CHECK(edge.from >= 0 && edge.from < n && edge.to >= 0 && edge.to < n, "FIRM edge joins a node that does not exist");
+    M3P_CHECK(edge.from >= 0 && edge.from < n && edge.to >= 0 && edge.to < n,
+              "FIRM edge joins a node that does not exist");
     out_edges[edge.from].push_back(static_cast<int>(e));
   }
 }
@@ -34,9 +35,6 @@ int FirmRoadmap::FindEdge(int a, int b) const {
 }
 
 namespace {
-
-/// (m + m^T) / 2, exactly symmetric (evaluated into a new matrix, so without Eigen's transpose aliasing).
-Mat3 Symmetric(const Mat3& m) { return 0.5 * (m + m.transpose()); }
 
 constexpr int kMaxRiccatiIterations = 100000;
 constexpr double kRiccatiTolerance = 1e-10;
@@ -79,7 +77,8 @@ Mat3 CovarianceFactor(const Mat3& cov) {
 /// Directed edge a -> b exists: the straight segment keeps the robot radius plus the edge clearance and
 /// every pose of the nominal trajectory is free.
 bool EdgeIsFree(const Models& models, const Pose& a, const Pose& b, const FirmParams& params) {
-  if (!models.map->IsCapsuleFree(Position(a), Position(b), models.robot_radius_m + params.edge_clearance_m)) return false;
+  if (!models.map->IsCapsuleFree(Position(a), Position(b), models.robot_radius_m + params.edge_clearance_m))
+    return false;
   for (const Pose& x : NominalTrajectory(*models.motion, a, EdgeNominalControls(models, a, b)))
     if (!models.IsFree(x)) return false;
   return true;
@@ -134,13 +133,14 @@ bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov, con
   if (!ObservationInformation(models, pose, &info, &visible)) return false;
   const Mat32 g = models.motion->NoiseJacobian(pose);
   const double sp = params.node_state_noise_m, sa = params.node_state_noise_rad;
-  const Mat3 gqg = g * models.motion->NoiseCovariance(Control::Zero()) * g.transpose() +
-                   Eigen::Vector3d(sp * sp, sp * sp, sa * sa).asDiagonal().toDenseMatrix();
-  // Start from the posterior of one update of an uninformed prior; the iterates then grow
-  // monotonically to the stationary posterior.
+  const Mat3 process = g * models.motion->NoiseCovariance(Control::Zero()) * g.transpose() +
+                       Eigen::Vector3d(sp * sp, sp * sp, sa * sa).asDiagonal().toDenseMatrix();
+  // Start from the posterior of one update of an uninformed prior (J^-1); every later posterior has more
+  // information, so the iterates decrease monotonically to the stationary posterior.
   Mat3 p = info.inverse();
   for (int it = 0; it < kMaxRiccatiIterations; ++it) {
-    const Mat3 next = Symmetric(((p + gqg).inverse() + info).inverse());
+    Mat3 next = ((p + process).inverse() + info).inverse();
+    Symmetrize(&next);
     const double change = (next - p).norm() / next.norm();
     p = next;
     if (change < kRiccatiTolerance) break;
@@ -178,7 +178,8 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
   const NodeStabilizer stabilizer(models, target, params);
   const Mat3 factor = CovarianceFactor(source.stationary_cov);
   const int nominal_steps = static_cast<int>(controller.size());
-  const int step_limit = static_cast<int>(std::ceil(params.edge_step_factor * nominal_steps)) + params.stabilizer_step_limit;
+  const int step_limit =
+      static_cast<int>(std::ceil(params.edge_step_factor * nominal_steps)) + params.stabilizer_step_limit;
   const int runs = std::max(0, params.monte_carlo_runs);
 
   std::vector<LandmarkObservation> z;
@@ -189,7 +190,8 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
     Pose truth = source.pose;
     bool free = false;
     for (int draw = 0; draw < kMaxInitialDraws && !free; ++draw) {
-      const Eigen::Vector3d n(rng.Normal(), rng.Normal(), rng.Normal());
+      Eigen::Vector3d n;
+      for (int i = 0; i < 3; ++i) n[i] = rng.Normal();  // in order (argument evaluation order is unspecified)
       truth = source.pose + factor * n;
       truth[2] = WrapAngle(truth[2]);
       free = models.IsFree(truth);
@@ -215,7 +217,8 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
         break;
       }
     }
-    cost_sum += params.weight_information * information + params.weight_distance * distance + params.weight_time * steps;
+    cost_sum +=
+        params.weight_information * information + params.weight_distance * distance + params.weight_time * steps;
     successes += success ? 1 : 0;
   }
   edge->runs = runs;
