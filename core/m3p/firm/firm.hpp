@@ -18,6 +18,7 @@
 
 #include <cstdint>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "m3p/belief/gaussian.hpp"
@@ -29,6 +30,8 @@ namespace m3p {
 
 struct FirmParams {
   int min_nodes = 80;                   ///< sampled nodes at least (start and goal come on top)
+  int max_nodes = 600;                  ///< mission: grow the roadmap up to this many nodes ...
+  int node_batch = 10;                  ///< ... this many at a time, until start reaches goal
   double node_clearance_m = 0.15;       ///< extra clearance of sampled nodes beyond the robot radius
   double connection_radius_m = 6.0;     ///< connect nodes closer than this ...
   int max_neighbours = 10;              ///< ... at most this many nearest ones per node
@@ -104,6 +107,15 @@ bool StationaryCovariance(const Models& models, const Pose& pose, Mat3* cov, con
 /// Nominal controls of the edge a -> b (turn to b, drive, turn to b's heading).
 std::vector<Control> EdgeNominalControls(const Models& models, const Pose& a, const Pose& b);
 
+/// The directed edges (from, to) BuildFirmRoadmap would create over `node_poses`, without Monte
+/// Carlo: each node's nearest neighbours within the connection radius whose nominal path is free.
+/// Cheap (geometry only); lets a caller check connectivity before paying for the statistics.
+std::vector<std::pair<int, int>> CandidateFirmEdges(const Models& models, const std::vector<Pose>& node_poses,
+                                                    const FirmParams& params);
+
+/// True when `to` can be reached from `from` along the directed `edges`.
+bool Reachable(const std::vector<std::pair<int, int>>& edges, std::size_t nodes, int from, int to);
+
 /// Builds the roadmap over `node_poses` (start and goal included by the caller): nodes, edges
 /// (collision-free nominal paths to the nearest neighbours) and Monte Carlo edge statistics, in
 /// parallel over edges.
@@ -115,6 +127,11 @@ FirmRoadmap BuildFirmRoadmap(const Models& models, const std::vector<Pose>& node
 /// belief to the roadmap after a recovery.
 int AddBeliefNode(FirmRoadmap* roadmap, const Models& models, const Gaussian& belief, const FirmParams& params,
                   std::uint64_t seed, const Executor& ex);
+
+/// Adds `node` with edges to its neighbours and back (Monte Carlo for the new edges only); returns
+/// its index. AddBeliefNode is this with a node made from a belief.
+int AddFirmNode(FirmRoadmap* roadmap, const Models& models, const FirmNode& node, const FirmParams& params,
+                std::uint64_t seed, const Executor& ex);
 
 /// Monte Carlo statistics of one edge (runs with streams (seed, kMonteCarlo, edge_key, r)).
 void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, const FirmParams& params,

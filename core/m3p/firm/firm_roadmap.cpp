@@ -84,14 +84,14 @@ bool EdgeIsFree(const Models& models, const Pose& a, const Pose& b, const FirmPa
   return true;
 }
 
-/// Indices of the nodes of `nodes` (other than `self`) within the connection radius of `p` whose segment
-/// to p is free, nearest first (ties by index), at most max_neighbours of them.
-std::vector<int> Neighbours(const Models& models, const std::vector<FirmNode>& nodes, const Vec2& p, int self,
+/// Indices of the poses (other than `self`) within the connection radius of `p` whose segment to p is
+/// free, nearest first (ties by index), at most max_neighbours of them.
+std::vector<int> Neighbours(const Models& models, const std::vector<Pose>& poses, const Vec2& p, int self,
                             const FirmParams& params) {
   std::vector<std::pair<double, int>> near;
-  for (std::size_t j = 0; j < nodes.size(); ++j) {
+  for (std::size_t j = 0; j < poses.size(); ++j) {
     if (static_cast<int>(j) == self) continue;
-    const double d = (Position(nodes[j].pose) - p).norm();
+    const double d = (Position(poses[j]) - p).norm();
     if (d <= params.connection_radius_m) near.emplace_back(d, static_cast<int>(j));
   }
   std::sort(near.begin(), near.end());
@@ -99,9 +99,16 @@ std::vector<int> Neighbours(const Models& models, const std::vector<FirmNode>& n
   const double radius = models.robot_radius_m + params.edge_clearance_m;
   for (const auto& [d, j] : near) {
     if (static_cast<int>(out.size()) >= params.max_neighbours) break;
-    if (models.map->IsCapsuleFree(p, Position(nodes[j].pose), radius)) out.push_back(j);
+    if (models.map->IsCapsuleFree(p, Position(poses[j]), radius)) out.push_back(j);
   }
   return out;
+}
+
+std::vector<Pose> NodePoses(const std::vector<FirmNode>& nodes) {
+  std::vector<Pose> poses;
+  poses.reserve(nodes.size());
+  for (const FirmNode& n : nodes) poses.push_back(n.pose);
+  return poses;
 }
 
 FirmEdge Unevaluated(int from, int to) {
@@ -228,27 +235,51 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
   edge->nominal_steps = nominal_steps;
 }
 
+std::vector<std::pair<int, int>> CandidateFirmEdges(const Models& models, const std::vector<Pose>& node_poses,
+                                                    const FirmParams& params) {
+  // Undirected candidate pairs: the union of every node's neighbour list.
+  std::vector<std::pair<int, int>> pairs;
+  for (std::size_t i = 0; i < node_poses.size(); ++i) {
+    const int self = static_cast<int>(i);
+    for (int j : Neighbours(models, node_poses, Position(node_poses[i]), self, params))
+      pairs.emplace_back(std::min(self, j), std::max(self, j));
+  }
+  std::sort(pairs.begin(), pairs.end());
+  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
+  std::vector<std::pair<int, int>> edges;
+  for (const auto& [a, b] : pairs) {
+    if (EdgeIsFree(models, node_poses[a], node_poses[b], params)) edges.emplace_back(a, b);
+    if (EdgeIsFree(models, node_poses[b], node_poses[a], params)) edges.emplace_back(b, a);
+  }
+  std::sort(edges.begin(), edges.end());
+  return edges;
+}
+
+bool Reachable(const std::vector<std::pair<int, int>>& edges, std::size_t nodes, int from, int to) {
+  std::vector<std::vector<int>> out(nodes);
+  for (const auto& [a, b] : edges) out[a].push_back(b);
+  std::vector<char> seen(nodes, 0);
+  std::vector<int> stack{from};
+  seen[from] = 1;
+  while (!stack.empty()) {
+    const int v = stack.back();
+    stack.pop_back();
+    if (v == to) return true;
+    for (int w : out[v])
+      if (!seen[w]) {
+        seen[w] = 1;
+        stack.push_back(w);
+      }
+  }
+  return false;
+}
+
 FirmRoadmap BuildFirmRoadmap(const Models& models, const std::vector<Pose>& node_poses, const FirmParams& params,
                              std::uint64_t seed, const Executor& ex) {
   FirmRoadmap rm;
   rm.nodes.resize(node_poses.size());
   ex.ForEach(node_poses.size(), 4, [&](std::size_t i) { rm.nodes[i] = MakeFirmNode(models, node_poses[i], params); });
-
-  // Undirected candidate pairs: the union of every node's neighbour list.
-  std::vector<std::pair<int, int>> pairs;
-  for (std::size_t i = 0; i < rm.nodes.size(); ++i) {
-    const int self = static_cast<int>(i);
-    for (int j : Neighbours(models, rm.nodes, Position(rm.nodes[i].pose), self, params))
-      pairs.emplace_back(std::min(self, j), std::max(self, j));
-  }
-  std::sort(pairs.begin(), pairs.end());
-  pairs.erase(std::unique(pairs.begin(), pairs.end()), pairs.end());
-  for (const auto& [a, b] : pairs) {
-    if (EdgeIsFree(models, rm.nodes[a].pose, rm.nodes[b].pose, params)) rm.edges.push_back(Unevaluated(a, b));
-    if (EdgeIsFree(models, rm.nodes[b].pose, rm.nodes[a].pose, params)) rm.edges.push_back(Unevaluated(b, a));
-  }
-  std::sort(rm.edges.begin(), rm.edges.end(),
-            [](const FirmEdge& x, const FirmEdge& y) { return std::pair(x.from, x.to) < std::pair(y.from, y.to); });
+  for (const auto& [a, b] : CandidateFirmEdges(models, node_poses, params)) rm.edges.push_back(Unevaluated(a, b));
   EvaluateEdges(models, &rm, 0, params, seed, ex);
   rm.Index();
   return rm;
@@ -261,8 +292,13 @@ int AddBeliefNode(FirmRoadmap* roadmap, const Models& models, const Gaussian& be
   node.stationary_cov = belief.cov;
   Mat3 info;
   node.observable = ObservationInformation(models, node.pose, &info, &node.visible_landmarks);
+  return AddFirmNode(roadmap, models, node, params, seed, ex);
+}
+
+int AddFirmNode(FirmRoadmap* roadmap, const Models& models, const FirmNode& node, const FirmParams& params,
+                std::uint64_t seed, const Executor& ex) {
   const int self = static_cast<int>(roadmap->nodes.size());
-  const std::vector<int> neighbours = Neighbours(models, roadmap->nodes, Position(node.pose), -1, params);
+  const std::vector<int> neighbours = Neighbours(models, NodePoses(roadmap->nodes), Position(node.pose), -1, params);
   roadmap->nodes.push_back(node);
   const std::size_t first = roadmap->edges.size();
   for (int j : neighbours) {

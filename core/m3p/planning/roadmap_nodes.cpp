@@ -13,8 +13,11 @@ std::vector<Pose> SampleRoadmapNodes(const CollisionMap& map, double robot_radiu
   nodes.reserve(params.count);
   const long long max_attempts = static_cast<long long>(params.count) * params.max_attempts_per_node;
   for (long long attempt = 0; attempt < max_attempts && static_cast<int>(nodes.size()) < params.count; ++attempt) {
-    const Vec2 p(rng.Uniform(b.x_min, b.x_max), rng.Uniform(b.y_min, b.y_max));
+    // One draw per statement: argument evaluation order is unspecified.
+    const double x = rng.Uniform(b.x_min, b.x_max);
+    const double y = rng.Uniform(b.y_min, b.y_max);
     const double theta = rng.Uniform(-kPi, kPi);
+    const Vec2 p(x, y);
     if (map.IsDiskFree(p, r)) nodes.emplace_back(p.x(), p.y(), theta);
   }
   return nodes;

@@ -95,24 +95,33 @@ class SeededSE2Sampler final : public ob::StateSampler {
     lo_ = Vec2(b.low[0], b.low[1]);
     hi_ = Vec2(b.high[0], b.high[1]);
   }
+  // Each draw is its own statement: the evaluation order of function arguments is unspecified, and
+  // the stream must be consumed in the same order by every compiler.
   void sampleUniform(ob::State* s) override {
     auto* se2 = s->as<ob::SE2StateSpace::StateType>();
-    se2->setXY(rng_.Uniform(lo_.x(), hi_.x()), rng_.Uniform(lo_.y(), hi_.y()));
-    se2->setYaw(rng_.Uniform(-kPi, kPi));
+    const double x = rng_.Uniform(lo_.x(), hi_.x());
+    const double y = rng_.Uniform(lo_.y(), hi_.y());
+    const double yaw = rng_.Uniform(-kPi, kPi);
+    se2->setXY(x, y);
+    se2->setYaw(yaw);
   }
   void sampleUniformNear(ob::State* s, const ob::State* near, double distance) override {
     const auto* n = near->as<ob::SE2StateSpace::StateType>();
     auto* se2 = s->as<ob::SE2StateSpace::StateType>();
-    se2->setXY(std::clamp(n->getX() + rng_.Uniform(-distance, distance), lo_.x(), hi_.x()),
-               std::clamp(n->getY() + rng_.Uniform(-distance, distance), lo_.y(), hi_.y()));
-    se2->setYaw(WrapAngle(n->getYaw() + rng_.Uniform(-distance, distance)));
+    const double dx = rng_.Uniform(-distance, distance);
+    const double dy = rng_.Uniform(-distance, distance);
+    const double dyaw = rng_.Uniform(-distance, distance);
+    se2->setXY(std::clamp(n->getX() + dx, lo_.x(), hi_.x()), std::clamp(n->getY() + dy, lo_.y(), hi_.y()));
+    se2->setYaw(WrapAngle(n->getYaw() + dyaw));
   }
   void sampleGaussian(ob::State* s, const ob::State* mean, double stddev) override {
     const auto* n = mean->as<ob::SE2StateSpace::StateType>();
     auto* se2 = s->as<ob::SE2StateSpace::StateType>();
-    se2->setXY(std::clamp(n->getX() + stddev * rng_.Normal(), lo_.x(), hi_.x()),
-               std::clamp(n->getY() + stddev * rng_.Normal(), lo_.y(), hi_.y()));
-    se2->setYaw(WrapAngle(n->getYaw() + stddev * rng_.Normal()));
+    const double dx = stddev * rng_.Normal();
+    const double dy = stddev * rng_.Normal();
+    const double dyaw = stddev * rng_.Normal();
+    se2->setXY(std::clamp(n->getX() + dx, lo_.x(), hi_.x()), std::clamp(n->getY() + dy, lo_.y(), hi_.y()));
+    se2->setYaw(WrapAngle(n->getYaw() + dyaw));
   }
 
  private:

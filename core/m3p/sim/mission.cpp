@@ -154,19 +154,37 @@ FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig&
   const Scenario& sc = world.scenario();
   if (!sc.start) throw InputError(sc.source, "start", "a start pose is required for the mission");
   if (!sc.goal) throw InputError(sc.source, "goal", "a goal pose is required for the mission");
-  const std::size_t count = static_cast<std::size_t>(std::max(sc.min_roadmap_nodes, firm.min_nodes));
-  std::vector<Pose> poses;
-  const std::vector<Pose>& graph_nodes = world.graph().nodes();
-  if (count <= graph_nodes.size()) {
-    poses.assign(graph_nodes.begin(), graph_nodes.begin() + static_cast<std::ptrdiff_t>(count));
-  } else {
+  // The roadmap nodes of the seed, as many as the uniqueness graph has and more if needed.
+  const int floor_count = std::max(sc.min_roadmap_nodes, firm.min_nodes);
+  std::vector<Pose> sequence = world.graph().nodes();
+  if (static_cast<int>(sequence.size()) < firm.max_nodes) {
     RoadmapNodeParams rp = config.roadmap;
-    rp.count = static_cast<int>(count);
-    poses = SampleRoadmapNodes(world.map(), sc.robot_radius_m, rp, seed);
+    rp.count = firm.max_nodes;
+    sequence = SampleRoadmapNodes(world.map(), sc.robot_radius_m, rp, seed);
   }
-  poses.push_back(*sc.start);
-  poses.push_back(*sc.goal);
-  return BuildFirmRoadmap(world.models(), poses, firm, seed, executor);
+  // Grow the prefix until start and goal are connected (geometry only; cheap), then pay for the
+  // Monte Carlo statistics once.
+  std::vector<Pose> poses;
+  for (int count = floor_count;; count += firm.node_batch) {
+    const int n = std::min<int>(count, static_cast<int>(sequence.size()));
+    poses.assign(sequence.begin(), sequence.begin() + n);
+    poses.push_back(*sc.start);
+    poses.push_back(*sc.goal);
+    const int s = n, g = n + 1;
+    if (Reachable(CandidateFirmEdges(world.models(), poses, firm), poses.size(), s, g) ||
+        n >= static_cast<int>(sequence.size()))
+      break;
+  }
+  FirmRoadmap roadmap = BuildFirmRoadmap(world.models(), poses, firm, seed, executor);
+  // An edge can be free yet fail every Monte Carlo run; then more nodes join, a batch at a time
+  // (only their own edges are simulated), until the policy reaches the goal.
+  const int start = static_cast<int>(poses.size()) - 2, goal = start + 1;
+  std::size_t next = poses.size() - 2;
+  while (SolveFirmPolicy(roadmap, goal, firm.failure_cost).next_edge[start] < 0 && next < sequence.size()) {
+    for (int k = 0; k < firm.node_batch && next < sequence.size(); ++k, ++next)
+      AddFirmNode(&roadmap, world.models(), MakeFirmNode(world.models(), sequence[next], firm), firm, seed, executor);
+  }
+  return roadmap;
 }
 
 MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config, const FirmParams& firm,

@@ -74,8 +74,11 @@ class MissionObserver : public EpisodeObserver {
   virtual void OnMissionEnd(const MissionRecord& /*record*/, const FirmRoadmap& /*roadmap*/) {}
 };
 
-/// The FIRM roadmap of a mission: the first max(min_roadmap_nodes, firm.min_nodes) roadmap nodes of
-/// the seed (the same prefix the uniqueness graph is built on), then the start and the goal.
+/// The FIRM roadmap of a mission: a prefix of the seed's roadmap node sequence (the nodes the
+/// uniqueness graph is built on), then the start and the goal. The prefix holds at least
+/// max(scenario min_roadmap_nodes, firm.min_nodes) nodes and grows by firm.node_batch (up to
+/// firm.max_nodes) until the start reaches the goal along candidate edges; only then are the edges'
+/// Monte Carlo statistics computed.
 FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig& config, const FirmParams& firm,
                                 std::uint64_t seed, const Executor& executor);
 

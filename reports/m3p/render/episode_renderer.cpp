@@ -25,7 +25,7 @@ std::vector<Pose> Slice(const std::vector<Pose>& v, int begin, int end) {
 }  // namespace
 
 EpisodeRenderer::EpisodeRenderer(const Scenario& scenario, std::string directory)
-    : scenario_(scenario), dir_(std::move(directory)), painter_(scenario) {
+    : scenario_(scenario), dir_(std::move(directory)), painter_(scenario), collision_map_(scenario.world) {
   std::error_code ec;
   std::filesystem::create_directories(dir_, ec);
   if (!std::filesystem::is_directory(dir_)) throw InputError(dir_, "--render", "cannot create this directory");
@@ -69,8 +69,9 @@ void EpisodeRenderer::OnKidnap(int step, const Pose& before, const Pose& after, 
   kidnap_before_ = before;
   truth_path_.push_back(before);
   kidnap_index_ = static_cast<int>(truth_path_.size());
-  painter_.Begin(Fmt("2. Kidnapped at step %d: moved to corridor C2 without telling the estimator", step));
-  painter_.Caption({"The robot follows the FIRM policy (yellow) and is carried from the top hall into a corridor.",
+  painter_.Begin(Fmt("2. Kidnapped at step %d: carried to (%.1f, %.1f) without telling the estimator", step, after.x(),
+                     after.y()));
+  painter_.Caption({"The robot was following the FIRM policy (yellow) when it was picked up and put down elsewhere.",
                     "The EKF still believes the dashed estimate; only the innovation will tell it that it is lost."});
   painter_.DrawPolyline(firm_path_, colors::kPolicy, 3.0);
   painter_.DrawPath(truth_path_, colors::kTruth, 2.0);
@@ -100,11 +101,11 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
                      replans_, record.step, belief.size(), candidates.size()));
   std::string scores;
   for (std::size_t j = 0; j < candidates.size() && j < choice.scores.size(); ++j)
-    scores += Fmt("%sfrom m%d: %.1f", j ? ", " : "", candidates[j].source_label, choice.scores[j]);
-  painter_.Caption({Fmt("Reason: %s. Each candidate drives its own mode to a disambiguating target node (Algorithm 4).",
+    scores += Fmt("%sm%d %.0f", j ? ", " : "", candidates[j].source_label, choice.scores[j]);
+  painter_.Caption({Fmt("Reason: %s. Each candidate drives its mode to a disambiguating target node (Algorithm 4).",
                         record.reason.c_str()),
-                    "Scores (expected information gain, collision penalties included): " + scores,
-                    "The chosen policy (green) is drawn from the true robot's pose as it will be executed."});
+                    "Scores (sum of w x gain, collision penalties c_fail/k included): " + scores,
+                    "Faint green: the chosen controls from the true pose, open loop, up to where a wall would stop them."});
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 2.0);
   for (std::size_t j = 0; j < candidates.size(); ++j) {
     if (static_cast<int>(j) == choice.best) continue;
@@ -115,11 +116,22 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
     const CandidatePolicy& best = candidates[choice.best];
     painter_.DrawPolyline(best.waypoints, colors::kChosen, 3.0);
     painter_.DrawMarker(Position(best.target), colors::kChosen, 5, Fmt("target of m%d", best.source_label));
-    // The same controls from the true pose: what the robot will actually do (open loop).
+    // The same controls from the true pose, open loop, until they would hit a wall: replanning
+    // (a mode is rejected, or the look-ahead foresees the collision) cuts them short before that.
     const UnicycleModel model(scenario_.motion);
+    const CollisionMap& map = collision_map_;
     std::vector<Pose> executed{truth};
-    for (const Control& u : best.controls) executed.push_back(model.Propagate(executed.back(), u));
+    bool blocked = false;
+    for (const Control& u : best.controls) {
+      const Pose next = model.Propagate(executed.back(), u);
+      if (!map.IsDiskFree(Position(next), scenario_.robot_radius_m)) {
+        blocked = true;
+        break;
+      }
+      executed.push_back(next);
+    }
     painter_.DrawPath(executed, Rgba{0.1, 0.65, 0.2, 0.45}, 6.0);
+    if (blocked) painter_.DrawMarker(Position(executed.back()), Rgba{0.8, 0.1, 0.1, 0.8}, 5, "wall");
   }
   painter_.DrawBelief(belief, colors::kModes);
   painter_.DrawRobot(truth, Rgba{0.05, 0.25, 0.85, 0.35}, colors::kTruth);

@@ -45,6 +45,7 @@ class EpisodeRenderer final : public MissionObserver {
   const Scenario& scenario_;
   std::string dir_;
   Painter painter_;
+  CollisionMap collision_map_;
   std::vector<std::string> written_;
   std::vector<Pose> truth_path_;      // every true pose seen so far
   std::vector<Pose> firm_path_;       // planned FIRM node path (initial)

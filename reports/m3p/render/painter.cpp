@@ -27,7 +27,8 @@ struct Painter::Impl {
   const Scenario* scenario;
   double scale;
   double x0, y0, x1, y1;  // world extent drawn [m]
-  double margin_px = 40, top_px = 70;
+  // Layout: title and caption above the map, the legend in a band below it.
+  double margin_px = 40, top_px = 84, bottom_px = 64;
   int width = 0, height = 0;
   cairo_surface_t* surface = nullptr;
   cairo_t* cr = nullptr;
@@ -61,7 +62,7 @@ Painter::Painter(const Scenario& scenario, double px_per_m) : impl_(std::make_un
       m.y1 = std::max(m.y1, v.y());
     }
   m.width = static_cast<int>(2 * m.margin_px + (m.x1 - m.x0) * m.scale);
-  m.height = static_cast<int>(m.top_px + m.margin_px + (m.y1 - m.y0) * m.scale);
+  m.height = static_cast<int>(m.top_px + m.bottom_px + (m.y1 - m.y0) * m.scale);
   for (const Landmark& l : scenario.landmarks) ++m.id_count[l.id];
 }
 
@@ -276,27 +277,18 @@ void Painter::Legend(const std::vector<std::pair<Rgba, std::string>>& rows) {
   cairo_t* cr = m.cr;
   cairo_select_font_face(cr, "DejaVu Sans", CAIRO_FONT_SLANT_NORMAL, CAIRO_FONT_WEIGHT_NORMAL);
   cairo_set_font_size(cr, 11.0);
-  double wmax = 0;
-  for (const auto& r : rows) {
-    cairo_text_extents_t ext;
-    cairo_text_extents(cr, r.second.c_str(), &ext);
-    wmax = std::max(wmax, ext.x_advance);
-  }
-  const double w = wmax + 40, h = 16.0 * rows.size() + 10;
-  const double x = m.width - m.margin_px - w, y = m.height - m.margin_px - h;
-  cairo_rectangle(cr, x, y, w, h);
-  cairo_set_source_rgba(cr, 1, 1, 1, 0.9);
-  cairo_fill_preserve(cr);
-  cairo_set_source_rgb(cr, 0.5, 0.5, 0.5);
-  cairo_set_line_width(cr, 1);
-  cairo_stroke(cr);
+  // Two columns in the band below the map.
+  const double column = 0.5 * (m.width - 2 * m.margin_px);
+  const double top = m.height - m.bottom_px + 14;
   for (std::size_t i = 0; i < rows.size(); ++i) {
-    const double yy = y + 14 + 16.0 * i;
-    cairo_rectangle(cr, x + 8, yy - 8, 18, 8);
+    const double x = m.margin_px + column * static_cast<double>(i % 2);
+    const double y = top + 18.0 * static_cast<double>(i / 2);
+    cairo_new_path(cr);
+    cairo_rectangle(cr, x, y - 8, 18, 8);
     m.SetColor(rows[i].first);
     cairo_fill(cr);
     cairo_set_source_rgb(cr, 0.1, 0.1, 0.1);
-    cairo_move_to(cr, x + 32, yy);
+    cairo_move_to(cr, x + 24, y);
     cairo_show_text(cr, rows[i].second.c_str());
   }
 }
