@@ -133,4 +133,44 @@ TEST_F(CliTest, RecoveryJsonHasTheDocumentedKeys) {
   EXPECT_EQ(j["mode_history"][0], 6);
 }
 
+// The default run is the full mission; its JSON adds the mission keys to the recovery's, and
+// --render draws every stage.
+TEST_F(CliTest, MissionJsonAndPictures) {
+  const fs::path out = dir_ / "mission.json";
+  const fs::path pictures = dir_ / "pictures";
+  const fs::path roadmap = dir_ / "roadmap.json";
+  const Result r = Run("run --seed 3 --threads 2 --json " + out.string() + " --render " + pictures.string() +
+                       " --save-roadmap " + roadmap.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const nlohmann::json j = nlohmann::json::parse(ReadFile(out));
+  for (const char* key : {"reached_goal", "kidnapped_at_step", "lost_detected_at_step", "roadmap_build_s",
+                          "roadmap_loaded", "timeline", "recovery", "seed", "threads", "localized", "correct",
+                          "collided", "steps", "belief_generation_s", "planning_compute_s", "replans", "mode_history"})
+    EXPECT_TRUE(j.contains(key)) << key;
+  EXPECT_TRUE(j["reached_goal"].get<bool>());
+  EXPECT_FALSE(j["roadmap_loaded"].get<bool>());
+  ASSERT_EQ(j["timeline"].size(), 4u);
+  EXPECT_EQ(j["timeline"][2]["phase"], "nbm3p");
+  for (const char* png : {"01_roadmap.png", "02_kidnap.png", "03_replan_00.png", "04_localized.png", "05_complete.png"}) {
+    ASSERT_TRUE(fs::exists(pictures / png)) << png;
+    std::ifstream in(pictures / png, std::ios::binary);
+    char magic[4] = {};
+    in.read(magic, 4);
+    EXPECT_EQ(std::string(magic + 1, 3), "PNG") << png;
+  }
+  // The saved roadmap loads back and replays the same mission.
+  const fs::path again = dir_ / "again.json";
+  const Result r2 = Run("run --seed 3 --threads 1 --json " + again.string() + " --roadmap " + roadmap.string());
+  ASSERT_EQ(r2.code, 0) << r2.err;
+  const nlohmann::json j2 = nlohmann::json::parse(ReadFile(again));
+  EXPECT_TRUE(j2["roadmap_loaded"].get<bool>());
+  EXPECT_EQ(j2["steps"], j["steps"]);
+  EXPECT_EQ(j2["mode_history"], j["mode_history"]);
+}
+
+TEST_F(CliTest, BadRoadmapFileIsExitTwo) {
+  const fs::path p = Write("roadmap.json", "{\"format\": 1, \"nodes\": 3}");
+  ExpectInputError(Run("run --roadmap " + p.string()), p.string());
+}
+
 }  // namespace
