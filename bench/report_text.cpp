@@ -29,7 +29,8 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
   out << Format("m3p run: scenario %s (%s), planner %s, seed %llu, %d thread%s\n", r.scenario.c_str(),
                 scenario.source.c_str(), r.planner.c_str(), static_cast<unsigned long long>(r.seed), r.threads,
                 r.threads == 1 ? "" : "s");
-  out << Format("kidnapped to (%.2f, %.2f, %.2f rad)\n", r.kidnap_pose[0], r.kidnap_pose[1], r.kidnap_pose[2]);
+  out << Format("recovery starts with the robot at (%.2f, %.2f, %.2f rad), where it is lost\n", r.kidnap_pose[0],
+                r.kidnap_pose[1], r.kidnap_pose[2]);
   out << Format("\nAlgorithm 1: %zu valid lattice samples -> %zu after prefilter -> %d modes after %d observations (%s)\n",
                 r.initial_samples, r.initial_prefilter_survivors, r.initial_modes, r.initial_iterations,
                 Ms(r.belief_generation_s).c_str());
