@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/tolerant_xml.hpp"
 #include "m3p/firm/firm.hpp"
 
 namespace m3p {
@@ -90,88 +91,14 @@ class JsonReader {
   std::string path_;
 };
 
-// ---- The tolerant tag scanner for the authors' file ----
-
-struct Tag {
-  std::string name;
-  std::vector<std::pair<std::string, std::string>> attributes;
-  int line = 0;  ///< 1-based line of the '<'
-};
-
-bool IsSpace(char c) { return c == ' ' || c == '\t' || c == '\n' || c == '\r' || c == '\f' || c == '\v'; }
-bool IsNameChar(char c) { return !IsSpace(c) && c != '=' && c != '/' && c != '>' && c != '<' && c != '"' && c != '\''; }
-
-std::vector<Tag> ScanTags(const std::string& text, const std::string& source) {
-  std::vector<Tag> tags;
-  std::size_t pos = 0;
-  int line = 1;
-  const auto advance_to = [&](std::size_t to) {
-    for (; pos < to && pos < text.size(); ++pos) line += text[pos] == '\n' ? 1 : 0;
-  };
-  const auto fail = [&](int at, const std::string& expected) {
-    throw InputError(source, "line " + std::to_string(at), expected);
-  };
-  for (;;) {
-    const std::size_t open = text.find('<', pos);
-    if (open == std::string::npos) break;
-    advance_to(open);
-    const int tag_line = line;
-    if (text.compare(pos, 4, "<!--") == 0) {
-      const std::size_t end = text.find("-->", pos + 4);
-      if (end == std::string::npos) fail(tag_line, "expected '-->' closing the comment opened here");
-      advance_to(end + 3);
-      continue;
-    }
-    if (pos + 1 < text.size() && (text[pos + 1] == '?' || text[pos + 1] == '!' || text[pos + 1] == '/')) {
-      const std::size_t end = text.find('>', pos);
-      if (end == std::string::npos) fail(tag_line, "expected '>' closing the markup opened here");
-      advance_to(end + 1);
-      continue;
-    }
-    advance_to(pos + 1);
-    Tag tag;
-    tag.line = tag_line;
-    while (pos < text.size() && IsNameChar(text[pos])) tag.name += text[pos++];
-    if (tag.name.empty()) fail(tag_line, "expected an element name after '<'");
-    for (;;) {
-      while (pos < text.size() && IsSpace(text[pos])) advance_to(pos + 1);
-      if (pos >= text.size()) fail(tag_line, "expected '>' or '/>' closing <" + tag.name + ">");
-      if (text[pos] == '>') {
-        advance_to(pos + 1);
-        break;
-      }
-      if (text.compare(pos, 2, "/>") == 0) {
-        advance_to(pos + 2);
-        break;
-      }
-      std::string key;
-      while (pos < text.size() && IsNameChar(text[pos])) key += text[pos++];
-      if (key.empty()) fail(line, "expected an attribute name in <" + tag.name + ">");
-      while (pos < text.size() && IsSpace(text[pos])) advance_to(pos + 1);
-      if (pos >= text.size() || text[pos] != '=') fail(line, "expected '=' after " + tag.name + "." + key);
-      advance_to(pos + 1);
-      while (pos < text.size() && IsSpace(text[pos])) advance_to(pos + 1);
-      if (pos >= text.size() || (text[pos] != '"' && text[pos] != '\''))
-        fail(line, "expected a quoted value for " + tag.name + "." + key);
-      const std::size_t close = text.find(text[pos], pos + 1);
-      if (close == std::string::npos) fail(line, "expected the closing quote of " + tag.name + "." + key);
-      std::string value = text.substr(pos + 1, close - pos - 1);
-      advance_to(close + 1);
-      tag.attributes.emplace_back(std::move(key), std::move(value));
-    }
-    tags.push_back(std::move(tag));
-  }
-  return tags;
-}
-
 class TagReader {
  public:
-  TagReader(const Tag& tag, const std::string& source) : tag_(tag), source_(source) {}
+  TagReader(const XmlTag& tag, const std::string& source) : tag_(tag), source_(source) {}
 
   double Number(std::string_view key) const {
     std::string_view text = Raw(key);
-    while (!text.empty() && IsSpace(text.front())) text.remove_prefix(1);
-    while (!text.empty() && IsSpace(text.back())) text.remove_suffix(1);
+    while (!text.empty() && IsXmlSpace(text.front())) text.remove_prefix(1);
+    while (!text.empty() && IsXmlSpace(text.back())) text.remove_suffix(1);
     if (!text.empty() && text.front() == '+') text.remove_prefix(1);
     double value = 0.0;
     const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
@@ -196,18 +123,10 @@ class TagReader {
     Fail(key, "the attribute (it is missing)");
   }
 
-  const Tag& tag_;
+  const XmlTag& tag_;
   const std::string& source_;
 };
 
-std::string ReadText(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw InputError(path, "", "cannot read the file");
-  return text.str();
-}
 
 }  // namespace
 
@@ -242,7 +161,7 @@ void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const 
 }
 
 FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name) {
-  const std::string text = ReadText(path);
+  const std::string text = ReadTextFile(path);
   json j;
   try {
     j = json::parse(text);
@@ -305,11 +224,11 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
 // stationary covariance); visible_landmarks is not in the file (0). Edges: successProb and cost as
 // stored, runs = 0 and nominal_steps = 0 (unknown), length_m = the straight-line distance of the nodes.
 FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
-  const std::vector<Tag> tags = ScanTags(ReadText(path), path);
+  const std::vector<XmlTag> tags = ScanXmlTags(ReadTextFile(path), path);
   FirmRoadmap rm;
   std::map<int, int> index_of_id;
   static constexpr const char* kCov[3][3] = {{"c11", "c12", "c13"}, {"c21", "c22", "c23"}, {"c31", "c32", "c33"}};
-  for (const Tag& tag : tags) {
+  for (const XmlTag& tag : tags) {
     if (tag.name != "node") continue;
     const TagReader r(tag, path);
     const int id = r.Integer("id");
@@ -324,7 +243,7 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
     node.visible_landmarks = 0;
     rm.nodes.push_back(node);
   }
-  for (const Tag& tag : tags) {
+  for (const XmlTag& tag : tags) {
     if (tag.name != "edge") continue;
     const TagReader r(tag, path);
     const auto node_index = [&](const char* key) {
