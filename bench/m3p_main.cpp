@@ -101,7 +101,8 @@ int main(int argc, char** argv) {
     if (threads < 0) throw m3p::InputError("command line", "--threads", "expected a number >= 0");
     if (!json_path.empty()) CheckWritable(json_path);
     const m3p::Scenario scenario = m3p::LoadScenario(scenario_name);
-    m3p::ValidateScenario(scenario, /*require_kidnap=*/true);
+    // LoadScenario has validated every field; both missions also need the kidnap pose.
+    if (!scenario.kidnap) throw m3p::InputError(scenario.source, "kidnap", "missing (required to run a recovery)");
     m3p::PlannerConfig config;
     config.planner = planner;
     (void)m3p::MakeMultiModalPlanner(config);  // validates the name before any work

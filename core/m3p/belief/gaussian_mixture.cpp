@@ -1,6 +1,7 @@
 #include "m3p/belief/gaussian_mixture.hpp"
 
 #include <algorithm>
+#include <boost/container/small_vector.hpp>
 #include <cmath>
 #include <limits>
 #include <numeric>
@@ -33,6 +34,12 @@ void GaussianMixture::Normalize() {
 int GaussianMixture::Prune(double threshold) {
   if (modes_.size() <= 1) return 0;
   const std::size_t best = MostLikely();
+  bool any = false;
+  for (std::size_t i = 0; i < modes_.size() && !any; ++i) any = i != best && modes_[i].weight < threshold;
+  if (!any) {  // the common case: nothing to remove, nothing to copy
+    Normalize();
+    return 0;
+  }
   std::vector<Mode> kept;
   kept.reserve(modes_.size());
   for (std::size_t i = 0; i < modes_.size(); ++i)
@@ -85,15 +92,31 @@ Mode MergeModes(const std::vector<const Mode*>& parts) {
   return out;
 }
 
+namespace {
+bool CloseEnough(const Mode& a, const Mode& b, double d2, double angle_rad) {
+  return (a.g.mean.head<2>() - b.g.mean.head<2>()).squaredNorm() <= d2 &&
+         std::abs(WrapAngle(a.g.mean[2] - b.g.mean[2])) <= angle_rad;
+}
+}  // namespace
+
 int GaussianMixture::Merge(double distance_m, double angle_rad) {
   if (modes_.size() <= 1) return 0;
+  const double d2 = distance_m * distance_m;
+  // The common case: no two modes are close and the modes are already in label order, so the
+  // result is the belief as it is (the general path below would rebuild it identically).
+  bool any = false;
+  for (std::size_t i = 0; i < modes_.size() && !any; ++i)
+    for (std::size_t j = i + 1; j < modes_.size() && !any; ++j) any = CloseEnough(modes_[i], modes_[j], d2, angle_rad);
+  if (!any && std::is_sorted(modes_.begin(), modes_.end(), [](const Mode& x, const Mode& y) { return x.label < y.label; })) {
+    Normalize();
+    return 0;
+  }
   std::vector<std::size_t> order(modes_.size());
   std::iota(order.begin(), order.end(), 0);
   std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return modes_[a].weight > modes_[b].weight; });
   std::vector<char> used(modes_.size(), 0);
   std::vector<Mode> merged;
   int absorbed = 0;
-  const double d2 = distance_m * distance_m;
   for (std::size_t oi = 0; oi < order.size(); ++oi) {
     const std::size_t a = order[oi];
     if (used[a]) continue;
@@ -102,9 +125,7 @@ int GaussianMixture::Merge(double distance_m, double angle_rad) {
     for (std::size_t oj = oi + 1; oj < order.size(); ++oj) {
       const std::size_t b = order[oj];
       if (used[b]) continue;
-      const Pose& ma = modes_[a].g.mean;
-      const Pose& mb = modes_[b].g.mean;
-      if ((ma.head<2>() - mb.head<2>()).squaredNorm() <= d2 && std::abs(WrapAngle(ma[2] - mb[2])) <= angle_rad) {
+      if (CloseEnough(modes_[a], modes_[b], d2, angle_rad)) {
         used[b] = 1;
         group.push_back(&modes_[b]);
       }
@@ -138,13 +159,15 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
   stats.modes_before = static_cast<int>(modes_.size());
   if (modes_.empty()) return stats;
   const std::size_t n = modes_.size();
-  std::vector<MeasurementFit> fits(n);
+  // Up to 16 modes (every belief NBM3P plans with) the scratch lives on the stack: no allocation
+  // per update in the rollouts, which run this millions of times.
+  boost::container::small_vector<MeasurementFit, 16> fits(n);
   ex.ForEach(n, params.parallel_grain, [&](std::size_t i) {
     fits[i] = UpdateWithObservations(sensor, z, params.measurement, &modes_[i].g);
   });
 
   // Eq. 2 in the log domain, then Algorithm 2's gamma.
-  std::vector<double> logw(n);
+  boost::container::small_vector<double, 16> logw(n);
   double max_logw = -std::numeric_limits<double>::infinity();
   for (std::size_t i = 0; i < n; ++i) {
     logw[i] = std::log(modes_[i].weight) - 0.5 * fits[i].mahalanobis_sq;
