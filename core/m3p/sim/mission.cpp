@@ -13,7 +13,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
-enum class Leg { kGoal, kLost, kCollision, kStepLimit, kUnreachable };
+enum class Leg { kGoal, kLost, kCollision, kStepLimit, kUnreachable, kGoalFunnelMissed };
 
 // Forwards the recovery's callbacks and records the true path.
 class RecoveryTap final : public EpisodeObserver {
@@ -58,6 +58,7 @@ class FirmExecutor {
       const NodeStabilizer stabilizer(models_, roadmap.nodes[edge.to], firm_);
       std::size_t k = 0;
       int stabilizing = 0;
+      bool in_funnel = false;
       for (;;) {
         Control u;
         if (k < controller.size()) {
@@ -65,13 +66,15 @@ class FirmExecutor {
         } else {
           // FIRM's node stabilizer; if it cannot bring the belief into the funnel in time, the
           // policy goes on from the node anyway (its next edge controller starts there).
-          if (stabilizer.InFunnel(*g) || stabilizing++ >= firm_.stabilizer_step_limit) break;
+          in_funnel = stabilizer.InFunnel(*g);
+          if (in_funnel || stabilizing++ >= firm_.stabilizer_step_limit) break;
           u = stabilizer.Compute(g->mean);
         }
         const Leg leg = Step(u, g, &z);
         if (leg != Leg::kGoal) return leg;
       }
       node = edge.to;
+      if (node == policy.goal && !in_funnel) return Leg::kGoalFunnelMissed;
     }
     return Leg::kGoal;
   }
@@ -132,6 +135,8 @@ const char* LegName(Leg leg) {
       return "step_limit";
     case Leg::kUnreachable:
       return "unreachable";
+    case Leg::kGoalFunnelMissed:
+      return "goal_funnel_missed";
   }
   return "?";
 }

@@ -39,7 +39,8 @@ struct MissionRecord {
   int threads = 1;
   bool reached_goal = false;
   bool collided = false;
-  std::string termination;  ///< "goal", "collision", "step_limit", "not_localized", "unreachable"
+  std::string termination;  ///< "goal", "goal_funnel_missed", "collision", "step_limit", "not_localized",
+                            ///< "unreachable", "lost_again"
   int steps = 0;
   int kidnapped_at_step = -1;
   int lost_detected_at_step = -1;
