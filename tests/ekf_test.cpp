@@ -8,6 +8,7 @@
 #include <cmath>
 #include <vector>
 
+#include "test_support.hpp"
 #include "m3p/belief/gaussian.hpp"
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/rng.hpp"
@@ -18,6 +19,8 @@
 namespace {
 
 using namespace m3p;
+using test::Obs;
+using test::SensorWithRange;
 
 Mat3 RandomSpd(Rng& rng, double scale) {
   Mat3 l;
@@ -34,17 +37,6 @@ SensorParams NoisySensor(double range) {
   sp.eta_range = 0.02;
   sp.eta_bearing = 0.005;
   return sp;
-}
-
-SensorParams RangeOnly(double range) {
-  SensorParams sp;
-  sp.range_m = range;
-  return sp;
-}
-
-LandmarkObservation Obs(int id, const Pose& x, const Vec2& l) {
-  const Vec2 z = LandmarkSensor::Measure(x, l);
-  return {id, z[0], z[1]};
 }
 
 // EkfPredict: mean = f(mean, u, 0) and P = A P A^T + G Q G^T, with A, G and Q written out by hand.
@@ -318,7 +310,7 @@ TEST(MeasurementUpdateTest, FitWithoutUpdate) {
 // broad in heading, so the two innovations are strongly correlated.
 struct JointFixture {
   CollisionMap map{World{Bounds{-100, 100, -100, 100}, {}}};
-  LandmarkSensor sensor{{{1, Vec2(55, 5)}, {2, Vec2(5, 55)}}, RangeOnly(100.0), map};
+  LandmarkSensor sensor{{{1, Vec2(55, 5)}, {2, Vec2(5, 55)}}, SensorWithRange(100.0), map};
   std::vector<LandmarkObservation> z{{1, 50.0, -0.05}, {2, 50.0, kPi / 2 - 0.05}};
   Gaussian Prior() const {
     Gaussian g;

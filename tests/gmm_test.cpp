@@ -8,6 +8,7 @@
 #include <cstring>
 #include <vector>
 
+#include "test_support.hpp"
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/geometry/collision_map.hpp"
@@ -18,6 +19,8 @@
 namespace {
 
 using namespace m3p;
+using test::Obs;
+using test::SensorWithRange;
 
 Mode MakeMode(const Pose& mean, double weight, const Mat3& cov = Mat3::Identity() * 1e-4, int label = 0) {
   Mode m;
@@ -28,21 +31,10 @@ Mode MakeMode(const Pose& mean, double weight, const Mat3& cov = Mat3::Identity(
   return m;
 }
 
-SensorParams Range(double r) {
-  SensorParams sp;
-  sp.range_m = r;
-  return sp;
-}
-
-LandmarkObservation Obs(int id, const Pose& x, const Vec2& l) {
-  const Vec2 z = LandmarkSensor::Measure(x, l);
-  return {id, z[0], z[1]};
-}
-
 // Eq. 2: w_i <- w_i exp(-D_i^2 / 2) / sum, with D_i^2 the innovation Mahalanobis distance of each mode.
 TEST(GaussianMixtureTest, UpdateImplementsEq2) {
   const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
-  const LandmarkSensor sensor({{5, Vec2(4, 5)}, {5, Vec2(14, 5)}}, Range(2.0), map);
+  const LandmarkSensor sensor({{5, Vec2(4, 5)}, {5, Vec2(14, 5)}}, SensorWithRange(2.0), map);
   Mat3 pa = Mat3::Zero(), pb = Mat3::Zero();
   pa.diagonal() << 0.01, 0.01, 0.005;
   pb.diagonal() << 0.02, 0.015, 0.004;
@@ -83,7 +75,7 @@ TEST(GaussianMixtureTest, UpdateImplementsEq2) {
 // World for Algorithm 2: mode A at (2, 5) sees only ID 1; mode B at (12, 5) sees IDs 2, 3 and 4.
 struct Alg2Fixture {
   CollisionMap map{World{Bounds{0, 20, 0, 10}, {}}};
-  LandmarkSensor sensor{{{1, Vec2(3, 5)}, {2, Vec2(13, 5)}, {3, Vec2(13, 6)}, {4, Vec2(13, 4)}}, Range(2.0), map};
+  LandmarkSensor sensor{{{1, Vec2(3, 5)}, {2, Vec2(13, 5)}, {3, Vec2(13, 6)}, {4, Vec2(13, 4)}}, SensorWithRange(2.0), map};
   Pose a{2, 5, 0}, b{12, 5, 0};
   GmmParams Params() const {
     GmmParams p;
@@ -258,7 +250,7 @@ GaussianMixture RandomMixture(Rng& rng, int n) {
 TEST(GaussianMixtureTest, InvariantsUnderRandomUpdates) {
   Rng rng(StreamKey(41, StreamPurpose::kMonteCarlo));
   const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
-  const LandmarkSensor sensor(RandomLandmarks(rng, 40), Range(2.5), map);
+  const LandmarkSensor sensor(RandomLandmarks(rng, 40), SensorWithRange(2.5), map);
   const UnicycleModel model(UnicycleParams{});
   GmmParams params;
   Pose truth(10, 5, 0);
@@ -306,7 +298,7 @@ void ExpectIdentical(const GaussianMixture& a, const GaussianMixture& b) {
 TEST(GaussianMixtureTest, ExecutorDeterminism) {
   Rng rng(StreamKey(42, StreamPurpose::kMonteCarlo));
   const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
-  const LandmarkSensor sensor(RandomLandmarks(rng, 60), Range(2.5), map);
+  const LandmarkSensor sensor(RandomLandmarks(rng, 60), SensorWithRange(2.5), map);
   const UnicycleModel model(UnicycleParams{});
   GmmParams params;
   params.delta_w = 0.0;  // keep all modes alive (weights are floored at the smallest normal double)

@@ -9,15 +9,12 @@
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/mission.hpp"
+#include "test_support.hpp"
 
 namespace {
 
 using namespace m3p;
-
-const Scenario& SixCorridor() {
-  static const Scenario s = LoadScenario("six_corridor");
-  return s;
-}
+using test::SixCorridor;
 
 // The acceptance test: at least 9 of 10 seeds reach the goal without collision, the kidnapping is
 // detected within a few steps, and NBM3P localizes the robot to the true corridor on the way.

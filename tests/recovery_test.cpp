@@ -11,15 +11,12 @@
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/recovery.hpp"
+#include "test_support.hpp"
 
 namespace {
 
 using namespace m3p;
-
-const Scenario& SixCorridor() {
-  static const Scenario s = LoadScenario("six_corridor");
-  return s;
-}
+using test::SixCorridor;
 
 // Algorithm 1 from the paper's kidnap pose yields exactly the six look-alike corridor poses, with
 // equal weights (the world is symmetric, so every hypothesis explains the observations equally).
