@@ -16,8 +16,8 @@
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/render/episode_renderer.hpp"
 #include "m3p/scenario/scenario.hpp"
-#include "m3p/sim/record_json.hpp"
 #include "m3p/sim/mission.hpp"
+#include "m3p/sim/record_json.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "report_text.hpp"
 
@@ -134,8 +134,8 @@ int main(int argc, char** argv) {
     } else {
       m3p::GaussianMixture belief;
       m3p::RobotState robot{*scenario.kidnap, 0};
-      const m3p::RecoveryRecord record = m3p::Recover(world, config, seed, *executor, renderer.get(), &robot,
-                                                      config.execution.max_steps, &belief);
+      const m3p::RecoveryRecord record =
+          m3p::Recover(world, config, seed, *executor, renderer.get(), &robot, config.execution.max_steps, &belief);
       if (renderer) renderer->OnRecoveryEnd(record, &belief);
       std::cout << (quiet ? m3p::OneLineSummary(record) + "\n" : m3p::RecoverySummary(record, scenario));
       json = m3p::RecoveryRecordToJson(record);

@@ -31,22 +31,24 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
                 r.threads == 1 ? "" : "s");
   out << Format("recovery starts with the robot at (%.2f, %.2f, %.2f rad), where it is lost\n", r.kidnap_pose[0],
                 r.kidnap_pose[1], r.kidnap_pose[2]);
-  out << Format("\nAlgorithm 1: %zu valid lattice samples -> %zu after prefilter -> %d modes after %d observations (%s)\n",
-                r.initial_samples, r.initial_prefilter_survivors, r.initial_modes, r.initial_iterations,
-                Ms(r.belief_generation_s).c_str());
+  out << Format(
+      "\nAlgorithm 1: %zu valid lattice samples -> %zu after prefilter -> %d modes after %d observations (%s)\n",
+      r.initial_samples, r.initial_prefilter_survivors, r.initial_modes, r.initial_iterations,
+      Ms(r.belief_generation_s).c_str());
   for (std::size_t i = 0; i < r.initial_mode_means.size(); ++i) {
     const Pose& m = r.initial_mode_means[i];
     out << Format("  m%zu  (%6.2f, %6.2f, %6.2f rad)\n", i, m[0], m[1], m[2]);
   }
   out << "\nReplans (compute per phase):\n";
-  out << "   #   step  reason               modes  cands  chosen      targets   candidates     rollouts        total  alive\n";
+  out << "   #   step  reason               modes  cands  chosen      targets   candidates     rollouts        total  "
+         "alive\n";
   for (std::size_t i = 0; i < r.replans.size(); ++i) {
     const ReplanRecord& p = r.replans[i];
     const std::string chosen = p.chosen >= 0 ? Format("from m%d", p.chosen_source_label) : std::string("none");
     std::string alive;
     for (int l : p.mode_labels) alive += Format(alive.empty() ? "m%d" : " m%d", l);
-    out << Format("  %2zu  %5d  %-19s  %5d  %5d  %-8s  %s  %s  %s  %s  %s\n", i, p.step, p.reason.c_str(), p.modes_before,
-                  p.candidates, chosen.c_str(), Ms(p.targets_s).c_str(), Ms(p.candidates_s).c_str(),
+    out << Format("  %2zu  %5d  %-19s  %5d  %5d  %-8s  %s  %s  %s  %s  %s\n", i, p.step, p.reason.c_str(),
+                  p.modes_before, p.candidates, chosen.c_str(), Ms(p.targets_s).c_str(), Ms(p.candidates_s).c_str(),
                   Ms(p.rollouts_s).c_str(), Ms(p.compute_s).c_str(), alive.c_str());
   }
   out << "\nMode count over time (step: modes):";
@@ -76,20 +78,20 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
 }
 
 std::string OneLineSummary(const MissionRecord& m) {
-  return Format("seed %llu: %s, %d steps, kidnapped at %d, lost detected at %d (delay %d), recovery %s%s, %s",
-                static_cast<unsigned long long>(m.seed), m.reached_goal ? "reached the goal" : "did NOT reach the goal",
-                m.steps, m.kidnapped_at_step, m.lost_detected_at_step,
-                m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0 ? m.lost_detected_at_step - m.kidnapped_at_step
-                                                                          : -1,
-                m.recovered ? "localized" : "not localized", m.recovered ? (m.recovery_correct ? " (correct)" : " (WRONG)") : "",
-                m.collided ? "COLLIDED" : "no collision");
+  return Format(
+      "seed %llu: %s, %d steps, kidnapped at %d, lost detected at %d (delay %d), recovery %s%s, %s",
+      static_cast<unsigned long long>(m.seed), m.reached_goal ? "reached the goal" : "did NOT reach the goal", m.steps,
+      m.kidnapped_at_step, m.lost_detected_at_step,
+      m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0 ? m.lost_detected_at_step - m.kidnapped_at_step : -1,
+      m.recovered ? "localized" : "not localized", m.recovered ? (m.recovery_correct ? " (correct)" : " (WRONG)") : "",
+      m.collided ? "COLLIDED" : "no collision");
 }
 
 std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
   std::ostringstream out;
   const double dt = scenario.motion.dt_s;
-  out << Format("m3p run: full mission on %s (%s), seed %llu, %d thread%s\n", m.scenario.c_str(), scenario.source.c_str(),
-                static_cast<unsigned long long>(m.seed), m.threads, m.threads == 1 ? "" : "s");
+  out << Format("m3p run: full mission on %s (%s), seed %llu, %d thread%s\n", m.scenario.c_str(),
+                scenario.source.c_str(), static_cast<unsigned long long>(m.seed), m.threads, m.threads == 1 ? "" : "s");
   if (m.roadmap_loaded) {
     out << Format("FIRM roadmap loaded: %d nodes, %d edges (start/goal joined in %.3f s)\n", m.roadmap_nodes,
                   m.roadmap_edges, m.roadmap_build_s);
@@ -101,10 +103,10 @@ std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
   out << "\nTimeline:\n   phase    steps            compute\n";
   for (const MissionPhase& p : m.timeline)
     out << Format("   %-6s  %5d-%-5d  %s\n", p.name.c_str(), p.start_step, p.end_step, Ms(p.compute_s).c_str());
-  out << Format("\nKidnapped at step %d; lost detected at step %d (%d steps later)\n", m.kidnapped_at_step,
-                m.lost_detected_at_step,
-                m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0 ? m.lost_detected_at_step - m.kidnapped_at_step
-                                                                          : -1);
+  out << Format(
+      "\nKidnapped at step %d; lost detected at step %d (%d steps later)\n", m.kidnapped_at_step,
+      m.lost_detected_at_step,
+      m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0 ? m.lost_detected_at_step - m.kidnapped_at_step : -1);
   if (m.lost_detected_at_step >= 0) {
     out << "\n--- NBM3P recovery ---\n";
     std::string rec = RecoverySummary(m.recovery, scenario);
@@ -116,10 +118,11 @@ std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
   out << Format("\nMission: %s after %d steps (%.1f s of motion); %s; final distance to the goal %.3f m\n",
                 m.reached_goal ? "reached the goal" : ("ended: " + m.termination).c_str(), m.steps, m.steps * dt,
                 m.collided ? "COLLIDED" : "no collision", m.goal_error_m);
-  out << Format("Compute: roadmap %.3f s, dynamic programming %.4f s, belief generation %.3f s, NBM3P replans %.3f s; "
-                "episode wall time %.3f s\n",
-                m.roadmap_build_s, m.policy_solve_s, m.recovery.belief_generation_s,
-                m.recovery.planning_compute_s - m.recovery.belief_generation_s, m.wall_s);
+  out << Format(
+      "Compute: roadmap %.3f s, dynamic programming %.4f s, belief generation %.3f s, NBM3P replans %.3f s; "
+      "episode wall time %.3f s\n",
+      m.roadmap_build_s, m.policy_solve_s, m.recovery.belief_generation_s,
+      m.recovery.planning_compute_s - m.recovery.belief_generation_s, m.wall_s);
   return out.str();
 }
 

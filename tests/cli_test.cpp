@@ -3,13 +3,13 @@
 
 #include <gtest/gtest.h>
 
+#include <sys/wait.h>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
-#include <sys/wait.h>
 
 namespace {
 
@@ -151,7 +151,8 @@ TEST_F(CliTest, MissionJsonAndPictures) {
   EXPECT_FALSE(j["roadmap_loaded"].get<bool>());
   ASSERT_EQ(j["timeline"].size(), 4u);
   EXPECT_EQ(j["timeline"][2]["phase"], "nbm3p");
-  for (const char* png : {"01_roadmap.png", "02_kidnap.png", "03_replan_00.png", "04_localized.png", "05_complete.png"}) {
+  for (const char* png :
+       {"01_roadmap.png", "02_kidnap.png", "03_replan_00.png", "04_localized.png", "05_complete.png"}) {
     ASSERT_TRUE(fs::exists(pictures / png)) << png;
     std::ifstream in(pictures / png, std::ios::binary);
     char magic[4] = {};

@@ -8,13 +8,13 @@
 #include <cmath>
 #include <vector>
 
-#include "test_support.hpp"
 #include "m3p/belief/gaussian.hpp"
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 #include "m3p/models/unicycle.hpp"
+#include "test_support.hpp"
 
 namespace {
 

@@ -8,13 +8,13 @@
 #include <cstring>
 #include <vector>
 
-#include "test_support.hpp"
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 #include "m3p/models/unicycle.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
+#include "test_support.hpp"
 
 namespace {
 
@@ -75,7 +75,8 @@ TEST(GaussianMixtureTest, UpdateImplementsEq2) {
 // World for Algorithm 2: mode A at (2, 5) sees only ID 1; mode B at (12, 5) sees IDs 2, 3 and 4.
 struct Alg2Fixture {
   CollisionMap map{World{Bounds{0, 20, 0, 10}, {}}};
-  LandmarkSensor sensor{{{1, Vec2(3, 5)}, {2, Vec2(13, 5)}, {3, Vec2(13, 6)}, {4, Vec2(13, 4)}}, SensorWithRange(2.0), map};
+  LandmarkSensor sensor{
+      {{1, Vec2(3, 5)}, {2, Vec2(13, 5)}, {3, Vec2(13, 6)}, {4, Vec2(13, 4)}}, SensorWithRange(2.0), map};
   Pose a{2, 5, 0}, b{12, 5, 0};
   GmmParams Params() const {
     GmmParams p;

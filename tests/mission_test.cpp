@@ -28,9 +28,9 @@ TEST(Mission, ReachesTheGoalOnSixCorridor) {
     const MissionRecord m = RunMission(world, config, firm, MissionParams{}, seed, ex);
     const int delay = m.lost_detected_at_step - m.kidnapped_at_step;
     std::cout << "seed " << seed << ": " << m.termination << ", " << m.steps << " steps, kidnapped at "
-              << m.kidnapped_at_step << ", detected " << delay << " steps later, modes "
-              << m.recovery.initial_modes << " -> " << (m.recovered ? 1 : -1) << ", roadmap " << m.roadmap_nodes
-              << " nodes in " << m.roadmap_build_s << " s\n";
+              << m.kidnapped_at_step << ", detected " << delay << " steps later, modes " << m.recovery.initial_modes
+              << " -> " << (m.recovered ? 1 : -1) << ", roadmap " << m.roadmap_nodes << " nodes in "
+              << m.roadmap_build_s << " s\n";
     EXPECT_FALSE(m.collided) << "seed " << seed;
     ASSERT_GE(m.kidnapped_at_step, 0) << "seed " << seed;
     ASSERT_GE(m.lost_detected_at_step, m.kidnapped_at_step) << "seed " << seed;

@@ -33,8 +33,8 @@ TEST(InitialBelief, FindsTheSixCorridorHypotheses) {
                                                         world.motion(), config.gmm, config.initial_belief, seed, sense);
     ASSERT_EQ(r.belief.size(), 6u) << "seed " << seed;
     EXPECT_TRUE(r.converged);
-    const std::vector<Pose> expected = {{6.5, 37, 1.57}, {7.5, 1, 1.57 - kPi}, {14.5, 37, 1.57},
-                                        {15.5, 1, 1.57 - kPi}, {22.5, 37, 1.57}, {23.5, 1, 1.57 - kPi}};
+    const std::vector<Pose> expected = {{6.5, 37, 1.57},       {7.5, 1, 1.57 - kPi}, {14.5, 37, 1.57},
+                                        {15.5, 1, 1.57 - kPi}, {22.5, 37, 1.57},     {23.5, 1, 1.57 - kPi}};
     double wsum = 0.0;
     for (std::size_t i = 0; i < 6; ++i) {
       const Mode& m = r.belief[i];  // labels are sorted by x, then y

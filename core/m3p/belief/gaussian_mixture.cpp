@@ -107,13 +107,15 @@ int GaussianMixture::Merge(double distance_m, double angle_rad) {
   bool any = false;
   for (std::size_t i = 0; i < modes_.size() && !any; ++i)
     for (std::size_t j = i + 1; j < modes_.size() && !any; ++j) any = CloseEnough(modes_[i], modes_[j], d2, angle_rad);
-  if (!any && std::is_sorted(modes_.begin(), modes_.end(), [](const Mode& x, const Mode& y) { return x.label < y.label; })) {
+  if (!any &&
+      std::is_sorted(modes_.begin(), modes_.end(), [](const Mode& x, const Mode& y) { return x.label < y.label; })) {
     Normalize();
     return 0;
   }
   std::vector<std::size_t> order(modes_.size());
   std::iota(order.begin(), order.end(), 0);
-  std::stable_sort(order.begin(), order.end(), [&](std::size_t a, std::size_t b) { return modes_[a].weight > modes_[b].weight; });
+  std::stable_sort(order.begin(), order.end(),
+                   [&](std::size_t a, std::size_t b) { return modes_[a].weight > modes_[b].weight; });
   std::vector<char> used(modes_.size(), 0);
   std::vector<Mode> merged;
   int absorbed = 0;
@@ -162,9 +164,8 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
   // Up to 16 modes (every belief NBM3P plans with) the scratch lives on the stack: no allocation
   // per update in the rollouts, which run this millions of times.
   boost::container::small_vector<MeasurementFit, 16> fits(n);
-  ex.ForEach(n, params.parallel_grain, [&](std::size_t i) {
-    fits[i] = UpdateWithObservations(sensor, z, params.measurement, &modes_[i].g);
-  });
+  ex.ForEach(n, params.parallel_grain,
+             [&](std::size_t i) { fits[i] = UpdateWithObservations(sensor, z, params.measurement, &modes_[i].g); });
 
   // Eq. 2 in the log domain, then Algorithm 2's gamma.
   boost::container::small_vector<double, 16> logw(n);

@@ -26,12 +26,12 @@
 namespace m3p {
 
 struct GmmParams {
-  double delta_w = 0.01;                 ///< modes below this normalised weight are removed
-  double gamma_rate = 1e-4;              ///< c of gamma = exp(-c alpha beta) in Algorithm 2
-  double merge_distance_m = 0.05;        ///< merge modes closer than this ...
-  double merge_angle_rad = 0.0523598776; ///< ... and within this heading difference (3 degrees)
+  double delta_w = 0.01;                  ///< modes below this normalised weight are removed
+  double gamma_rate = 1e-4;               ///< c of gamma = exp(-c alpha beta) in Algorithm 2
+  double merge_distance_m = 0.05;         ///< merge modes closer than this ...
+  double merge_angle_rad = 0.0523598776;  ///< ... and within this heading difference (3 degrees)
   MeasurementUpdateParams measurement;
-  std::size_t parallel_grain = 64;       ///< modes per task when updating in parallel
+  std::size_t parallel_grain = 64;  ///< modes per task when updating in parallel
 };
 
 struct Mode {

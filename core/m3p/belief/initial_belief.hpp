@@ -34,24 +34,24 @@
 namespace m3p {
 
 struct InitialBeliefParams {
-  double spacing_m = 0.5;                 ///< lattice spacing in x and y
-  double heading_step_rad = 0.5235987756; ///< lattice spacing in heading (30 degrees)
-  double sigma_position_m = 0.3;          ///< Sigma_0 position std
-  double sigma_heading_rad = 0.3490658504;///< Sigma_0 heading std (20 degrees)
-  double prefilter_log_ratio = 13.8;      ///< drop samples with log-likelihood below best - this
-  double relative_delta_w = 0.01;         ///< prune below this fraction of the heaviest mode
+  double spacing_m = 0.5;                   ///< lattice spacing in x and y
+  double heading_step_rad = 0.5235987756;   ///< lattice spacing in heading (30 degrees)
+  double sigma_position_m = 0.3;            ///< Sigma_0 position std
+  double sigma_heading_rad = 0.3490658504;  ///< Sigma_0 heading std (20 degrees)
+  double prefilter_log_ratio = 13.8;        ///< drop samples with log-likelihood below best - this
+  double relative_delta_w = 0.01;           ///< prune below this fraction of the heaviest mode
   int iekf_iterations = 5;
   int max_iterations = 40;
   int stable_iterations = 3;
-  std::size_t parallel_grain = 256;       ///< samples per task in the prefilter
+  std::size_t parallel_grain = 256;  ///< samples per task in the prefilter
 };
 
 struct InitialBeliefResult {
   GaussianMixture belief;
-  std::size_t lattice_poses = 0;       ///< lattice points inside the bounds
-  std::size_t samples = 0;             ///< valid (collision-free) samples
-  std::size_t prefilter_survivors = 0; ///< samples that entered the first full update
-  int iterations = 0;                  ///< observations used
+  std::size_t lattice_poses = 0;        ///< lattice points inside the bounds
+  std::size_t samples = 0;              ///< valid (collision-free) samples
+  std::size_t prefilter_survivors = 0;  ///< samples that entered the first full update
+  int iterations = 0;                   ///< observations used
   bool converged = false;
   std::vector<int> modes_per_iteration;
 };

@@ -16,9 +16,9 @@
 namespace m3p {
 
 struct LostDetectorParams {
-  int window = 5;                         ///< steps
-  double false_alarm_probability = 1e-4;  ///< per window test
-  double unmatched_mahalanobis_sq = 13.82;///< contribution of one unexplained measurement
+  int window = 5;                           ///< steps
+  double false_alarm_probability = 1e-4;    ///< per window test
+  double unmatched_mahalanobis_sq = 13.82;  ///< contribution of one unexplained measurement
 };
 
 class LostDetector {

@@ -117,7 +117,8 @@ MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::v
   fit.n_matched = static_cast<int>(assoc.size());
   int certain = 0, certain_matched = 0, maybe_matched = 0;
   for (const PredictedLandmark& p : predicted) {
-    const bool matched = std::any_of(assoc.begin(), assoc.end(), [&](const Association& a) { return a.landmark == p.landmark; });
+    const bool matched =
+        std::any_of(assoc.begin(), assoc.end(), [&](const Association& a) { return a.landmark == p.landmark; });
     if (p.visibility == Visibility::kYes) {
       ++certain;
       certain_matched += matched;

@@ -13,7 +13,8 @@ class InputError : public std::runtime_error {
  public:
   InputError(const std::string& source, const std::string& field, const std::string& expected)
       : std::runtime_error(source + ": " + (field.empty() ? std::string() : field + ": ") + expected),
-        source_(source), field_(field) {}
+        source_(source),
+        field_(field) {}
   const std::string& source() const { return source_; }
   const std::string& field() const { return field_; }
 
@@ -32,9 +33,7 @@ class InvariantError : public std::logic_error {
 
 #define M3P_STRINGIFY_(x) #x
 #define M3P_STRINGIFY(x) M3P_STRINGIFY_(x)
-#define M3P_CHECK(cond, msg)                                                               \
-  do {                                                                                     \
-    if (!(cond))                                                                           \
-      throw ::m3p::InvariantError(std::string(__FILE__ ":" M3P_STRINGIFY(__LINE__) ": ") + \
-                                  (msg));                                                  \
+#define M3P_CHECK(cond, msg)                                                                                  \
+  do {                                                                                                        \
+    if (!(cond)) throw ::m3p::InvariantError(std::string(__FILE__ ":" M3P_STRINGIFY(__LINE__) ": ") + (msg)); \
   } while (0)

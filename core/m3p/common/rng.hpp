@@ -17,14 +17,14 @@ namespace m3p {
 
 /// Names of the independent purposes a stream can serve; part of the stream key.
 enum class StreamPurpose : std::uint64_t {
-  kLattice = 1,        ///< offset of the Algorithm 1 sample lattice
-  kRoadmapNodes = 2,   ///< roadmap / uniqueness-graph node sampling
-  kInitialSensing = 3, ///< sensor noise while the robot stands still in Algorithm 1
-  kExecution = 4,      ///< motion and sensor noise of the true robot, per step
-  kCandidate = 5,      ///< RRT* of one candidate policy (replan, mode)
-  kKidnap = 6,         ///< tests and simulated kidnappings
-  kMonteCarlo = 7,     ///< Monte Carlo simulations (FIRM edges, studies)
-  kBaseline = 8,       ///< baselines (random policy, particle filter)
+  kLattice = 1,         ///< offset of the Algorithm 1 sample lattice
+  kRoadmapNodes = 2,    ///< roadmap / uniqueness-graph node sampling
+  kInitialSensing = 3,  ///< sensor noise while the robot stands still in Algorithm 1
+  kExecution = 4,       ///< motion and sensor noise of the true robot, per step
+  kCandidate = 5,       ///< RRT* of one candidate policy (replan, mode)
+  kKidnap = 6,          ///< tests and simulated kidnappings
+  kMonteCarlo = 7,      ///< Monte Carlo simulations (FIRM edges, studies)
+  kBaseline = 8,        ///< baselines (random policy, particle filter)
 };
 
 /// SplitMix64 finaliser: a bijective 64-bit mixer.

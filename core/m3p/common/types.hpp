@@ -10,8 +10,8 @@
 
 namespace m3p {
 
-using Pose = Eigen::Vector3d;      ///< (x [m], y [m], theta [rad])
-using Control = Eigen::Vector2d;   ///< (v [m/s], omega [rad/s])
+using Pose = Eigen::Vector3d;     ///< (x [m], y [m], theta [rad])
+using Control = Eigen::Vector2d;  ///< (v [m/s], omega [rad/s])
 using Vec2 = Eigen::Vector2d;
 using Mat3 = Eigen::Matrix3d;
 using Mat2 = Eigen::Matrix2d;

@@ -29,31 +29,31 @@
 namespace m3p {
 
 struct FirmParams {
-  int min_nodes = 80;                   ///< sampled nodes at least (start and goal come on top)
-  int max_nodes = 600;                  ///< mission: grow the roadmap up to this many nodes ...
-  int node_batch = 10;                  ///< ... this many at a time, until start reaches goal
-  double node_clearance_m = 0.15;       ///< extra clearance of sampled nodes beyond the robot radius
-  double connection_radius_m = 6.0;     ///< connect nodes closer than this ...
-  int max_neighbours = 10;              ///< ... at most this many nearest ones per node
-  double edge_clearance_m = 0.05;       ///< nominal edge paths keep this clearance beyond the radius
-  int monte_carlo_runs = 10;            ///< closed-loop simulations per edge
-  double weight_information = 1.0;      ///< cost weight of the summed covariance trace
-  double weight_distance = 0.01;        ///< cost weight of the distance travelled [1/m]
-  double weight_time = 0.001;           ///< cost weight of the steps taken
-  double failure_cost = 200.0;          ///< cost-to-go of failure in dynamic programming
+  int min_nodes = 80;                ///< sampled nodes at least (start and goal come on top)
+  int max_nodes = 600;               ///< mission: grow the roadmap up to this many nodes ...
+  int node_batch = 10;               ///< ... this many at a time, until start reaches goal
+  double node_clearance_m = 0.15;    ///< extra clearance of sampled nodes beyond the robot radius
+  double connection_radius_m = 6.0;  ///< connect nodes closer than this ...
+  int max_neighbours = 10;           ///< ... at most this many nearest ones per node
+  double edge_clearance_m = 0.05;    ///< nominal edge paths keep this clearance beyond the radius
+  int monte_carlo_runs = 10;         ///< closed-loop simulations per edge
+  double weight_information = 1.0;   ///< cost weight of the summed covariance trace
+  double weight_distance = 0.01;     ///< cost weight of the distance travelled [1/m]
+  double weight_time = 0.001;        ///< cost weight of the steps taken
+  double failure_cost = 200.0;       ///< cost-to-go of failure in dynamic programming
   // Controllers.
-  double lqr_position_weight = 10.0;    ///< TV-LQR state cost on x, y
-  double lqr_heading_weight = 1.0;      ///< TV-LQR state cost on theta
-  double lqr_control_weight = 1.0;      ///< TV-LQR control cost
-  double stabilizer_position_gain = 1.0;///< node stabilizer: speed per metre of error [1/s]
-  double stabilizer_heading_gain = 1.5; ///< node stabilizer: turn rate per radian of error [1/s]
+  double lqr_position_weight = 10.0;      ///< TV-LQR state cost on x, y
+  double lqr_heading_weight = 1.0;        ///< TV-LQR state cost on theta
+  double lqr_control_weight = 1.0;        ///< TV-LQR control cost
+  double stabilizer_position_gain = 1.0;  ///< node stabilizer: speed per metre of error [1/s]
+  double stabilizer_heading_gain = 1.5;   ///< node stabilizer: turn rate per radian of error [1/s]
   // Funnel: a belief has reached a node when its mean is within these bounds of the node and its
   // covariance trace is at most funnel_covariance_factor x the node's stationary trace (plus slack).
   double funnel_position_m = 0.1;
   double funnel_heading_rad = 0.1;
   double funnel_covariance_factor = 3.0;
-  int stabilizer_step_limit = 300;      ///< steps allowed in the stabilizer before an edge fails
-  double edge_step_factor = 2.0;        ///< edge step limit = factor x nominal steps + stabilizer limit
+  int stabilizer_step_limit = 300;  ///< steps allowed in the stabilizer before an edge fails
+  double edge_step_factor = 2.0;    ///< edge step limit = factor x nominal steps + stabilizer limit
   // Covariance (x I) of a node that cannot be localized [m^2, rad^2]: its funnel bound and where the Monte
   // Carlo of its edges starts. 1e-3 (3 cm, 1.8 deg) is of the order of 10 m of dead reckoning; a value
   // near 1 makes every edge out of such a node fail, and six_corridor's halls are mostly unobservable.
@@ -79,7 +79,7 @@ struct FirmEdge {
   double cost = 0.0;          ///< expected cost from Monte Carlo (successful and failed runs)
   double success_prob = 0.0;  ///< fraction of runs that reached the target funnel
   int runs = 0;
-  double length_m = 0.0;      ///< nominal path length
+  double length_m = 0.0;  ///< nominal path length
   int nominal_steps = 0;
 };
 

@@ -127,7 +127,6 @@ class TagReader {
   const std::string& source_;
 };
 
-
 }  // namespace
 
 void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const std::string& scenario_name) {

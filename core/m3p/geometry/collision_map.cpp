@@ -64,16 +64,21 @@ CollisionMap::CollisionMap(World world, Options options) : world_(std::move(worl
   std::vector<std::vector<std::uint32_t>> lists(static_cast<std::size_t>(nx_) * ny_);
   for (std::size_t e = 0; e < edges_.size(); ++e) {
     const Segment& s = edges_[e];
-    const int ix0 = std::max(0, static_cast<int>(std::floor((std::min(s.a.x(), s.b.x()) - reach - b.x_min) / options_.cell_m)));
-    const int ix1 = std::min(nx_ - 1, static_cast<int>(std::floor((std::max(s.a.x(), s.b.x()) + reach - b.x_min) / options_.cell_m)));
-    const int iy0 = std::max(0, static_cast<int>(std::floor((std::min(s.a.y(), s.b.y()) - reach - b.y_min) / options_.cell_m)));
-    const int iy1 = std::min(ny_ - 1, static_cast<int>(std::floor((std::max(s.a.y(), s.b.y()) + reach - b.y_min) / options_.cell_m)));
+    const int ix0 =
+        std::max(0, static_cast<int>(std::floor((std::min(s.a.x(), s.b.x()) - reach - b.x_min) / options_.cell_m)));
+    const int ix1 = std::min(
+        nx_ - 1, static_cast<int>(std::floor((std::max(s.a.x(), s.b.x()) + reach - b.x_min) / options_.cell_m)));
+    const int iy0 =
+        std::max(0, static_cast<int>(std::floor((std::min(s.a.y(), s.b.y()) - reach - b.y_min) / options_.cell_m)));
+    const int iy1 = std::min(
+        ny_ - 1, static_cast<int>(std::floor((std::max(s.a.y(), s.b.y()) + reach - b.y_min) / options_.cell_m)));
     for (int iy = iy0; iy <= iy1; ++iy) {
       for (int ix = ix0; ix <= ix1; ++ix) {
         const Vec2 c(b.x_min + (ix + 0.5) * options_.cell_m, b.y_min + (iy + 0.5) * options_.cell_m);
         // Any point of the cell is within half_diag of its centre: this keeps every edge within
         // max_radius_m of some point of the cell.
-        if (PointSegmentDistance(c, s.a, s.b) <= reach) lists[CellIndex(ix, iy)].push_back(static_cast<std::uint32_t>(e));
+        if (PointSegmentDistance(c, s.a, s.b) <= reach)
+          lists[CellIndex(ix, iy)].push_back(static_cast<std::uint32_t>(e));
       }
     }
   }

@@ -197,7 +197,8 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
     }
     out->push_back({i, landmarks_[i].id, vis});
   });
-  std::sort(out->begin(), out->end(), [](const PredictedLandmark& a, const PredictedLandmark& b) { return a.landmark < b.landmark; });
+  std::sort(out->begin(), out->end(),
+            [](const PredictedLandmark& a, const PredictedLandmark& b) { return a.landmark < b.landmark; });
 }
 
 }  // namespace m3p

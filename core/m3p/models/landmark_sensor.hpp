@@ -24,17 +24,17 @@
 namespace m3p {
 
 struct Landmark {
-  int id = 0;          ///< appearance ID, shared by look-alike landmarks
-  Vec2 position;       ///< [m]
+  int id = 0;     ///< appearance ID, shared by look-alike landmarks
+  Vec2 position;  ///< [m]
 };
 
 struct SensorParams {
-  double range_m = 2.0;              ///< maximum range
-  double half_fov_rad = kPi;         ///< half field of view about the heading (pi = omnidirectional)
-  double sigma_range_m = 0.05;       ///< sigma_r of eq. 11
+  double range_m = 2.0;                        ///< maximum range
+  double half_fov_rad = kPi;                   ///< half field of view about the heading (pi = omnidirectional)
+  double sigma_range_m = 0.05;                 ///< sigma_r of eq. 11
   double sigma_bearing_rad = 0.0174532925199;  ///< sigma_theta of eq. 11 (1 degree)
-  double eta_range = 0.0;            ///< eta_r of eq. 11 [m/m]
-  double eta_bearing = 0.0;          ///< eta_theta of eq. 11 [rad/m]
+  double eta_range = 0.0;                      ///< eta_r of eq. 11 [m/m]
+  double eta_bearing = 0.0;                    ///< eta_theta of eq. 11 [rad/m]
 };
 
 /// One landmark measurement: what the robot senses (the physical landmark behind it is unknown).
@@ -48,7 +48,7 @@ enum class Visibility : unsigned char { kNo = 0, kMaybe = 1, kYes = 2 };
 
 /// A landmark a belief mode expects to see.
 struct PredictedLandmark {
-  int landmark = 0;        ///< index into the landmark list
+  int landmark = 0;  ///< index into the landmark list
   int id = 0;
   Visibility visibility = Visibility::kYes;
 };

@@ -13,13 +13,13 @@
 namespace m3p {
 
 struct UnicycleParams {
-  double dt_s = 0.1;               ///< control period [s]
-  double v_max_mps = 0.5;          ///< |V| limit [m/s]
-  double omega_max_radps = 0.6;    ///< |omega| limit [rad/s]
-  double sigma_v_mps = 0.006;      ///< speed-independent std of n_v [m/s]
-  double eta_v = 0.01;             ///< std of n_v per unit |V| [-]
-  double sigma_omega_radps = 0.005;///< speed-independent std of n_omega [rad/s]
-  double eta_omega = 0.01;         ///< std of n_omega per unit |omega| [-]
+  double dt_s = 0.1;                 ///< control period [s]
+  double v_max_mps = 0.5;            ///< |V| limit [m/s]
+  double omega_max_radps = 0.6;      ///< |omega| limit [rad/s]
+  double sigma_v_mps = 0.006;        ///< speed-independent std of n_v [m/s]
+  double eta_v = 0.01;               ///< std of n_v per unit |V| [-]
+  double sigma_omega_radps = 0.005;  ///< speed-independent std of n_omega [rad/s]
+  double eta_omega = 0.01;           ///< std of n_omega per unit |omega| [-]
 };
 
 using Mat32 = Eigen::Matrix<double, 3, 2>;
@@ -33,7 +33,8 @@ class UnicycleModel {
   Pose Propagate(const Pose& x, const Control& u, const Vec2& w = Vec2::Zero()) const {
     const double v = u[0] + w[0];
     const double om = u[1] + w[1];
-    return Pose(x[0] + v * p_.dt_s * std::cos(x[2]), x[1] + v * p_.dt_s * std::sin(x[2]), WrapAngle(x[2] + om * p_.dt_s));
+    return Pose(x[0] + v * p_.dt_s * std::cos(x[2]), x[1] + v * p_.dt_s * std::sin(x[2]),
+                WrapAngle(x[2] + om * p_.dt_s));
   }
 
   /// A = df/dx at (x, u, 0).

@@ -36,7 +36,8 @@ std::vector<Control> ControlsFromPath(const Pose& start, const std::vector<Pose>
   return out;
 }
 
-std::vector<Pose> NominalTrajectory(const UnicycleModel& model, const Pose& start, const std::vector<Control>& controls) {
+std::vector<Pose> NominalTrajectory(const UnicycleModel& model, const Pose& start,
+                                    const std::vector<Control>& controls) {
   std::vector<Pose> traj;
   traj.reserve(controls.size() + 1);
   traj.push_back(start);

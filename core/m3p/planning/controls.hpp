@@ -15,10 +15,11 @@
 
 namespace m3p {
 
-std::vector<Control> ControlsFromPath(const Pose& start, const std::vector<Pose>& waypoints, const UnicycleParams& params,
-                                      bool align_final_heading);
+std::vector<Control> ControlsFromPath(const Pose& start, const std::vector<Pose>& waypoints,
+                                      const UnicycleParams& params, bool align_final_heading);
 
 /// The noise-free trajectory of `controls` from `start` (size controls.size() + 1, start first).
-std::vector<Pose> NominalTrajectory(const UnicycleModel& model, const Pose& start, const std::vector<Control>& controls);
+std::vector<Pose> NominalTrajectory(const UnicycleModel& model, const Pose& start,
+                                    const std::vector<Control>& controls);
 
 }  // namespace m3p

@@ -10,8 +10,9 @@ bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_n
   const Mode& m = belief[mode];
   const Pose start = m.g.mean;
   const Pose goal = ctx.graph->node(target_node);
-  const std::uint64_t key = StreamKey(ctx.seed, StreamPurpose::kCandidate,
-                                      {static_cast<std::uint64_t>(ctx.replan_index), static_cast<std::uint64_t>(m.label)});
+  const std::uint64_t key =
+      StreamKey(ctx.seed, StreamPurpose::kCandidate,
+                {static_cast<std::uint64_t>(ctx.replan_index), static_cast<std::uint64_t>(m.label)});
   const PlannedPath path = PlanRrtStar(*ctx.models.map, ctx.models.robot_radius_m, start, goal, params.rrt, key);
   if (!path.solved) return false;
   const PlanValidity validity = MakePlanValidity(*ctx.models.map, ctx.models.robot_radius_m, start, params.rrt);
@@ -46,7 +47,8 @@ std::vector<int> Nbm3pPlanner::SelectTargets(const GaussianMixture& belief, cons
   return SelectTargetNodes(means, *ctx.graph, p_.targets);
 }
 
-std::vector<CandidatePolicy> Nbm3pPlanner::GenerateCandidates(const GaussianMixture& belief, const std::vector<int>& targets,
+std::vector<CandidatePolicy> Nbm3pPlanner::GenerateCandidates(const GaussianMixture& belief,
+                                                              const std::vector<int>& targets,
                                                               const PlanningContext& ctx) const {
   const std::size_t m = belief.size();
   std::vector<CandidatePolicy> slots(m);
@@ -68,13 +70,15 @@ PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std
   c.rollouts = RolloutMatrix(belief, candidates, ctx, p_.rollout);
   c.scores.assign(candidates.size(), 0.0);
   for (std::size_t j = 0; j < candidates.size(); ++j) {
-    for (std::size_t i = 0; i < belief.size(); ++i) c.scores[j] += belief[i].weight * c.rollouts[j * belief.size() + i].gain;
+    for (std::size_t i = 0; i < belief.size(); ++i)
+      c.scores[j] += belief[i].weight * c.rollouts[j * belief.size() + i].gain;
     if (c.best < 0 || c.scores[j] > c.scores[c.best]) c.best = static_cast<int>(j);
   }
   return c;
 }
 
-PolicyChoice RandomPolicyPlanner::ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
+PolicyChoice RandomPolicyPlanner::ChoosePolicy(const GaussianMixture& belief,
+                                               const std::vector<CandidatePolicy>& candidates,
                                                const PlanningContext& ctx) const {
   PolicyChoice c;
   c.modes = static_cast<int>(belief.size());

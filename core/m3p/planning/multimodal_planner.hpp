@@ -35,8 +35,8 @@ struct PlanningContext {
 };
 
 struct PolicyChoice {
-  int best = -1;                        ///< index into the candidates, -1 if none
-  std::vector<double> scores;           ///< per candidate
+  int best = -1;               ///< index into the candidates, -1 if none
+  std::vector<double> scores;  ///< per candidate
   /// gain[j * modes + i] = Delta I_ij for candidate j under hypothesis i (empty if not evaluated)
   std::vector<RolloutResult> rollouts;
   int modes = 0;
@@ -47,7 +47,8 @@ class MultiModalPlanner {
   virtual ~MultiModalPlanner() = default;
   virtual std::string name() const = 0;
   virtual std::vector<int> SelectTargets(const GaussianMixture& belief, const PlanningContext& ctx) const = 0;
-  virtual std::vector<CandidatePolicy> GenerateCandidates(const GaussianMixture& belief, const std::vector<int>& targets,
+  virtual std::vector<CandidatePolicy> GenerateCandidates(const GaussianMixture& belief,
+                                                          const std::vector<int>& targets,
                                                           const PlanningContext& ctx) const = 0;
   virtual PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                                     const PlanningContext& ctx) const = 0;

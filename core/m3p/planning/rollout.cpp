@@ -10,7 +10,8 @@ RolloutResult RolloutPolicy(const GaussianMixture& belief, const std::vector<Con
   Pose x = belief[hypothesis].g.mean;
   thread_local std::vector<LandmarkObservation> z;
   const double dt = models.motion->params().dt_s;
-  const std::size_t n = params.max_steps > 0 ? std::min<std::size_t>(controls.size(), params.max_steps) : controls.size();
+  const std::size_t n =
+      params.max_steps > 0 ? std::min<std::size_t>(controls.size(), params.max_steps) : controls.size();
   for (std::size_t k = 1; k <= n && b.size() > 1; ++k) {
     const Control& u = controls[k - 1];
     x = models.motion->Propagate(x, u);

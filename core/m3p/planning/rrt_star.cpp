@@ -1,6 +1,5 @@
 #include "m3p/planning/rrt_star.hpp"
 
-#include <mutex>
 #include <ompl/base/MotionValidator.h>
 #include <ompl/base/ProblemDefinition.h>
 #include <ompl/base/SpaceInformation.h>
@@ -12,6 +11,7 @@
 #include <ompl/geometric/PathGeometric.h>
 #include <ompl/geometric/planners/rrt/RRTstar.h>
 #include <ompl/util/Console.h>
+#include <mutex>
 
 #include "m3p/common/rng.hpp"
 

@@ -24,23 +24,23 @@
 namespace m3p {
 
 struct RrtStarParams {
-  int iterations = 1500;          ///< planner iterations (deterministic termination)
-  double range_m = 3.0;           ///< maximum motion length (0: OMPL's default)
+  int iterations = 1500;  ///< planner iterations (deterministic termination)
+  double range_m = 3.0;   ///< maximum motion length (0: OMPL's default)
   double goal_bias = 0.05;
   double rewire_factor = 1.1;
-  double heading_weight = 0.1;    ///< weight of the SO(2) part of the SE(2) metric
-  double goal_tolerance = 0.25;   ///< SE(2) distance at which the goal counts as reached
-  double clearance_m = 0.15;      ///< inflation of the robot radius for planning
+  double heading_weight = 0.1;   ///< weight of the SO(2) part of the SE(2) metric
+  double goal_tolerance = 0.25;  ///< SE(2) distance at which the goal counts as reached
+  double clearance_m = 0.15;     ///< inflation of the robot radius for planning
   double escape_radius_m = 1.0;
-  int attempts = 3;               ///< on failure, retry with twice the iterations (fresh stream)
+  int attempts = 3;  ///< on failure, retry with twice the iterations (fresh stream)
 };
 
 struct PlannedPath {
-  bool solved = false;            ///< an exact solution was found
-  std::vector<Pose> waypoints;    ///< start ... goal
-  double cost = 0.0;              ///< OMPL path-length cost
+  bool solved = false;          ///< an exact solution was found
+  std::vector<Pose> waypoints;  ///< start ... goal
+  double cost = 0.0;            ///< OMPL path-length cost
   int tree_size = 0;
-  int attempts = 0;               ///< RRT* runs used (1 + retries)
+  int attempts = 0;  ///< RRT* runs used (1 + retries)
 };
 
 /// Plans with up to `attempts` RRT* runs: run a uses 2^a x iterations and the stream

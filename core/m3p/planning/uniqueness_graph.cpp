@@ -26,7 +26,8 @@ UniquenessGraph::UniquenessGraph(std::vector<Pose> nodes, const LandmarkSensor& 
   for (auto& e : edges_) std::sort(e.begin(), e.end(), [](const Edge& x, const Edge& y) { return x.to < y.to; });
 }
 
-int UniquenessGraph::SharedIds(const std::vector<int>& a, const std::vector<int>& b, const std::vector<Landmark>& landmarks) {
+int UniquenessGraph::SharedIds(const std::vector<int>& a, const std::vector<int>& b,
+                               const std::vector<Landmark>& landmarks) {
   // Landmarks seen by only one of the two nodes, as sorted ID lists; the multiset intersection of
   // the two lists is the look-alike count.
   thread_local std::vector<int> ida, idb;

@@ -17,14 +17,14 @@ namespace m3p {
 /// When the mission kidnaps the true robot (once): when it first enters the disk around `center`,
 /// or after `after_step` executed steps, whichever comes first (at least one must be set).
 struct KidnapTrigger {
-  std::optional<Vec2> center;        ///< [m]
+  std::optional<Vec2> center;  ///< [m]
   double radius_m = 1.0;
   std::optional<int> after_step;
 };
 
 struct Scenario {
-  std::string name;         ///< e.g. "six_corridor"
-  std::string source;       ///< where it came from (file path or "builtin:<name>"), for messages
+  std::string name;    ///< e.g. "six_corridor"
+  std::string source;  ///< where it came from (file path or "builtin:<name>"), for messages
   std::string description;
 
   World world;
@@ -35,7 +35,7 @@ struct Scenario {
 
   std::optional<Pose> start;
   std::optional<Pose> goal;
-  std::optional<Pose> kidnap;  ///< where the robot is put when kidnapped (required for recovery)
+  std::optional<Pose> kidnap;                   ///< where the robot is put when kidnapped (required for recovery)
   std::optional<KidnapTrigger> kidnap_trigger;  ///< when the mission kidnaps it
 
   int min_roadmap_nodes = 80;  ///< FIRM: at least this many sampled nodes (the authors' minNodes)

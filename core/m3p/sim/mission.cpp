@@ -43,8 +43,15 @@ class FirmExecutor {
  public:
   FirmExecutor(const RecoveryWorld& world, const FirmParams& firm, const MissionParams& params, std::uint64_t seed,
                MissionObserver* observer, MissionRecord* rec, RobotState* robot, LostDetector* detector)
-      : world_(world), firm_(firm), params_(params), seed_(seed), observer_(observer), rec_(rec), robot_(robot),
-        detector_(detector), models_(world.models()) {}
+      : world_(world),
+        firm_(firm),
+        params_(params),
+        seed_(seed),
+        observer_(observer),
+        rec_(rec),
+        robot_(robot),
+        detector_(detector),
+        models_(world.models()) {}
 
   Leg Run(const FirmRoadmap& roadmap, const FirmPolicy& policy, int node, Gaussian* g) {
     std::vector<LandmarkObservation> z;

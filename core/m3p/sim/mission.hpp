@@ -27,7 +27,7 @@ struct MissionParams {
 };
 
 struct MissionPhase {
-  std::string name;      ///< "firm", "lost", "nbm3p", "firm"
+  std::string name;  ///< "firm", "lost", "nbm3p", "firm"
   int start_step = 0;
   int end_step = 0;
   double compute_s = 0;  ///< planning compute spent in the phase
@@ -48,8 +48,8 @@ struct MissionRecord {
   double roadmap_build_s = 0.0;
   int roadmap_nodes = 0;
   int roadmap_edges = 0;
-  double policy_solve_s = 0.0;    ///< dynamic programming, all solves
-  double rejoin_s = 0.0;          ///< adding the localized belief to the roadmap (Monte Carlo edges)
+  double policy_solve_s = 0.0;  ///< dynamic programming, all solves
+  double rejoin_s = 0.0;        ///< adding the localized belief to the roadmap (Monte Carlo edges)
   std::vector<MissionPhase> timeline;
   bool recovered = false;         ///< NBM3P localized the robot
   bool recovery_correct = false;  ///< ... to the true pose
@@ -66,7 +66,8 @@ struct MissionRecord {
 /// EpisodeObserver base.
 class MissionObserver : public EpisodeObserver {
  public:
-  virtual void OnInitialPolicy(const FirmRoadmap& /*roadmap*/, const std::vector<int>& /*path*/, const Pose& /*truth*/) {}
+  virtual void OnInitialPolicy(const FirmRoadmap& /*roadmap*/, const std::vector<int>& /*path*/,
+                               const Pose& /*truth*/) {}
   virtual void OnFirmStep(int /*step*/, const Pose& /*truth*/, const Gaussian& /*estimate*/) {}
   virtual void OnKidnap(int /*step*/, const Pose& /*before*/, const Pose& /*after*/, const Gaussian& /*estimate*/) {}
   virtual void OnLost(int /*step*/, const Pose& /*truth*/, const Gaussian& /*estimate*/) {}

@@ -15,16 +15,16 @@
 namespace m3p {
 
 struct ExecutionParams {
-  int max_steps = 6000;                ///< step limit of a recovery (dt each)
-  int lookahead_steps = 10;            ///< foresee mode collisions this many steps ahead ...
+  int max_steps = 6000;                          ///< step limit of a recovery (dt each)
+  int lookahead_steps = 10;                      ///< foresee mode collisions this many steps ahead ...
   int min_steps_between_lookahead_replans = 10;  ///< ... but replan for them at most this often
-  bool remove_impossible_modes = true; ///< drop modes whose mean is inside an obstacle
-  double correct_position_m = 0.5;     ///< "correct": surviving mode this close to the truth ...
-  double correct_heading_rad = 0.3;    ///< ... in position and heading
+  bool remove_impossible_modes = true;           ///< drop modes whose mean is inside an obstacle
+  double correct_position_m = 0.5;               ///< "correct": surviving mode this close to the truth ...
+  double correct_heading_rad = 0.3;              ///< ... in position and heading
 };
 
 struct PlannerConfig {
-  std::string planner = "nbm3p";             ///< "nbm3p" or "random"
+  std::string planner = "nbm3p";  ///< "nbm3p" or "random"
   std::string path_post_processor = "shortcut";
   GmmParams gmm;
   InitialBeliefParams initial_belief;

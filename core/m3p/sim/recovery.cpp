@@ -36,7 +36,8 @@ std::unique_ptr<MultiModalPlanner> MakeMultiModalPlanner(const PlannerConfig& co
 
 RecoveryWorld::RecoveryWorld(const Scenario& scenario, const PlannerConfig& config, std::uint64_t seed)
     : scenario_(&scenario),
-      map_(scenario.world, CollisionMap::Options{0.5, std::max(1.5, scenario.robot_radius_m + config.nbm3p.rrt.clearance_m + 0.5)}),
+      map_(scenario.world,
+           CollisionMap::Options{0.5, std::max(1.5, scenario.robot_radius_m + config.nbm3p.rrt.clearance_m + 0.5)}),
       motion_(scenario.motion),
       sensor_(scenario.landmarks, scenario.sensor, map_, config.gmm.measurement.margin_max_m),
       graph_(SampleRoadmapNodes(map_, scenario.robot_radius_m, config.roadmap, seed), sensor_, config.uniqueness) {}

@@ -24,22 +24,22 @@
 namespace m3p {
 
 struct ReplanRecord {
-  int step = 0;                 ///< executed steps before this replan
-  std::string reason;           ///< "initial", "modes_changed", "lookahead_collision", "policy_done"
+  int step = 0;        ///< executed steps before this replan
+  std::string reason;  ///< "initial", "modes_changed", "lookahead_collision", "policy_done"
   int modes_before = 0;
-  std::vector<int> mode_labels; ///< labels of the modes alive at this replan
-  std::vector<int> targets;     ///< target node per mode (-1: none eligible)
+  std::vector<int> mode_labels;       ///< labels of the modes alive at this replan
+  std::vector<int> targets;           ///< target node per mode (-1: none eligible)
   std::vector<int> candidate_labels;  ///< source mode label of each candidate
   int candidates = 0;
-  int chosen = -1;              ///< index into the candidates
-  int chosen_source_label = -1; ///< label of the mode the chosen policy was planned from
-  int chosen_steps = 0;         ///< length of the chosen policy
+  int chosen = -1;               ///< index into the candidates
+  int chosen_source_label = -1;  ///< label of the mode the chosen policy was planned from
+  int chosen_steps = 0;          ///< length of the chosen policy
   double best_score = 0.0;
   std::vector<double> scores;
   double targets_s = 0.0;
   double candidates_s = 0.0;
   double rollouts_s = 0.0;
-  double compute_s = 0.0;       ///< the three phases together
+  double compute_s = 0.0;  ///< the three phases together
 };
 
 struct RecoveryRecord {
@@ -47,10 +47,10 @@ struct RecoveryRecord {
   std::string planner;
   std::uint64_t seed = 0;
   int threads = 1;
-  bool localized = false;       ///< one mode left
-  bool correct = false;         ///< ... and within the tolerances of the true pose
-  bool collided = false;        ///< the true robot hit an obstacle
-  std::string termination;      ///< "localized", "step_limit", "collision", "no_candidates", "empty_belief"
+  bool localized = false;   ///< one mode left
+  bool correct = false;     ///< ... and within the tolerances of the true pose
+  bool collided = false;    ///< the true robot hit an obstacle
+  std::string termination;  ///< "localized", "step_limit", "collision", "no_candidates", "empty_belief"
   int steps = 0;
   double belief_generation_s = 0.0;
   double planning_compute_s = 0.0;  ///< belief generation + every replan
@@ -63,7 +63,7 @@ struct RecoveryRecord {
   std::vector<Pose> initial_mode_means;
   // Receding horizon.
   std::vector<ReplanRecord> replans;
-  std::vector<int> mode_history;   ///< number of modes after each step (index 0: after Algorithm 1)
+  std::vector<int> mode_history;  ///< number of modes after each step (index 0: after Algorithm 1)
   Pose kidnap_pose = Pose::Zero();
   Pose final_true_pose = Pose::Zero();
   Pose final_estimate = Pose::Zero();  ///< mean of the heaviest mode at the end

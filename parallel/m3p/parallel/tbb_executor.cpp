@@ -1,12 +1,12 @@
 #include "m3p/parallel/tbb_executor.hpp"
 
-#include <algorithm>
 #include <tbb/blocked_range.h>
 #include <tbb/global_control.h>
 #include <tbb/info.h>
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
+#include <algorithm>
 
 namespace m3p {
 
@@ -14,9 +14,9 @@ struct TbbExecutor::Impl {
   // TBB caps its worker pool at the hardware concurrency; asking for more threads (to test
   // determinism at 8 threads on a 2-core machine) raises the cap while this executor lives.
   explicit Impl(int threads)
-      : oversubscribe(threads > DefaultThreadCount() ? std::make_unique<tbb::global_control>(
-                                                           tbb::global_control::max_allowed_parallelism, threads)
-                                                     : nullptr),
+      : oversubscribe(threads > DefaultThreadCount()
+                          ? std::make_unique<tbb::global_control>(tbb::global_control::max_allowed_parallelism, threads)
+                          : nullptr),
         arena(threads) {}
   std::unique_ptr<tbb::global_control> oversubscribe;
   mutable tbb::task_arena arena;

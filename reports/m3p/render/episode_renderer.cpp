@@ -45,9 +45,10 @@ void EpisodeRenderer::DrawStartGoal() {
 void EpisodeRenderer::OnInitialPolicy(const FirmRoadmap& roadmap, const std::vector<int>& path, const Pose& truth) {
   truth_path_.push_back(truth);
   painter_.Begin("1. The world, the FIRM roadmap and the initial policy from S to G");
-  painter_.Caption({Fmt("%zu belief nodes (cyan; grey: cannot localize there), %zu edges with Monte Carlo costs.",
-                        roadmap.nodes.size(), roadmap.edges.size()),
-                    "Landmarks: coloured dots share their ID with look-alikes elsewhere; green squares are unique (L1)."});
+  painter_.Caption(
+      {Fmt("%zu belief nodes (cyan; grey: cannot localize there), %zu edges with Monte Carlo costs.",
+           roadmap.nodes.size(), roadmap.edges.size()),
+       "Landmarks: coloured dots share their ID with look-alikes elsewhere; green squares are unique (L1)."});
   painter_.DrawRoadmap(roadmap, true);
   painter_.DrawNodePath(roadmap, path, colors::kPolicy, 4.0);
   for (const int n : path) firm_path_.push_back(roadmap.nodes[n].pose);
@@ -57,7 +58,8 @@ void EpisodeRenderer::OnInitialPolicy(const FirmRoadmap& roadmap, const std::vec
   if (scenario_.kidnap) painter_.DrawMarker(Position(*scenario_.kidnap), Rgba{0.1, 0.3, 0.9, 0.8}, 5, "put here");
   DrawStartGoal();
   painter_.DrawRobot(truth, Rgba{0.05, 0.25, 0.85, 0.3}, colors::kTruth);
-  painter_.Legend({{colors::kRoadmap, "FIRM nodes and edges"}, {colors::kPolicy, "initial FIRM policy"},
+  painter_.Legend({{colors::kRoadmap, "FIRM nodes and edges"},
+                   {colors::kPolicy, "initial FIRM policy"},
                    {colors::kTruth, "robot (true pose)"}});
   Write("01_roadmap.png");
 }
@@ -80,7 +82,8 @@ void EpisodeRenderer::OnKidnap(int step, const Pose& before, const Pose& after, 
   painter_.DrawPolyline({before, after}, Rgba{0.05, 0.25, 0.85, 0.8}, 2.0, true);
   painter_.DrawCovariance(estimate, Rgba{0.9, 0.5, 0.0, 1.0}, 12);
   DrawStartGoal();
-  painter_.Legend({{colors::kTruth, "true robot: before and after"}, {Rgba{0.9, 0.5, 0.0, 1.0}, "EKF estimate (3 sigma)"},
+  painter_.Legend({{colors::kTruth, "true robot: before and after"},
+                   {Rgba{0.9, 0.5, 0.0, 1.0}, "EKF estimate (3 sigma)"},
                    {colors::kPolicy, "FIRM policy"}});
   Write("02_kidnap.png");
 }
@@ -88,7 +91,8 @@ void EpisodeRenderer::OnKidnap(int step, const Pose& before, const Pose& after, 
 void EpisodeRenderer::OnLost(int step, const Pose&, const Gaussian&) { lost_step_ = step; }
 
 void EpisodeRenderer::OnInitialBelief(const GaussianMixture& belief, const Pose& truth) {
-  if (truth_path_.empty() || (Position(truth_path_.back()) - Position(truth)).norm() > 1e-9) truth_path_.push_back(truth);
+  if (truth_path_.empty() || (Position(truth_path_.back()) - Position(truth)).norm() > 1e-9)
+    truth_path_.push_back(truth);
   recovery_index_ = static_cast<int>(truth_path_.size()) - 1;
   for (const Mode& m : belief.modes()) initial_modes_.push_back(m.g.mean);
 }
@@ -102,10 +106,11 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
   std::string scores;
   for (std::size_t j = 0; j < candidates.size() && j < choice.scores.size(); ++j)
     scores += Fmt("%sm%d %.0f", j ? ", " : "", candidates[j].source_label, choice.scores[j]);
-  painter_.Caption({Fmt("Reason: %s. Each candidate drives its mode to a disambiguating target node (Algorithm 4).",
-                        record.reason.c_str()),
-                    "Scores (sum of w x gain, collision penalties c_fail/k included): " + scores,
-                    "Faint green: the chosen controls from the true pose, open loop, up to where a wall would stop them."});
+  painter_.Caption(
+      {Fmt("Reason: %s. Each candidate drives its mode to a disambiguating target node (Algorithm 4).",
+           record.reason.c_str()),
+       "Scores (sum of w x gain, collision penalties c_fail/k included): " + scores,
+       "Faint green: the chosen controls from the true pose, open loop, up to where a wall would stop them."});
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 2.0);
   for (std::size_t j = 0; j < candidates.size(); ++j) {
     if (static_cast<int>(j) == choice.best) continue;
@@ -135,7 +140,8 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
   }
   painter_.DrawBelief(belief, colors::kModes);
   painter_.DrawRobot(truth, Rgba{0.05, 0.25, 0.85, 0.35}, colors::kTruth);
-  painter_.Legend({{colors::kModes, "belief modes (3-sigma ellipses, weights)"}, {colors::kCandidate, "candidate policies"},
+  painter_.Legend({{colors::kModes, "belief modes (3-sigma ellipses, weights)"},
+                   {colors::kCandidate, "candidate policies"},
                    {colors::kChosen, "chosen policy (as planned / from the true pose)"},
                    {colors::kTruth, "true robot and its path"}});
   Write(Fmt("03_replan_%02d.png", replans_));
@@ -148,10 +154,10 @@ void EpisodeRenderer::OnRejoin(const FirmRoadmap& roadmap, int node, const std::
   recovery_end_index_ = static_cast<int>(truth_path_.size());
   painter_.Begin("4. Localized: the belief joins the roadmap and a new FIRM policy leads to G");
   const FirmNode& n = roadmap.nodes[node];
-  painter_.Caption({Fmt("Localized belief at (%.2f, %.2f, %.2f rad), 3-sigma ellipse magnified to stay visible.", n.pose.x(),
-                        n.pose.y(), n.pose[2]),
-                    Fmt("It becomes roadmap node %d with %zu Monte Carlo edges; dynamic programming is solved again.", node,
-                        roadmap.out_edges[node].size())});
+  painter_.Caption({Fmt("Localized belief at (%.2f, %.2f, %.2f rad), 3-sigma ellipse magnified to stay visible.",
+                        n.pose.x(), n.pose.y(), n.pose[2]),
+                    Fmt("It becomes roadmap node %d with %zu Monte Carlo edges; dynamic programming is solved again.",
+                        node, roadmap.out_edges[node].size())});
   painter_.DrawRoadmap(roadmap, true);
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 2.0);
   for (int e : roadmap.out_edges[node]) {
@@ -162,7 +168,8 @@ void EpisodeRenderer::OnRejoin(const FirmRoadmap& roadmap, int node, const std::
   painter_.DrawCovariance(Gaussian{n.pose, n.stationary_cov}, colors::kModes, 14);
   painter_.DrawRobot(truth, Rgba{0.05, 0.25, 0.85, 0.35}, colors::kTruth);
   DrawStartGoal();
-  painter_.Legend({{colors::kPolicy, "new FIRM policy"}, {Rgba{0.1, 0.5, 0.9, 0.9}, "edges of the new node"},
+  painter_.Legend({{colors::kPolicy, "new FIRM policy"},
+                   {Rgba{0.1, 0.5, 0.9, 0.9}, "edges of the new node"},
                    {colors::kTruth, "recovery path"}});
   Write("04_localized.png");
 }
@@ -176,24 +183,28 @@ void EpisodeRenderer::OnMissionEnd(const MissionRecord& record, const FirmRoadma
                         record.termination.c_str(), record.goal_error_m)});
   const std::vector<Pose>& path = record.true_path;
   const int kid = record.kidnapped_at_step >= 0 ? record.kidnapped_at_step : static_cast<int>(path.size());
-  const int rec_start = record.lost_detected_at_step >= 0 ? record.lost_detected_at_step : static_cast<int>(path.size());
+  const int rec_start =
+      record.lost_detected_at_step >= 0 ? record.lost_detected_at_step : static_cast<int>(path.size());
   const int rec_end = rec_start + record.recovery.steps;
   painter_.DrawPath(Slice(path, 0, kid), colors::kTruth, 3.0);
   painter_.DrawPath(Slice(path, kid, rec_start + 1), Rgba{0.9, 0.5, 0.0, 1.0}, 3.0);
   painter_.DrawPath(Slice(path, rec_start, rec_end + 1), colors::kModes, 3.0);
   painter_.DrawPath(Slice(path, rec_end, -1), colors::kChosen, 3.0);
-  if (record.kidnapped_at_step >= 0) painter_.DrawPolyline({kidnap_before_, path[kid]}, Rgba{0.3, 0.3, 0.3, 0.8}, 1.5, true);
+  if (record.kidnapped_at_step >= 0)
+    painter_.DrawPolyline({kidnap_before_, path[kid]}, Rgba{0.3, 0.3, 0.3, 0.8}, 1.5, true);
   for (const Pose& m : initial_modes_) painter_.DrawRobot(m, Rgba{0.85, 0.15, 0.1, 0.15}, Rgba{0.85, 0.15, 0.1, 0.5});
   DrawStartGoal();
   painter_.DrawRobot(record.final_true_pose, Rgba{0.1, 0.65, 0.2, 0.35}, colors::kChosen);
-  painter_.Legend({{colors::kTruth, "FIRM before the kidnapping"}, {Rgba{0.9, 0.5, 0.0, 1.0}, "kidnapped, not yet detected"},
-                   {colors::kModes, "NBM3P recovery (faint: initial modes)"}, {colors::kChosen, "FIRM to the goal"}});
+  painter_.Legend({{colors::kTruth, "FIRM before the kidnapping"},
+                   {Rgba{0.9, 0.5, 0.0, 1.0}, "kidnapped, not yet detected"},
+                   {colors::kModes, "NBM3P recovery (faint: initial modes)"},
+                   {colors::kChosen, "FIRM to the goal"}});
   Write("05_complete.png");
 }
 
 void EpisodeRenderer::OnRecoveryEnd(const RecoveryRecord& record, const GaussianMixture* belief) {
-  painter_.Begin(Fmt("Recovery %s after %d steps: %d modes -> %zu", record.localized ? "localized" : "ended", record.steps,
-                     record.initial_modes, belief ? belief->size() : 0));
+  painter_.Begin(Fmt("Recovery %s after %d steps: %d modes -> %zu", record.localized ? "localized" : "ended",
+                     record.steps, record.initial_modes, belief ? belief->size() : 0));
   painter_.Caption({Fmt("Final error %.3f m / %.2f deg; %zu replans; planning compute %.3f s.", record.final_error_m,
                         RadToDeg(record.final_error_rad), record.replans.size(), record.planning_compute_s)});
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 3.0);

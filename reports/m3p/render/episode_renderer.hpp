@@ -47,10 +47,10 @@ class EpisodeRenderer final : public MissionObserver {
   Painter painter_;
   CollisionMap collision_map_;
   std::vector<std::string> written_;
-  std::vector<Pose> truth_path_;      // every true pose seen so far
-  std::vector<Pose> firm_path_;       // planned FIRM node path (initial)
-  int kidnap_index_ = -1;             // index in truth_path_ of the first pose after the kidnap
-  int recovery_index_ = -1;           // index where the recovery starts
+  std::vector<Pose> truth_path_;  // every true pose seen so far
+  std::vector<Pose> firm_path_;   // planned FIRM node path (initial)
+  int kidnap_index_ = -1;         // index in truth_path_ of the first pose after the kidnap
+  int recovery_index_ = -1;       // index where the recovery starts
   int recovery_end_index_ = -1;
   Pose kidnap_before_ = Pose::Zero();
   std::vector<Pose> initial_modes_;

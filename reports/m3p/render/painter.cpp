@@ -85,7 +85,8 @@ void Painter::Begin(const std::string& title) {
   for (const Polygon& p : m.scenario->world.obstacles) {
     if (p.vertices.size() < 3) continue;
     cairo_move_to(cr, m.Px(p.vertices[0].x()), m.Py(p.vertices[0].y()));
-    for (std::size_t i = 1; i < p.vertices.size(); ++i) cairo_line_to(cr, m.Px(p.vertices[i].x()), m.Py(p.vertices[i].y()));
+    for (std::size_t i = 1; i < p.vertices.size(); ++i)
+      cairo_line_to(cr, m.Px(p.vertices[i].x()), m.Py(p.vertices[i].y()));
     cairo_close_path(cr);
     cairo_set_source_rgb(cr, 0.55, 0.55, 0.58);
     cairo_fill_preserve(cr);
@@ -105,7 +106,7 @@ void Painter::Begin(const std::string& title) {
       cairo_fill(cr);
     } else {
       cairo_new_path(cr);
-    cairo_arc(cr, x, y, 2.8, 0, 2 * kPi);
+      cairo_arc(cr, x, y, 2.8, 0, 2 * kPi);
       m.SetColor(IdColor(l.id));
       cairo_fill(cr);
     }
@@ -205,7 +206,7 @@ void Painter::DrawRobot(const Pose& pose, Rgba fill, Rgba outline) {
   const double r = m.scenario->robot_radius_m * m.scale;
   const double x = m.Px(pose.x()), y = m.Py(pose.y());
   cairo_new_path(cr);
-    cairo_arc(cr, x, y, r, 0, 2 * kPi);
+  cairo_arc(cr, x, y, r, 0, 2 * kPi);
   m.SetColor(fill);
   cairo_fill_preserve(cr);
   m.SetColor(outline);
@@ -229,7 +230,7 @@ void Painter::DrawCovariance(const Gaussian& g, Rgba color, double min_px) {
   cairo_rotate(cr, -std::atan2(major.y(), major.x()));
   cairo_scale(cr, a, b);
   cairo_new_path(cr);
-    cairo_arc(cr, 0, 0, 1, 0, 2 * kPi);
+  cairo_arc(cr, 0, 0, 1, 0, 2 * kPi);
   cairo_restore(cr);
   m.SetColor(color);
   cairo_set_line_width(cr, 1.5);
