@@ -99,6 +99,11 @@ std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
     out << Format("FIRM roadmap built: %d nodes, %d edges with Monte Carlo statistics in %.3f s\n", m.roadmap_nodes,
                   m.roadmap_edges, m.roadmap_build_s);
   }
+  if (m.roadmap_unobservable_nodes > 0)
+    out << Format(
+        "Note: %d of these nodes see too few landmarks to localize the robot; they get a fixed covariance "
+        "(FirmParams::unobservable_variance) and are drawn grey\n",
+        m.roadmap_unobservable_nodes);
   out << Format("Initial FIRM policy: %zu nodes from S to G\n", m.initial_policy_nodes.size());
   out << "\nTimeline:\n   phase    steps            compute\n";
   for (const MissionPhase& p : m.timeline)

@@ -232,6 +232,7 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
   if (offline_roadmap) *offline_roadmap = roadmap;
   rec.roadmap_nodes = static_cast<int>(roadmap.nodes.size());
   rec.roadmap_edges = static_cast<int>(roadmap.edges.size());
+  for (const FirmNode& n : roadmap.nodes) rec.roadmap_unobservable_nodes += n.observable ? 0 : 1;
 
   Clock::time_point t0 = Clock::now();
   FirmPolicy policy = SolveFirmPolicy(roadmap, goal_node, firm.failure_cost);

@@ -48,8 +48,9 @@ struct MissionRecord {
   double roadmap_build_s = 0.0;
   int roadmap_nodes = 0;
   int roadmap_edges = 0;
-  double policy_solve_s = 0.0;  ///< dynamic programming, all solves
-  double rejoin_s = 0.0;        ///< adding the localized belief to the roadmap (Monte Carlo edges)
+  int roadmap_unobservable_nodes = 0;  ///< nodes that see too few landmarks to be localized
+  double policy_solve_s = 0.0;         ///< dynamic programming, all solves
+  double rejoin_s = 0.0;               ///< adding the localized belief to the roadmap (Monte Carlo edges)
   std::vector<MissionPhase> timeline;
   bool recovered = false;         ///< NBM3P localized the robot
   bool recovery_correct = false;  ///< ... to the true pose

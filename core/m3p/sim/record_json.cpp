@@ -79,7 +79,8 @@ std::string MissionRecordToJson(const MissionRecord& m, int indent) {
       (m.kidnapped_at_step >= 0 && m.lost_detected_at_step >= 0) ? m.lost_detected_at_step - m.kidnapped_at_step : -1;
   j["roadmap_loaded"] = m.roadmap_loaded;
   j["roadmap_build_s"] = m.roadmap_build_s;
-  j["roadmap"] = {{"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}};
+  j["roadmap"] = {
+      {"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}, {"unobservable_nodes", m.roadmap_unobservable_nodes}};
   j["policy_solve_s"] = m.policy_solve_s;
   j["rejoin_s"] = m.rejoin_s;
   nlohmann::json timeline = nlohmann::json::array();
