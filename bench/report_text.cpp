@@ -1,17 +1,13 @@
 #include "report_text.hpp"
 
+#include "m3p/common/format.hpp"
+
 #include <cstdio>
 #include <sstream>
 
 namespace m3p {
 
 namespace {
-
-std::string Format(const char* fmt, auto... args) {
-  char buf[512];
-  std::snprintf(buf, sizeof buf, fmt, args...);
-  return buf;
-}
 
 std::string Ms(double s) { return Format("%8.2f ms", 1e3 * s); }
 

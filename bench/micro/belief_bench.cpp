@@ -12,14 +12,7 @@
 #include "m3p/common/rng.hpp"
 #include "m3p/sim/recovery.hpp"
 
-namespace m3p_bench {  // defined in bench_main.cpp
-std::uint64_t Seed();
-const m3p::Scenario& SixCorridor();
-const m3p::PlannerConfig& Config();
-const m3p::RecoveryWorld& World();
-m3p::Pose KidnapPose();
-const m3p::GaussianMixture& KidnapBelief();
-}  // namespace m3p_bench
+#include "bench_support.hpp"
 
 namespace {
 

@@ -6,8 +6,7 @@
 // (1, or the environment variable M3P_BENCH_SEED), so two runs time exactly the same work. Inputs are
 // built once, on first use, outside every timed loop.
 //
-// The other files declare the helpers below themselves (bench/micro may only hold .cpp files); the
-// declarations must match these definitions.
+// The helpers are declared in bench_support.hpp.
 
 #include <benchmark/benchmark.h>
 #include <sys/stat.h>
@@ -23,6 +22,7 @@
 #include <string>
 #include <thread>
 
+#include "bench_support.hpp"
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/parallel/tbb_executor.hpp"

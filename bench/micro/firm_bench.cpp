@@ -15,12 +15,7 @@
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/sim/recovery.hpp"
 
-namespace m3p_bench {  // defined in bench_main.cpp
-std::uint64_t Seed();
-const m3p::Scenario& SixCorridor();
-const m3p::RecoveryWorld& World();
-const m3p::Executor& ExecutorFor(int threads);
-}  // namespace m3p_bench
+#include "bench_support.hpp"
 
 namespace {
 

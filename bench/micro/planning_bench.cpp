@@ -16,17 +16,7 @@
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/sim/recovery.hpp"
 
-namespace m3p_bench {  // defined in bench_main.cpp
-std::uint64_t Seed();
-const m3p::Scenario& SixCorridor();
-const m3p::PlannerConfig& Config();
-const m3p::RecoveryWorld& World();
-m3p::Pose KidnapPose();
-m3p::SenseFn KidnapSense();
-const m3p::GaussianMixture& KidnapBelief();
-std::size_t KidnapModeIndex();
-const m3p::Executor& ExecutorFor(int threads);
-}  // namespace m3p_bench
+#include "bench_support.hpp"
 
 namespace {
 

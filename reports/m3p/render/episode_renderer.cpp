@@ -4,16 +4,11 @@
 #include <filesystem>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 
 namespace m3p {
 
 namespace {
-
-std::string Fmt(const char* fmt, auto... args) {
-  char buf[256];
-  std::snprintf(buf, sizeof buf, fmt, args...);
-  return buf;
-}
 
 std::vector<Pose> Slice(const std::vector<Pose>& v, int begin, int end) {
   begin = std::max(0, begin);
@@ -46,8 +41,8 @@ void EpisodeRenderer::OnInitialPolicy(const FirmRoadmap& roadmap, const std::vec
   truth_path_.push_back(truth);
   painter_.Begin("1. The world, the FIRM roadmap and the initial policy from S to G");
   painter_.Caption(
-      {Fmt("%zu belief nodes (cyan; grey: cannot localize there), %zu edges with Monte Carlo costs.",
-           roadmap.nodes.size(), roadmap.edges.size()),
+      {Format("%zu belief nodes (cyan; grey: cannot localize there), %zu edges with Monte Carlo costs.",
+              roadmap.nodes.size(), roadmap.edges.size()),
        "Landmarks: coloured dots share their ID with look-alikes elsewhere; green squares are unique (L1)."});
   painter_.DrawRoadmap(roadmap, true);
   painter_.DrawNodePath(roadmap, path, colors::kPolicy, 4.0);
@@ -71,8 +66,8 @@ void EpisodeRenderer::OnKidnap(int step, const Pose& before, const Pose& after, 
   kidnap_before_ = before;
   truth_path_.push_back(before);
   kidnap_index_ = static_cast<int>(truth_path_.size());
-  painter_.Begin(Fmt("2. Kidnapped at step %d: carried to (%.1f, %.1f) without telling the estimator", step, after.x(),
-                     after.y()));
+  painter_.Begin(Format("2. Kidnapped at step %d: carried to (%.1f, %.1f) without telling the estimator", step,
+                        after.x(), after.y()));
   painter_.Caption({"The robot was following the FIRM policy (yellow) when it was picked up and put down elsewhere.",
                     "The EKF still believes the dashed estimate; only the innovation will tell it that it is lost."});
   painter_.DrawPolyline(firm_path_, colors::kPolicy, 3.0);
@@ -101,14 +96,14 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
                                const std::vector<CandidatePolicy>& candidates, const PolicyChoice& choice,
                                const ReplanRecord& record) {
   const Pose truth = truth_path_.back();
-  painter_.Begin(Fmt("3.%d NBM3P replan %d at recovery step %d: %zu modes, %zu candidate policies", replans_ + 1,
-                     replans_, record.step, belief.size(), candidates.size()));
+  painter_.Begin(Format("3.%d NBM3P replan %d at recovery step %d: %zu modes, %zu candidate policies", replans_ + 1,
+                        replans_, record.step, belief.size(), candidates.size()));
   std::string scores;
   for (std::size_t j = 0; j < candidates.size() && j < choice.scores.size(); ++j)
-    scores += Fmt("%sm%d %.0f", j ? ", " : "", candidates[j].source_label, choice.scores[j]);
+    scores += Format("%sm%d %.0f", j ? ", " : "", candidates[j].source_label, choice.scores[j]);
   painter_.Caption(
-      {Fmt("Reason: %s. Each candidate drives its mode to a disambiguating target node (Algorithm 4).",
-           record.reason.c_str()),
+      {Format("Reason: %s. Each candidate drives its mode to a disambiguating target node (Algorithm 4).",
+              record.reason.c_str()),
        "Scores (sum of w x gain, collision penalties c_fail/k included): " + scores,
        "Faint green: the chosen controls from the true pose, open loop, up to where a wall would stop them."});
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 2.0);
@@ -120,7 +115,7 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
   if (choice.best >= 0) {
     const CandidatePolicy& best = candidates[choice.best];
     painter_.DrawPolyline(best.waypoints, colors::kChosen, 3.0);
-    painter_.DrawMarker(Position(best.target), colors::kChosen, 5, Fmt("target of m%d", best.source_label));
+    painter_.DrawMarker(Position(best.target), colors::kChosen, 5, Format("target of m%d", best.source_label));
     // The same controls from the true pose, open loop, until they would hit a wall: replanning
     // (a mode is rejected, or the look-ahead foresees the collision) cuts them short before that.
     const UnicycleModel model(scenario_.motion);
@@ -144,7 +139,7 @@ void EpisodeRenderer::OnReplan(const GaussianMixture& belief, const std::vector<
                    {colors::kCandidate, "candidate policies"},
                    {colors::kChosen, "chosen policy (as planned / from the true pose)"},
                    {colors::kTruth, "true robot and its path"}});
-  Write(Fmt("03_replan_%02d.png", replans_));
+  Write(Format("03_replan_%02d.png", replans_));
   ++replans_;
 }
 
@@ -154,10 +149,11 @@ void EpisodeRenderer::OnRejoin(const FirmRoadmap& roadmap, int node, const std::
   recovery_end_index_ = static_cast<int>(truth_path_.size());
   painter_.Begin("4. Localized: the belief joins the roadmap and a new FIRM policy leads to G");
   const FirmNode& n = roadmap.nodes[node];
-  painter_.Caption({Fmt("Localized belief at (%.2f, %.2f, %.2f rad), 3-sigma ellipse magnified to stay visible.",
-                        n.pose.x(), n.pose.y(), n.pose[2]),
-                    Fmt("It becomes roadmap node %d with %zu Monte Carlo edges; dynamic programming is solved again.",
-                        node, roadmap.out_edges[node].size())});
+  painter_.Caption(
+      {Format("Localized belief at (%.2f, %.2f, %.2f rad), 3-sigma ellipse magnified to stay visible.", n.pose.x(),
+              n.pose.y(), n.pose[2]),
+       Format("It becomes roadmap node %d with %zu Monte Carlo edges; dynamic programming is solved again.", node,
+              roadmap.out_edges[node].size())});
   painter_.DrawRoadmap(roadmap, true);
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 2.0);
   for (int e : roadmap.out_edges[node]) {
@@ -175,12 +171,12 @@ void EpisodeRenderer::OnRejoin(const FirmRoadmap& roadmap, int node, const std::
 }
 
 void EpisodeRenderer::OnMissionEnd(const MissionRecord& record, const FirmRoadmap&) {
-  painter_.Begin(Fmt("5. Mission %s after %d steps (%.0f s of motion)", record.reached_goal ? "completed" : "ended",
-                     record.steps, record.steps * scenario_.motion.dt_s));
-  painter_.Caption({Fmt("FIRM from S (blue), kidnapped at step %d, lost detected at step %d, NBM3P recovery (red),",
-                        record.kidnapped_at_step, record.lost_detected_at_step),
-                    Fmt("then FIRM to G (green). Termination: %s; final distance to the goal %.2f m.",
-                        record.termination.c_str(), record.goal_error_m)});
+  painter_.Begin(Format("5. Mission %s after %d steps (%.0f s of motion)", record.reached_goal ? "completed" : "ended",
+                        record.steps, record.steps * scenario_.motion.dt_s));
+  painter_.Caption({Format("FIRM from S (blue), kidnapped at step %d, lost detected at step %d, NBM3P recovery (red),",
+                           record.kidnapped_at_step, record.lost_detected_at_step),
+                    Format("then FIRM to G (green). Termination: %s; final distance to the goal %.2f m.",
+                           record.termination.c_str(), record.goal_error_m)});
   const std::vector<Pose>& path = record.true_path;
   const int kid = record.kidnapped_at_step >= 0 ? record.kidnapped_at_step : static_cast<int>(path.size());
   const int rec_start =
@@ -203,10 +199,10 @@ void EpisodeRenderer::OnMissionEnd(const MissionRecord& record, const FirmRoadma
 }
 
 void EpisodeRenderer::OnRecoveryEnd(const RecoveryRecord& record, const GaussianMixture* belief) {
-  painter_.Begin(Fmt("Recovery %s after %d steps: %d modes -> %zu", record.localized ? "localized" : "ended",
-                     record.steps, record.initial_modes, belief ? belief->size() : 0));
-  painter_.Caption({Fmt("Final error %.3f m / %.2f deg; %zu replans; planning compute %.3f s.", record.final_error_m,
-                        RadToDeg(record.final_error_rad), record.replans.size(), record.planning_compute_s)});
+  painter_.Begin(Format("Recovery %s after %d steps: %d modes -> %zu", record.localized ? "localized" : "ended",
+                        record.steps, record.initial_modes, belief ? belief->size() : 0));
+  painter_.Caption({Format("Final error %.3f m / %.2f deg; %zu replans; planning compute %.3f s.", record.final_error_m,
+                           RadToDeg(record.final_error_rad), record.replans.size(), record.planning_compute_s)});
   painter_.DrawPath(Slice(truth_path_, recovery_index_, -1), colors::kTruth, 3.0);
   for (const Pose& m : initial_modes_) painter_.DrawRobot(m, Rgba{0.85, 0.15, 0.1, 0.15}, Rgba{0.85, 0.15, 0.1, 0.5});
   if (belief) painter_.DrawBelief(*belief, colors::kModes);
