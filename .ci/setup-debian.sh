@@ -10,6 +10,9 @@ packages=(
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libcairo2-dev pkg-config fonts-dejavu-core
+  libsqlite3-dev sqlite3
+  python3 python3-matplotlib python3-numpy python3-scipy
+  ompl-demos chromium
 )
 
 missing=()

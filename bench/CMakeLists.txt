@@ -1,6 +1,43 @@
-# The m3p command line and the Google Benchmark micro-benchmarks.
-add_executable(m3p m3p_main.cpp report_text.cpp)
-target_link_libraries(m3p PRIVATE m3p_core m3p_parallel m3p_render CLI11::CLI11)
+# bench/: the framework's front end.
+#   study/  the study runner (profiles -> trials -> child processes), machine description
+#   store/  the results database (SQLite) and its OMPL benchmark-log export
+#   cli/    the m3p command (thin commands over the libraries)
+#   micro/  the Google Benchmark micro-benchmarks (m3p_bench)
+find_package(SQLite3 REQUIRED)
+
+# Built-in study profiles: every profiles/studies/*.yaml, embedded like the built-in scenarios.
+file(GLOB M3P_BUILTIN_STUDIES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/profiles/studies/*.yaml)
+set(M3P_BUILTIN_STUDIES_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_studies.cpp)
+string(REPLACE ";" "|" M3P_BUILTIN_STUDIES_ARG "${M3P_BUILTIN_STUDIES}")
+add_custom_command(
+  OUTPUT ${M3P_BUILTIN_STUDIES_CPP}
+  COMMAND ${CMAKE_COMMAND} -DOUT=${M3P_BUILTIN_STUDIES_CPP} "-DINPUTS=${M3P_BUILTIN_STUDIES_ARG}" -DFUNCTION=BuiltinStudyTexts
+          -P ${PROJECT_SOURCE_DIR}/core/embed_scenarios.cmake
+  DEPENDS ${M3P_BUILTIN_STUDIES} ${PROJECT_SOURCE_DIR}/core/embed_scenarios.cmake
+  COMMENT "Embedding built-in study profiles"
+  VERBATIM)
+
+# The git commit and dirty flag, refreshed at every build (the file changes only when they do).
+set(M3P_GIT_VERSION_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/git_version.cpp)
+add_custom_target(m3p_git_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${PROJECT_SOURCE_DIR} -DOUT=${M3P_GIT_VERSION_CPP}
+          -P ${PROJECT_SOURCE_DIR}/cmake/git_version.cmake
+  BYPRODUCTS ${M3P_GIT_VERSION_CPP}
+  COMMENT "Reading the git commit")
+
+file(GLOB M3P_STUDY_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/study/*.cpp
+     ${CMAKE_CURRENT_SOURCE_DIR}/store/*.cpp)
+add_library(m3p_study STATIC ${M3P_STUDY_SOURCES} ${M3P_BUILTIN_STUDIES_CPP} ${M3P_GIT_VERSION_CPP})
+add_dependencies(m3p_study m3p_git_version)
+target_include_directories(m3p_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(m3p_study PUBLIC m3p_core m3p_parallel m3p_render SQLite::SQLite3
+                                PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+target_compile_definitions(m3p_study PRIVATE M3P_VERSION="${PROJECT_VERSION}" M3P_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
+
+file(GLOB M3P_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)
+add_executable(m3p ${M3P_CLI_SOURCES})
+target_include_directories(m3p PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(m3p PRIVATE m3p_study m3p_core m3p_parallel m3p_render CLI11::CLI11)
 set_target_properties(m3p PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 if(M3P_BUILD_BENCHMARKS)

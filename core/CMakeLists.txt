@@ -6,12 +6,14 @@ file(GLOB_RECURSE M3P_CORE_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}
 # `m3p run --scenario six_corridor` works from any directory.
 file(GLOB M3P_BUILTIN_SCENARIOS CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/profiles/scenarios/*.yaml)
 set(M3P_BUILTIN_CPP ${CMAKE_CURRENT_BINARY_DIR}/generated/builtin_scenarios.cpp)
+string(REPLACE ";" "|" M3P_BUILTIN_SCENARIOS_ARG "${M3P_BUILTIN_SCENARIOS}")
 add_custom_command(
   OUTPUT ${M3P_BUILTIN_CPP}
-  COMMAND ${CMAKE_COMMAND} -DOUT=${M3P_BUILTIN_CPP} "-DINPUTS=${M3P_BUILTIN_SCENARIOS}"
+  COMMAND ${CMAKE_COMMAND} -DOUT=${M3P_BUILTIN_CPP} "-DINPUTS=${M3P_BUILTIN_SCENARIOS_ARG}"
           -P ${CMAKE_CURRENT_SOURCE_DIR}/embed_scenarios.cmake
   DEPENDS ${M3P_BUILTIN_SCENARIOS} ${CMAKE_CURRENT_SOURCE_DIR}/embed_scenarios.cmake
-  COMMENT "Embedding built-in scenarios")
+  COMMENT "Embedding built-in scenarios"
+  VERBATIM)
 
 add_library(m3p_core STATIC ${M3P_CORE_SOURCES} ${M3P_BUILTIN_CPP})
 target_include_directories(m3p_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

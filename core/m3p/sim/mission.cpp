@@ -91,7 +91,9 @@ class FirmExecutor {
   Leg Step(const Control& u, Gaussian* g, std::vector<LandmarkObservation>* z) {
     if (robot_->step >= params_.max_steps) return Leg::kStepLimit;
     Rng rng(seed_, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot_->step)});
+    const Pose before_step = robot_->truth;
     robot_->truth = world_.motion().Propagate(robot_->truth, u, world_.motion().SampleNoise(u, rng));
+    rec_->distance_m += (Position(robot_->truth) - Position(before_step)).norm();
     ++robot_->step;
     if (!models_.IsFree(robot_->truth)) {
       rec_->true_path.push_back(robot_->truth);
@@ -290,6 +292,7 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
   rec.collided = leg == Leg::kCollision || rec.recovery.collided;
   rec.reached_goal = leg == Leg::kGoal && rec.termination == "goal";
   rec.steps = robot.step;
+  rec.distance_m += rec.recovery.distance_m;
   rec.final_true_pose = robot.truth;
   rec.goal_error_m = (Position(robot.truth) - Position(*sc.goal)).norm();
   rec.roadmap_nodes = static_cast<int>(roadmap.nodes.size());

@@ -20,12 +20,6 @@
 
 namespace m3p {
 
-struct MissionParams {
-  int max_steps = 20000;          ///< the whole mission's step limit
-  int default_kidnap_step = 400;  ///< kidnap after this many steps when the scenario sets no trigger
-  bool kidnap = true;             ///< false: no kidnapping (a plain FIRM run)
-};
-
 struct MissionPhase {
   std::string name;  ///< "firm", "lost", "nbm3p", "firm"
   int start_step = 0;
@@ -42,6 +36,7 @@ struct MissionRecord {
   std::string termination;  ///< "goal", "goal_funnel_missed", "collision", "step_limit", "not_localized",
                             ///< "unreachable", "lost_again"
   int steps = 0;
+  double distance_m = 0.0;  ///< path length of the true robot (the kidnapping's jump excluded)
   int kidnapped_at_step = -1;
   int lost_detected_at_step = -1;
   bool roadmap_loaded = false;

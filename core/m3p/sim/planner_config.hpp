@@ -8,6 +8,7 @@
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/belief/lost_detector.hpp"
+#include "m3p/firm/firm.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
@@ -23,6 +24,15 @@ struct ExecutionParams {
   double correct_heading_rad = 0.3;              ///< ... in position and heading
 };
 
+/// The full mission (sim/mission.hpp): FIRM from the start, the kidnapping, the recovery, FIRM again.
+struct MissionParams {
+  int max_steps = 20000;          ///< the whole mission's step limit
+  int default_kidnap_step = 400;  ///< kidnap after this many steps when the scenario sets no trigger
+  bool kidnap = true;             ///< false: no kidnapping (a plain FIRM run)
+};
+
+/// Every choice of an episode that is not a fact of the world. Each field is declared once, with
+/// its name, unit, range and doc, in sim/params.hpp (the registry studies and `m3p run --set` use).
 struct PlannerConfig {
   std::string planner = "nbm3p";  ///< "nbm3p" or "random"
   std::string path_post_processor = "shortcut";
@@ -33,6 +43,8 @@ struct PlannerConfig {
   Nbm3pParams nbm3p;
   ExecutionParams execution;
   LostDetectorParams lost_detector;
+  FirmParams firm;        ///< the Gaussian planner of the full mission
+  MissionParams mission;  ///< the full mission's limits
 };
 
 }  // namespace m3p

@@ -19,6 +19,7 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["collided"] = r.collided;
   j["termination"] = r.termination;
   j["steps"] = r.steps;
+  j["distance_m"] = r.distance_m;
   j["belief_generation_s"] = r.belief_generation_s;
   j["planning_compute_s"] = r.planning_compute_s;
   j["wall_s"] = r.wall_s;
@@ -67,12 +68,14 @@ std::string MissionRecordToJson(const MissionRecord& m, int indent) {
   nlohmann::json j;
   j["mission"] = "full";
   j["scenario"] = m.scenario;
+  j["planner"] = m.recovery.planner;
   j["seed"] = m.seed;
   j["threads"] = m.threads;
   j["reached_goal"] = m.reached_goal;
   j["collided"] = m.collided;
   j["termination"] = m.termination;
   j["steps"] = m.steps;
+  j["distance_m"] = m.distance_m;
   j["kidnapped_at_step"] = m.kidnapped_at_step;
   j["lost_detected_at_step"] = m.lost_detected_at_step;
   j["detection_delay_steps"] =

@@ -171,7 +171,9 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     // Execute one control on the true robot (Algorithm 3, line 6).
     const Control u = policy.controls[k++];
     Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot->step)});
+    const Pose before_step = truth;
     truth = world.motion().Propagate(truth, u, world.motion().SampleNoise(u, rng));
+    rec.distance_m += (Position(truth) - Position(before_step)).norm();
     ++step;
     ++robot->step;
     if (!models.IsFree(truth)) {

@@ -52,6 +52,7 @@ struct RecoveryRecord {
   bool collided = false;    ///< the true robot hit an obstacle
   std::string termination;  ///< "localized", "step_limit", "collision", "no_candidates", "empty_belief"
   int steps = 0;
+  double distance_m = 0.0;  ///< path length of the true robot
   double belief_generation_s = 0.0;
   double planning_compute_s = 0.0;  ///< belief generation + every replan
   double wall_s = 0.0;              ///< the whole episode, simulation included

@@ -1,0 +1,40 @@
+#pragma once
+// The subcommands of `m3p`, one function pair each: Add* declares the options on the CLI11 app,
+// Run* runs the command after parsing. Commands are thin: they turn options into library calls
+// (core/, bench/study, bench/store) and print. Exit codes: 0 success, 1 internal error, 2 bad input.
+
+#include <CLI/CLI.hpp>
+#include <string>
+
+namespace m3p::cli {
+
+struct RunOptions;
+struct StudyOptions;
+struct DbOptions;
+
+RunOptions* AddRunCommand(CLI::App* app);
+int RunRunCommand(const RunOptions& options);
+
+StudyOptions* AddStudyCommands(CLI::App* app);
+/// study, studies
+int RunStudyCommands(const StudyOptions& options);
+bool StudyCommandParsed(const StudyOptions& options);
+
+DbOptions* AddDbCommands(CLI::App* app);
+/// merge, export, report
+int RunDbCommands(const DbOptions& options);
+bool DbCommandParsed(const DbOptions& options);
+
+/// Writes `text` to `path` atomically (a temporary file beside it, then rename): an existing file is
+/// replaced only by a complete one.
+void WriteFileAtomically(const std::string& path, const std::string& text);
+/// Throws InputError(path, option, ...) unless `path` can be created (its directory exists).
+void CheckWritable(const std::string& path, const std::string& option);
+/// The command line as one string, for the records.
+std::string CommandLine(int argc, char** argv);
+extern std::string g_command_line;
+
+/// Runs the study report script (reports/study_report.py) on `db` into `out_dir`; returns its exit code.
+int MakeReport(const std::string& db, const std::string& out_dir, bool quiet);
+
+}  // namespace m3p::cli

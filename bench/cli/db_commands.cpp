@@ -1,0 +1,121 @@
+// `m3p merge`, `m3p export`, `m3p report`: what can be done with a results database.
+
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <cstdlib>
+#include <filesystem>
+#include <iostream>
+#include <string>
+#include <vector>
+
+#include "cli/commands.hpp"
+#include "m3p/common/error.hpp"
+#include "store/ompl_export.hpp"
+#include "store/results_db.hpp"
+
+namespace m3p::cli {
+
+struct DbOptions {
+  CLI::App* merge = nullptr;
+  CLI::App* export_ = nullptr;
+  CLI::App* report = nullptr;
+  std::string merge_out;
+  std::vector<std::string> merge_inputs;
+  std::string export_db;
+  std::string ompl_log;
+  std::string report_db;
+  std::string report_out;
+};
+
+DbOptions* AddDbCommands(CLI::App* app) {
+  auto* o = new DbOptions;
+  o->merge = app->add_subcommand("merge", "Join results databases (the shards of a study) into one");
+  o->merge->add_option("out", o->merge_out, "The merged database (created if missing)")->required();
+  o->merge->add_option("inputs", o->merge_inputs, "Databases to merge into it")->required();
+  o->export_ = app->add_subcommand("export", "Export a results database (OMPL's benchmark log format)");
+  o->export_->add_option("db", o->export_db, "Results database")->required();
+  o->export_->add_option("--ompl-log", o->ompl_log, "Write OMPL benchmark log(s) here (for ompl_benchmark_statistics)")
+      ->required();
+  o->report = app->add_subcommand("report", "Write the HTML and Markdown report of a results database");
+  o->report->add_option("db", o->report_db, "Results database")->required();
+  o->report->add_option("--out", o->report_out, "Report folder (index.html, report.md, figures)")->required();
+  return o;
+}
+
+bool DbCommandParsed(const DbOptions& o) { return o.merge->parsed() || o.export_->parsed() || o.report->parsed(); }
+
+namespace {
+
+void RequireDatabase(const std::string& path, const std::string& field) {
+  if (!std::filesystem::is_regular_file(path)) throw InputError(path, field, "expected an existing results database");
+}
+
+std::string FindReportScript() {
+  if (const char* env = std::getenv("M3P_REPORT_SCRIPT")) return env;
+  return std::string(M3P_SOURCE_DIR) + "/reports/study_report.py";
+}
+
+std::string FindPython() {
+  if (const char* env = std::getenv("M3P_PYTHON")) return env;
+  // Debian's interpreter, which has python3-matplotlib (a pyenv shim earlier on PATH may not).
+  return std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+}
+
+}  // namespace
+
+int MakeReport(const std::string& db, const std::string& out_dir, bool quiet) {
+  RequireDatabase(db, "db");
+  const std::string script = FindReportScript();
+  if (!std::filesystem::is_regular_file(script))
+    throw InputError(script, "M3P_REPORT_SCRIPT", "the report script is missing (set M3P_REPORT_SCRIPT)");
+  const std::string python = FindPython();
+  std::vector<std::string> args = {python, script, db, "--out", out_dir};
+  if (quiet) args.push_back("--quiet");
+  std::vector<char*> argv;
+  for (std::string& a : args) argv.push_back(a.data());
+  argv.push_back(nullptr);
+  std::fflush(nullptr);
+  const pid_t pid = fork();
+  if (pid == 0) {
+    execvp(argv[0], argv.data());
+    std::perror(("m3p: cannot run " + python).c_str());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (rc == 0) {
+    std::cout << "Report: " << out_dir << "/index.html (and " << out_dir << "/report.md)\n";
+  } else {
+    std::cerr << "m3p: the report script failed (exit code " << rc << "): " << python << ' ' << script << '\n';
+  }
+  return rc == 2 ? 2 : (rc == 0 ? 0 : 1);
+}
+
+int RunDbCommands(const DbOptions& o) {
+  if (o.merge->parsed()) {
+    for (const std::string& in : o.merge_inputs) RequireDatabase(in, "inputs");
+    if (std::filesystem::exists(o.merge_out) && std::filesystem::is_directory(o.merge_out))
+      throw InputError(o.merge_out, "out", "expected a database file, got a directory");
+    if (!std::filesystem::exists(o.merge_out)) CheckWritable(o.merge_out, "out");
+    store::ResultsDb::Merge(o.merge_out, o.merge_inputs);
+    store::ResultsDb out(o.merge_out, false);
+    std::cout << "Merged " << o.merge_inputs.size() << " database(s) into " << o.merge_out << ": " << out.CountTrials()
+              << " trials\n";
+    return 0;
+  }
+  if (o.export_->parsed()) {
+    RequireDatabase(o.export_db, "db");
+    CheckWritable(o.ompl_log, "--ompl-log");
+    const std::vector<std::string> files = store::ExportOmplLog(o.export_db, o.ompl_log);
+    std::cout << "Wrote " << files.size() << " OMPL benchmark log(s) (one experiment each):";
+    for (const std::string& f : files) std::cout << ' ' << f;
+    std::cout << "\nLoad them with: ompl_benchmark_statistics " << (files.empty() ? o.ompl_log : files.front())
+              << (files.size() > 1 ? " ..." : "") << " -d benchmark.db\n";
+    return 0;
+  }
+  return MakeReport(o.report_db, o.report_out, false);
+}
+
+}  // namespace m3p::cli

@@ -1,0 +1,168 @@
+// `m3p run`: one episode, the paper's mission (FIRM, kidnapping, NBM3P recovery, FIRM to the goal)
+// or, with --mission recover, one kidnapped-robot recovery; the same RunEpisode() a study's trials
+// call.
+
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <iostream>
+#include <optional>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "cli/commands.hpp"
+#include "cli/report_text.hpp"
+#include "m3p/common/error.hpp"
+#include "m3p/firm/firm.hpp"
+#include "m3p/parallel/tbb_executor.hpp"
+#include "m3p/render/episode_renderer.hpp"
+#include "m3p/scenario/scenario.hpp"
+#include "m3p/sim/episode.hpp"
+#include "m3p/sim/params.hpp"
+
+namespace m3p::cli {
+
+std::string g_command_line;
+
+struct RunOptions {
+  CLI::App* command = nullptr;
+  std::string scenario = "six_corridor";
+  std::uint64_t seed = 1;
+  int threads = 0;
+  std::string json_path;
+  std::string planner = "nbm3p";
+  std::vector<std::string> sets;
+  std::string post_process;
+  std::string kidnap = "paper";
+  std::string mission = "full";
+  std::string render_dir;
+  std::string roadmap_path;
+  std::string save_roadmap_path;
+  bool quiet = false;
+};
+
+std::string CommandLine(int argc, char** argv) {
+  std::string s;
+  for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
+  return s;
+}
+
+void WriteFileAtomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp." + std::to_string(getpid());
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw InputError(path, "", "cannot write here (check that the directory exists and is writable)");
+    out << text << '\n';
+    if (!out.flush()) {
+      std::filesystem::remove(tmp);
+      throw InputError(path, "", "write failed");
+    }
+  }
+  std::filesystem::rename(tmp, path);
+}
+
+void CheckWritable(const std::string& path, const std::string& option) {
+  const std::filesystem::path p(path);
+  if (std::filesystem::is_directory(p)) throw InputError(path, option, "expected a file path, got a directory");
+  const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
+  if (!std::filesystem::is_directory(dir)) throw InputError(path, option, "expected a path in an existing directory");
+  if (access(dir.c_str(), W_OK) != 0) throw InputError(path, option, "the directory is not writable");
+}
+
+RunOptions* AddRunCommand(CLI::App* app) {
+  auto* o = new RunOptions;  // lives as long as the program
+  CLI::App* run = app->add_subcommand("run", "Run the mission (or, with --mission recover, one recovery)");
+  o->command = run;
+  run->add_option("--scenario", o->scenario,
+                  "Built-in scenario name, generated world, or path (.yaml, or the authors' .xml)")
+      ->capture_default_str();
+  run->add_option("--seed", o->seed, "Run seed: the episode is a function of it")->capture_default_str();
+  run->add_option("--threads", o->threads, "Worker threads (0: all hardware threads)")->capture_default_str();
+  run->add_option("--json", o->json_path, "Write the episode record as JSON to this file");
+  run->add_option("--planner", o->planner, "Planner preset (m3p params lists them): nbm3p, random, ...")
+      ->capture_default_str();
+  run->add_option("--set", o->sets, "Set a planner parameter, NAME=VALUE (repeatable; m3p params lists them)");
+  run->add_option("--post-process", o->post_process,
+                  "Path post-processing: shortcut, none, ... (= --set post_process=NAME)");
+  run->add_option("--kidnap", o->kidnap,
+                  "Where the robot is put: paper (the scenario's pose), random, random_seeing, or x,y,theta")
+      ->capture_default_str();
+  run->add_option("--mission", o->mission,
+                  "full: FIRM from start to goal with a kidnapping and an NBM3P recovery; recover: only the recovery "
+                  "from the kidnap pose")
+      ->check(CLI::IsMember({"full", "recover"}))
+      ->capture_default_str();
+  run->add_option("--render", o->render_dir, "Draw PNG pictures of the episode's stages into this directory");
+  run->add_option("--roadmap", o->roadmap_path,
+                  "Load the FIRM roadmap instead of building it: a file saved with --save-roadmap, or the authors' "
+                  "FIRMRoadMap_*.xml");
+  run->add_option("--save-roadmap", o->save_roadmap_path, "Save the FIRM roadmap (with edge statistics) to this file");
+  run->add_flag("--quiet", o->quiet, "Print only the one-line result");
+  return o;
+}
+
+int RunRunCommand(const RunOptions& o) {
+  if (o.threads < 0) throw InputError("command line", "--threads", "expected a number >= 0");
+  if (!o.json_path.empty()) CheckWritable(o.json_path, "--json");
+  if (!o.save_roadmap_path.empty()) CheckWritable(o.save_roadmap_path, "--save-roadmap");
+  const MissionKind mission = ParseMissionKind(o.mission, "command line", "--mission");
+  if (mission == MissionKind::kRecover && (!o.roadmap_path.empty() || !o.save_roadmap_path.empty()))
+    throw InputError("command line", o.roadmap_path.empty() ? "--save-roadmap" : "--roadmap",
+                     "only the full mission uses a FIRM roadmap (drop it, or run with --mission full)");
+
+  std::vector<std::pair<std::string, std::string>> overrides;
+  if (!o.post_process.empty()) overrides.emplace_back("post_process", o.post_process);
+  for (const std::string& s : o.sets) {
+    const std::size_t eq = s.find('=');
+    if (eq == std::string::npos || eq == 0)
+      throw InputError("command line", "--set", "expected NAME=VALUE, got '" + s + "'");
+    overrides.emplace_back(s.substr(0, eq), s.substr(eq + 1));
+  }
+  const PlannerConfig config = MakePlannerConfig(o.planner, overrides, "command line", "--planner", "--set");
+  const KidnapSpec kidnap = KidnapSpec::Parse(o.kidnap, "command line", "--kidnap");
+
+  const Scenario loaded = LoadScenario(o.scenario);
+  if (kidnap.kind == KidnapSpec::Kind::kScenario && !loaded.kidnap)
+    throw InputError(loaded.source, "kidnap", "missing (required to run a recovery; or pass --kidnap random)");
+  const Scenario scenario = WithKidnap(loaded, kidnap, o.seed);
+  if (mission == MissionKind::kFull && (!scenario.start || !scenario.goal))
+    throw InputError(scenario.source, scenario.start ? "goal" : "start",
+                     "the full mission needs a start and a goal (or run with --mission recover)");
+  std::unique_ptr<EpisodeRenderer> renderer;
+  if (!o.render_dir.empty()) renderer = std::make_unique<EpisodeRenderer>(scenario, o.render_dir);
+
+  std::optional<FirmRoadmap> roadmap;
+  if (!o.roadmap_path.empty()) {
+    const bool xml = std::filesystem::path(o.roadmap_path).extension() == ".xml";
+    roadmap = xml ? ImportAuthorsFirmRoadmap(o.roadmap_path) : LoadFirmRoadmap(o.roadmap_path);
+  }
+
+  const std::unique_ptr<Executor> executor = MakeExecutor(o.threads);
+  const RecoveryWorld world(scenario, config, o.seed);
+  GaussianMixture belief;
+  FirmRoadmap offline;
+  EpisodeOptions options;
+  options.observer = renderer.get();
+  options.roadmap = roadmap ? &*roadmap : nullptr;
+  options.offline_roadmap = &offline;
+  options.final_belief = &belief;
+  const EpisodeResult result = RunEpisode(world, config, mission, o.seed, *executor, options);
+  if (mission == MissionKind::kFull) {
+    std::cout << (o.quiet ? OneLineSummary(result.full) + "\n" : MissionSummary(result.full, scenario));
+    if (!o.save_roadmap_path.empty()) SaveFirmRoadmap(offline, o.save_roadmap_path, scenario.name);
+  } else {
+    if (renderer) renderer->OnRecoveryEnd(result.recovery, &belief);
+    std::cout << (o.quiet ? OneLineSummary(result.recovery) + "\n" : RecoverySummary(result.recovery, scenario));
+  }
+  if (renderer && !o.quiet) {
+    std::cout << "Pictures:";
+    for (const std::string& p : renderer->written()) std::cout << ' ' << p;
+    std::cout << '\n';
+  }
+  if (!o.json_path.empty()) WriteFileAtomically(o.json_path, EpisodeResultToJson(result));
+  return 0;
+}
+
+}  // namespace m3p::cli

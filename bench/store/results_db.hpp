@@ -1,0 +1,134 @@
+#pragma once
+// The results database of studies (SQLite; schema documented in profiles/STUDIES.md).
+//
+//   meta            key/value: schema_version
+//   studies         one row per invocation of `m3p study` (a whole run, a shard, a resume): the
+//                   profile text and hash, git commit and dirty flag, host, CPU model, cores, compiler,
+//                   build type, how trials were run (jobs, threads), start and end time, Slurm ids
+//   configurations  one row per planner configuration (name + fingerprint): preset, overrides, and
+//                   every parameter value (config_params)
+//   trials          one row per trial: its key, scenario, mission, kidnap, configuration, seed, threads,
+//                   status (ok, error, crash, timeout) and every field of the episode record as typed
+//                   columns (plus the whole record as JSON), with how it ran (host, jobs, concurrent
+//                   trials, peak memory)
+//   replans         one row per replan of a trial
+//   mode_counts     the mode-count time series of a trial's recovery as change points (step, modes)
+//   pictures        representative episode pictures (PNG) per scenario and planner
+//
+// Every finished trial is written in one transaction (WAL journal), so `kill -9` at any moment
+// loses at most the trials in flight and leaves a valid database.
+
+#include <cstdint>
+#include <map>
+#include <optional>
+#include <set>
+#include <string>
+#include <utility>
+#include <variant>
+#include <vector>
+
+#include "store/sqlite.hpp"
+
+namespace m3p::store {
+
+inline constexpr int kSchemaVersion = 1;
+
+using Blob = std::vector<unsigned char>;
+using Value = std::variant<std::monostate, std::int64_t, double, std::string, Blob>;
+using Row = std::vector<std::pair<std::string, Value>>;
+
+struct StudyRunInfo {
+  std::string name;
+  std::string profile_source;
+  std::string profile_text;
+  std::string profile_hash;
+  std::string git_commit;
+  bool git_dirty = false;
+  std::string m3p_version;
+  std::string host;
+  std::string cpu_model;
+  int cores = 0;
+  std::string compiler;
+  std::string build_type;
+  std::string command;  ///< the command line
+  int jobs = 1;         ///< trials at once
+  std::string shard;    ///< "I/N" or ""
+  int trials_planned = 0;
+  std::string started_at;  ///< ISO 8601 UTC
+  std::string slurm_job_id, slurm_array_job_id, slurm_array_task_id;
+};
+
+struct ConfigurationInfo {
+  std::string name;
+  std::string preset;
+  std::string fingerprint;
+  std::string overrides_json;                               ///< [[name, value], ...]
+  std::vector<std::pair<std::string, std::string>> params;  ///< every parameter's value
+};
+
+/// One finished trial as the runner hands it over: the trial's identity, how it ran, and the
+/// episode record (JSON text, empty unless status == "ok").
+struct TrialResult {
+  std::string key;
+  int trial_index = 0;
+  std::string scenario;
+  std::string mission;
+  std::string kidnap;  ///< the kidnap setting's label ("paper", "random", "pose(...)")
+  double kidnap_x = 0, kidnap_y = 0, kidnap_theta = 0;
+  std::string planner;  ///< configuration name
+  std::int64_t configuration_id = 0;
+  std::uint64_t seed = 0;
+  int threads = 1;
+  std::string status = "ok";  ///< ok, error, crash, timeout
+  std::string error;
+  std::string record_json;
+  double wall_s = 0.0;  ///< the child process, end to end
+  std::int64_t peak_rss_kb = 0;
+  double cpu_user_s = 0.0, cpu_sys_s = 0.0;
+  std::string host;
+  int jobs = 1;
+  int concurrent_max = 1;  ///< most trials running at once while this one ran
+  std::string started_at, finished_at;
+  std::string slurm_job_id, slurm_array_task_id;
+};
+
+class ResultsDb {
+ public:
+  /// Opens `path`, creating it and its schema when `create`; checks the schema version.
+  ResultsDb(const std::string& path, bool create);
+
+  Database& db() { return db_; }
+
+  std::int64_t BeginStudy(const StudyRunInfo& info);
+  void FinishStudy(std::int64_t study_id, const std::string& finished_at, int trials_run);
+  /// The id of the configuration (name, fingerprint), inserting it when new.
+  std::int64_t EnsureConfiguration(const ConfigurationInfo& info);
+  /// Keys of the trials stored for (profile hash, git commit): what --resume skips.
+  std::set<std::string> StoredTrialKeys(const std::string& profile_hash, const std::string& git_commit);
+  /// Inserts the trial with its replans and mode counts, in one transaction.
+  void InsertTrial(std::int64_t study_id, const TrialResult& trial);
+  void InsertPicture(std::int64_t study_id, const std::string& trial_key, const std::string& scenario,
+                     const std::string& mission, const std::string& kidnap, const std::string& planner,
+                     const std::string& caption, const std::vector<unsigned char>& png);
+  /// Trial count by study.
+  int CountTrials();
+
+  /// Joins the databases `inputs` into `out` (created if missing): studies, configurations (shared
+  /// ones once), trials with their replans and mode counts, pictures. A trial already present for
+  /// the same profile hash and commit is not copied twice.
+  static void Merge(const std::string& out, const std::vector<std::string>& inputs);
+
+ private:
+  void CreateSchema();
+  std::int64_t InsertRow(const std::string& table, const Row& row);
+  Database db_;
+};
+
+/// The columns of the trials table that are measurements of time or of the machine (they differ
+/// between two runs of the same trial); everything else is a function of the trial's key.
+const std::set<std::string>& NonDeterministicTrialColumns();
+
+/// "2026-12-15T02:24:21Z"
+std::string UtcNow();
+
+}  // namespace m3p::store

@@ -1,0 +1,61 @@
+#pragma once
+// Runs the trials of a study into a results database.
+//
+// Each trial runs in a child process (fork): a crash inside a planner, an exception or a timeout is a
+// row with its reason, never the end of the study; the child's peak memory and CPU time come from
+// wait4(); `--jobs N` runs N children at once. A trial's result is a function of its specification
+// alone (the child builds its world and executor from it), so it does not depend on N. The parent
+// is the only writer of the database and commits each finished trial in its own transaction.
+//
+// The parent stays single-threaded (no TBB before fork); children exit with _exit().
+
+#include <cstdint>
+#include <iosfwd>
+#include <optional>
+#include <string>
+#include <utility>
+#include <vector>
+
+#include "m3p/scenario/scenario.hpp"
+#include "study/profile.hpp"
+
+namespace m3p::study {
+
+struct RunnerOptions {
+  std::string db_path;
+  int jobs = 1;                              ///< trials at once
+  std::optional<int> threads;                ///< overrides the profile's threads per trial
+  bool resume = false;                       ///< skip the trials stored for the same profile and commit
+  std::optional<std::pair<int, int>> shard;  ///< (index, count)
+  bool pictures = true;                      ///< store representative episode pictures (profile.pictures too)
+  bool progress_tty = false;                 ///< a one-line progress bar instead of a line per trial
+  bool quiet = false;
+  std::string command_line;  ///< stored in the studies table
+};
+
+struct RunSummary {
+  int planned = 0;  ///< trials in this run (after shard)
+  int skipped = 0;  ///< already stored (resume)
+  int run = 0;
+  int failed = 0;  ///< status != ok
+  bool interrupted = false;
+  std::int64_t study_id = 0;
+};
+
+/// Loads every scenario of the profile (once, in the parent).
+std::vector<Scenario> LoadStudyScenarios(const StudyProfile& profile);
+
+/// Runs the study. Progress goes to `out`; throws InputError for unusable options.
+RunSummary RunStudy(const StudyProfile& profile, const std::vector<Scenario>& scenarios, const RunnerOptions& options,
+                    std::ostream& out);
+
+/// Runs one trial in this process and returns its record as JSON (the child's work; also used by
+/// tests). The kidnap pose actually used is stored in *kidnap_pose.
+std::string RunTrialInProcess(const StudyProfile& profile, const std::vector<Scenario>& scenarios,
+                              const TrialSpec& trial, Pose* kidnap_pose, const std::string& render_dir = {});
+
+/// The per-scenario/planner summary table of everything the database holds for this profile and
+/// commit (the end of `m3p study`).
+std::string SummaryTable(const std::string& db_path, const std::string& profile_hash, const std::string& commit);
+
+}  // namespace m3p::study

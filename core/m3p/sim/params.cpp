@@ -1,0 +1,421 @@
+#include "m3p/sim/params.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <sstream>
+
+#include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
+#include "m3p/common/rng.hpp"
+#include "m3p/common/tolerant_xml.hpp"
+
+namespace m3p {
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+std::string RealText(double v) { return Format("%.17g", v); }
+
+// Parsers accept exactly one value: the whole text, no trailing garbage.
+bool ParseReal(const std::string& text, double* out) {
+  const std::optional<double> v = ParseDouble(text);
+  if (!v || !std::isfinite(*v)) return false;
+  *out = *v;
+  return true;
+}
+
+bool ParseInteger(const std::string& text, long long* out) {
+  const std::optional<double> v = ParseDouble(text);  // accepts "1e3" as a count
+  if (!v || !std::isfinite(*v) || std::floor(*v) != *v || std::abs(*v) > 9.0e15) return false;
+  *out = static_cast<long long>(*v);
+  return true;
+}
+
+bool ParseBool(const std::string& text, bool* out) {
+  if (text == "true" || text == "yes" || text == "on" || text == "1") return *out = true, true;
+  if (text == "false" || text == "no" || text == "off" || text == "0") return *out = false, true;
+  return false;
+}
+
+ParamInfo Base(std::string name, ParamKind kind, std::string unit, double lo, double hi, std::string doc) {
+  ParamInfo p;
+  p.name = std::move(name);
+  p.kind = kind;
+  p.unit = std::move(unit);
+  p.min = lo;
+  p.max = hi;
+  p.doc = std::move(doc);
+  return p;
+}
+
+ParamInfo Real(std::string name, std::string unit, double lo, double hi, std::string doc,
+               double& (*field)(PlannerConfig&)) {
+  ParamInfo p = Base(std::move(name), ParamKind::kReal, std::move(unit), lo, hi, std::move(doc));
+  p.get = [field](const PlannerConfig& c) { return RealText(field(const_cast<PlannerConfig&>(c))); };
+  p.set = [field, lo, hi](PlannerConfig* c, const std::string& text) {
+    double v = 0.0;
+    if (!ParseReal(text, &v) || v < lo || v > hi) return false;
+    field(*c) = v;
+    return true;
+  };
+  return p;
+}
+
+template <typename Int>
+ParamInfo Integer(std::string name, std::string unit, double lo, double hi, std::string doc,
+                  Int& (*field)(PlannerConfig&)) {
+  ParamInfo p = Base(std::move(name), ParamKind::kInt, std::move(unit), lo, hi, std::move(doc));
+  p.get = [field](const PlannerConfig& c) { return std::to_string(field(const_cast<PlannerConfig&>(c))); };
+  p.set = [field, lo, hi](PlannerConfig* c, const std::string& text) {
+    long long v = 0;
+    if (!ParseInteger(text, &v) || static_cast<double>(v) < lo || static_cast<double>(v) > hi) return false;
+    field(*c) = static_cast<Int>(v);
+    return true;
+  };
+  return p;
+}
+
+ParamInfo Int(std::string name, std::string unit, double lo, double hi, std::string doc,
+              int& (*field)(PlannerConfig&)) {
+  return Integer<int>(std::move(name), std::move(unit), lo, hi, std::move(doc), field);
+}
+
+ParamInfo Size(std::string name, std::string unit, double lo, double hi, std::string doc,
+               std::size_t& (*field)(PlannerConfig&)) {
+  return Integer<std::size_t>(std::move(name), std::move(unit), lo, hi, std::move(doc), field);
+}
+
+ParamInfo Bool(std::string name, std::string doc, bool& (*field)(PlannerConfig&)) {
+  ParamInfo p = Base(std::move(name), ParamKind::kBool, "", 0, 1, std::move(doc));
+  p.get = [field](const PlannerConfig& c) {
+    return std::string(field(const_cast<PlannerConfig&>(c)) ? "true" : "false");
+  };
+  p.set = [field](PlannerConfig* c, const std::string& text) {
+    bool v = false;
+    if (!ParseBool(text, &v)) return false;
+    field(*c) = v;
+    return true;
+  };
+  return p;
+}
+
+ParamInfo Choice(std::string name, std::vector<std::string> choices, std::string doc,
+                 std::string& (*field)(PlannerConfig&)) {
+  ParamInfo p = Base(std::move(name), ParamKind::kChoice, "", 0, 0, std::move(doc));
+  p.choices = choices;
+  p.get = [field](const PlannerConfig& c) { return field(const_cast<PlannerConfig&>(c)); };
+  p.set = [field, choices](PlannerConfig* c, const std::string& text) {
+    if (std::find(choices.begin(), choices.end(), text) == choices.end()) return false;
+    field(*c) = text;
+    return true;
+  };
+  return p;
+}
+
+using C = PlannerConfig;
+
+std::vector<ParamInfo> MakeParams() {
+  std::vector<ParamInfo> v;
+  // --- The planner and its swappable steps ---
+  v.push_back(Choice("planner", {"nbm3p", "random"},
+                     "policy choice: nbm3p (Algorithms 5-6) or random (the paper's Remark 1 baseline)",
+                     [](C& c) -> std::string& { return c.planner; }));
+  v.push_back(Choice("post_process", {"none", "shortcut"}, "path post-processing between RRT* and the controls",
+                     [](C& c) -> std::string& { return c.path_post_processor; }));
+  // --- Gaussian mixture (eq. 1-3, Algorithm 2) ---
+  v.push_back(Real("gmm.delta_w", "", 0, 1, "modes below this normalised weight are removed",
+                   [](C& c) -> double& { return c.gmm.delta_w; }));
+  v.push_back(Real("gmm.gamma_rate", "", 0, 1e6, "c of Algorithm 2's gamma = exp(-c alpha beta)",
+                   [](C& c) -> double& { return c.gmm.gamma_rate; }));
+  v.push_back(Real("gmm.merge_distance_m", "m", 0, 100, "merge modes whose positions are closer than this ...",
+                   [](C& c) -> double& { return c.gmm.merge_distance_m; }));
+  v.push_back(Real("gmm.merge_angle_rad", "rad", 0, kPi, "... and whose headings differ by less than this",
+                   [](C& c) -> double& { return c.gmm.merge_angle_rad; }));
+  v.push_back(Size("gmm.parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel",
+                   [](C& c) -> std::size_t& { return c.gmm.parallel_grain; }));
+  // --- Measurement update and data association ---
+  v.push_back(Real("measurement.gate_mahalanobis_sq", "", 0, 1e9, "association gate on D^2 (chi2 2 dof 0.9999)",
+                   [](C& c) -> double& { return c.gmm.measurement.gate_mahalanobis_sq; }));
+  v.push_back(Real("measurement.unmatched_mahalanobis_sq", "", 0, 1e9,
+                   "D^2 charged per unexplained measurement (chi2 2 dof 0.999)",
+                   [](C& c) -> double& { return c.gmm.measurement.unmatched_mahalanobis_sq; }));
+  v.push_back(Real("measurement.margin_sigmas", "", 0, 100, "visibility margin in standard deviations of a mode",
+                   [](C& c) -> double& { return c.gmm.measurement.margin_sigmas; }));
+  v.push_back(Real("measurement.margin_min_m", "m", 0, 10, "smallest position margin",
+                   [](C& c) -> double& { return c.gmm.measurement.margin_min_m; }));
+  v.push_back(Real("measurement.margin_max_m", "m", 0, 10, "largest position margin",
+                   [](C& c) -> double& { return c.gmm.measurement.margin_max_m; }));
+  v.push_back(Real("measurement.margin_min_rad", "rad", 0, kPi, "smallest heading margin",
+                   [](C& c) -> double& { return c.gmm.measurement.margin_min_rad; }));
+  v.push_back(Int("measurement.iterations", "", 1, 100, "EKF update iterations (> 1: iterated EKF)",
+                  [](C& c) -> int& { return c.gmm.measurement.iterations; }));
+  // --- Algorithm 1 ---
+  v.push_back(Real("initial_belief.spacing_m", "m", 0.05, 100, "lattice spacing in x and y",
+                   [](C& c) -> double& { return c.initial_belief.spacing_m; }));
+  v.push_back(Real("initial_belief.heading_step_rad", "rad", 0.01, 2 * kPi, "lattice spacing in heading",
+                   [](C& c) -> double& { return c.initial_belief.heading_step_rad; }));
+  v.push_back(Real("initial_belief.sigma_position_m", "m", 1e-4, 100, "Sigma_0 position standard deviation",
+                   [](C& c) -> double& { return c.initial_belief.sigma_position_m; }));
+  v.push_back(Real("initial_belief.sigma_heading_rad", "rad", 1e-4, 2 * kPi, "Sigma_0 heading standard deviation",
+                   [](C& c) -> double& { return c.initial_belief.sigma_heading_rad; }));
+  v.push_back(Real("initial_belief.prefilter_log_ratio", "", 0, 1e9,
+                   "drop samples whose log-likelihood is this far below the best",
+                   [](C& c) -> double& { return c.initial_belief.prefilter_log_ratio; }));
+  v.push_back(Real("initial_belief.relative_delta_w", "", 0, 1,
+                   "while thousands of modes remain, prune below this fraction of the heaviest",
+                   [](C& c) -> double& { return c.initial_belief.relative_delta_w; }));
+  v.push_back(Int("initial_belief.iekf_iterations", "", 1, 100, "iterated-EKF iterations inside Algorithm 1",
+                  [](C& c) -> int& { return c.initial_belief.iekf_iterations; }));
+  v.push_back(Int("initial_belief.max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",
+                  [](C& c) -> int& { return c.initial_belief.max_iterations; }));
+  v.push_back(Int("initial_belief.stable_iterations", "observations", 1, 10000,
+                  "converged = the same mode count this many observations in a row",
+                  [](C& c) -> int& { return c.initial_belief.stable_iterations; }));
+  // --- Roadmap nodes and the uniqueness graph (Algorithm 4) ---
+  v.push_back(Int("roadmap.count", "nodes", 1, 100000, "roadmap nodes sampled for the uniqueness graph (and FIRM)",
+                  [](C& c) -> int& { return c.roadmap.count; }));
+  v.push_back(Real("roadmap.clearance_m", "m", 0, 10, "extra clearance of a roadmap node beyond the robot radius",
+                   [](C& c) -> double& { return c.roadmap.clearance_m; }));
+  v.push_back(Real("uniqueness.min_separation_m", "m", 0, 1e6,
+                   "join only uniqueness-graph nodes farther apart than this (authors: 2 x range)",
+                   [](C& c) -> double& { return c.uniqueness.min_separation_m; }));
+  v.push_back(Real("targets.neighbourhood_radius_m", "m", 0, 1e6, "R of Algorithm 4",
+                   [](C& c) -> double& { return c.nbm3p.targets.neighbourhood_radius_m; }));
+  v.push_back(Real("targets.min_target_distance_m", "m", 0, 1e6, "targets closer to the mode than this are skipped",
+                   [](C& c) -> double& { return c.nbm3p.targets.min_target_distance_m; }));
+  v.push_back(Int("targets.min_visible_landmarks", "landmarks", 0, 1000, "targets must see at least this many",
+                  [](C& c) -> int& { return c.nbm3p.targets.min_visible_landmarks; }));
+  // --- RRT* ---
+  v.push_back(Int("rrt.iterations", "", 1, 10000000, "RRT* iteration budget (deterministic termination)",
+                  [](C& c) -> int& { return c.nbm3p.rrt.iterations; }));
+  v.push_back(Real("rrt.range_m", "m", 0, 1e6, "maximum motion length (0: OMPL's default)",
+                   [](C& c) -> double& { return c.nbm3p.rrt.range_m; }));
+  v.push_back(Real("rrt.goal_bias", "", 0, 1, "goal bias", [](C& c) -> double& { return c.nbm3p.rrt.goal_bias; }));
+  v.push_back(Real("rrt.rewire_factor", "", 0, 100, "RRT* rewire factor",
+                   [](C& c) -> double& { return c.nbm3p.rrt.rewire_factor; }));
+  v.push_back(Real("rrt.heading_weight", "", 0, 100, "weight of the SO(2) part of the SE(2) metric",
+                   [](C& c) -> double& { return c.nbm3p.rrt.heading_weight; }));
+  v.push_back(Real("rrt.goal_tolerance", "", 0, 100, "SE(2) distance at which the goal counts as reached",
+                   [](C& c) -> double& { return c.nbm3p.rrt.goal_tolerance; }));
+  v.push_back(Real("rrt.clearance_m", "m", 0, 10, "inflation of the robot radius for planning",
+                   [](C& c) -> double& { return c.nbm3p.rrt.clearance_m; }));
+  v.push_back(Real("rrt.escape_radius_m", "m", 0, 100, "near the start only the bare radius must be free",
+                   [](C& c) -> double& { return c.nbm3p.rrt.escape_radius_m; }));
+  v.push_back(Int("rrt.attempts", "", 1, 20, "RRT* runs on failure (each with twice the iterations)",
+                  [](C& c) -> int& { return c.nbm3p.rrt.attempts; }));
+  v.push_back(Bool("nbm3p.align_final_heading", "turn to the target node's heading at the end of a policy",
+                   [](C& c) -> bool& { return c.nbm3p.align_final_heading; }));
+  // --- Algorithm 6 ---
+  v.push_back(Real("rollout.c_fail", "", 0, 1e300, "collision penalty of Algorithm 6 (charged c_fail / k)",
+                   [](C& c) -> double& { return c.nbm3p.rollout.c_fail; }));
+  v.push_back(Int("rollout.max_steps", "steps", 0, 10000000, "rollout horizon (0: the whole policy)",
+                  [](C& c) -> int& { return c.nbm3p.rollout.max_steps; }));
+  // --- Receding horizon (Algorithm 3) ---
+  v.push_back(Int("execution.max_steps", "steps", 1, 100000000, "step limit of a recovery",
+                  [](C& c) -> int& { return c.execution.max_steps; }));
+  v.push_back(Int("execution.lookahead_steps", "steps", 0, 100000, "foresee mode collisions this many steps ahead",
+                  [](C& c) -> int& { return c.execution.lookahead_steps; }));
+  v.push_back(Int("execution.min_steps_between_lookahead_replans", "steps", 0, 100000,
+                  "replan for a foreseen collision at most this often",
+                  [](C& c) -> int& { return c.execution.min_steps_between_lookahead_replans; }));
+  v.push_back(Bool("execution.remove_impossible_modes", "drop modes whose mean is inside an obstacle",
+                   [](C& c) -> bool& { return c.execution.remove_impossible_modes; }));
+  v.push_back(Real("execution.correct_position_m", "m", 0, 1e6, "correct = surviving mode this close to the truth",
+                   [](C& c) -> double& { return c.execution.correct_position_m; }));
+  v.push_back(Real("execution.correct_heading_rad", "rad", 0, kPi, "... and within this heading error",
+                   [](C& c) -> double& { return c.execution.correct_heading_rad; }));
+  // --- Lost detection ---
+  v.push_back(Int("lost_detector.window", "steps", 1, 100000, "innovation window",
+                  [](C& c) -> int& { return c.lost_detector.window; }));
+  v.push_back(Real("lost_detector.false_alarm_probability", "", 1e-300, 1, "false alarm probability per window",
+                   [](C& c) -> double& { return c.lost_detector.false_alarm_probability; }));
+  v.push_back(Real("lost_detector.unmatched_mahalanobis_sq", "", 0, 1e9, "statistic per unexplained measurement",
+                   [](C& c) -> double& { return c.lost_detector.unmatched_mahalanobis_sq; }));
+  // --- FIRM (the full mission) ---
+  v.push_back(Int("firm.min_nodes", "nodes", 1, 100000, "sampled roadmap nodes at least",
+                  [](C& c) -> int& { return c.firm.min_nodes; }));
+  v.push_back(Int("firm.max_nodes", "nodes", 1, 100000, "grow the roadmap up to this many nodes ...",
+                  [](C& c) -> int& { return c.firm.max_nodes; }));
+  v.push_back(Int("firm.node_batch", "nodes", 1, 100000, "... this many at a time",
+                  [](C& c) -> int& { return c.firm.node_batch; }));
+  v.push_back(Real("firm.connection_radius_m", "m", 0, 1e6, "connect nodes closer than this ...",
+                   [](C& c) -> double& { return c.firm.connection_radius_m; }));
+  v.push_back(Int("firm.max_neighbours", "", 1, 100000, "... at most this many nearest ones per node",
+                  [](C& c) -> int& { return c.firm.max_neighbours; }));
+  v.push_back(Int("firm.monte_carlo_runs", "", 1, 100000, "closed-loop simulations per edge",
+                  [](C& c) -> int& { return c.firm.monte_carlo_runs; }));
+  v.push_back(Real("firm.failure_cost", "", 0, 1e300, "cost-to-go of failure in dynamic programming",
+                   [](C& c) -> double& { return c.firm.failure_cost; }));
+  v.push_back(Int("firm.stabilizer_step_limit", "steps", 0, 1000000, "steps allowed in a node stabilizer",
+                  [](C& c) -> int& { return c.firm.stabilizer_step_limit; }));
+  v.push_back(Int("mission.max_steps", "steps", 1, 100000000, "the whole mission's step limit",
+                  [](C& c) -> int& { return c.mission.max_steps; }));
+  v.push_back(Int("mission.default_kidnap_step", "steps", 0, 100000000,
+                  "kidnap after this many steps when the scenario sets no trigger",
+                  [](C& c) -> int& { return c.mission.default_kidnap_step; }));
+  v.push_back(Bool("mission.kidnap", "kidnap the robot on the way (false: a plain FIRM run)",
+                   [](C& c) -> bool& { return c.mission.kidnap; }));
+  return v;
+}
+
+std::vector<PlannerPreset> MakePresets() {
+  return {
+      {"nbm3p", "NBM3P with m3p's defaults (profiles/ALGORITHMS.md)", {}},
+      {"random",
+       "the paper's Remark 1 baseline: NBM3P's targets and candidates, the policy drawn at random",
+       {{"planner", "random"}}},
+  };
+}
+
+// Levenshtein distance, for "did you mean" suggestions.
+std::size_t EditDistance(std::string_view a, std::string_view b) {
+  std::vector<std::size_t> row(b.size() + 1);
+  for (std::size_t j = 0; j <= b.size(); ++j) row[j] = j;
+  for (std::size_t i = 1; i <= a.size(); ++i) {
+    std::size_t diag = row[0];
+    row[0] = i;
+    for (std::size_t j = 1; j <= b.size(); ++j) {
+      const std::size_t up = row[j];
+      row[j] = std::min({row[j] + 1, row[j - 1] + 1, diag + (a[i - 1] == b[j - 1] ? 0 : 1)});
+      diag = up;
+    }
+  }
+  return row[b.size()];
+}
+
+std::string Suggest(std::string_view name) {
+  std::vector<std::pair<std::size_t, std::string>> scored;
+  for (const ParamInfo& p : PlannerParams()) {
+    std::size_t d = EditDistance(name, p.name);
+    // A known suffix ("c_fail" for "rollout.c_fail") is as good as a near miss.
+    const std::size_t dot = p.name.rfind('.');
+    if (dot != std::string::npos && p.name.substr(dot + 1) == name) d = 0;
+    scored.emplace_back(d, p.name);
+  }
+  std::stable_sort(scored.begin(), scored.end(), [](const auto& x, const auto& y) { return x.first < y.first; });
+  std::string out;
+  for (std::size_t i = 0; i < scored.size() && i < 3 && scored[i].first <= std::max<std::size_t>(3, name.size() / 3);
+       ++i)
+    out += (out.empty() ? "" : ", ") + scored[i].second;
+  return out.empty() ? std::string() : " (did you mean " + out + "?)";
+}
+
+}  // namespace
+
+std::string ParamInfo::Expected() const {
+  const std::string u = unit.empty() ? std::string() : " [" + unit + "]";
+  switch (kind) {
+    case ParamKind::kReal:
+      return Format("a number in [%g, %g]", min, max) + u;
+    case ParamKind::kInt:
+      return Format("an integer in [%.0f, %.0f]", min, max) + u;
+    case ParamKind::kBool:
+      return "true or false";
+    case ParamKind::kChoice: {
+      std::string s = "one of ";
+      for (std::size_t i = 0; i < choices.size(); ++i) s += (i ? ", " : "") + choices[i];
+      return s;
+    }
+  }
+  return "a value";
+}
+
+const std::vector<ParamInfo>& PlannerParams() {
+  static const std::vector<ParamInfo> params = MakeParams();
+  return params;
+}
+
+const ParamInfo* FindPlannerParam(std::string_view name) {
+  for (const ParamInfo& p : PlannerParams())
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+void SetPlannerParam(PlannerConfig* config, const std::string& name, const std::string& value,
+                     const std::string& source, const std::string& field) {
+  const std::string where = field.empty() ? name : field;
+  const ParamInfo* p = FindPlannerParam(name);
+  if (!p)
+    throw InputError(source, where,
+                     "unknown planner parameter '" + name + "'" + Suggest(name) + " (m3p params lists them all)");
+  if (!p->set(config, value)) throw InputError(source, where, "expected " + p->Expected() + ", got '" + value + "'");
+}
+
+std::vector<std::pair<std::string, std::string>> DescribeConfig(const PlannerConfig& config) {
+  std::vector<std::pair<std::string, std::string>> out;
+  out.reserve(PlannerParams().size());
+  for (const ParamInfo& p : PlannerParams()) out.emplace_back(p.name, p.get(config));
+  return out;
+}
+
+std::string ConfigFingerprint(const PlannerConfig& config) {
+  std::uint64_t h = 0x6d3370c0ffeeull;
+  for (const auto& [name, value] : DescribeConfig(config)) {
+    for (char ch : name) h = Mix64(h ^ static_cast<unsigned char>(ch));
+    h = Mix64(h ^ 0x3d);
+    for (char ch : value) h = Mix64(h ^ static_cast<unsigned char>(ch));
+    h = Mix64(h ^ 0x0a);
+  }
+  return Format("%016llx", static_cast<unsigned long long>(h));
+}
+
+const std::vector<PlannerPreset>& PlannerPresets() {
+  static const std::vector<PlannerPreset> presets = MakePresets();
+  return presets;
+}
+
+const PlannerPreset* FindPlannerPreset(std::string_view name) {
+  for (const PlannerPreset& p : PlannerPresets())
+    if (p.name == name) return &p;
+  return nullptr;
+}
+
+PlannerConfig MakePlannerConfig(const std::string& preset,
+                                const std::vector<std::pair<std::string, std::string>>& overrides,
+                                const std::string& source, const std::string& field,
+                                const std::string& overrides_field) {
+  const PlannerPreset* p = FindPlannerPreset(preset);
+  if (!p) {
+    std::string names;
+    for (const PlannerPreset& q : PlannerPresets()) names += (names.empty() ? "" : ", ") + q.name;
+    throw InputError(source, field, "unknown planner '" + preset + "' (expected one of " + names + ")");
+  }
+  PlannerConfig config;
+  for (const auto& [name, value] : p->overrides) SetPlannerParam(&config, name, value, "planner preset " + p->name);
+  const std::string prefix = overrides_field.empty() ? field + ".set" : overrides_field;
+  const std::string join = prefix.rfind("--", 0) == 0 ? " " : ".";
+  for (const auto& [name, value] : overrides) SetPlannerParam(&config, name, value, source, prefix + join + name);
+  return config;
+}
+
+std::string ParamsMarkdownTable() {
+  const PlannerConfig defaults;
+  std::ostringstream out;
+  out << "| parameter | default | unit | valid | meaning |\n|---|---|---|---|---|\n";
+  for (const ParamInfo& p : PlannerParams()) {
+    std::string valid;
+    switch (p.kind) {
+      case ParamKind::kReal:
+        valid = Format("[%g, %g]", p.min, p.max);
+        break;
+      case ParamKind::kInt:
+        valid = Format("[%.0f, %.0f]", p.min, p.max);
+        break;
+      case ParamKind::kBool:
+        valid = "true, false";
+        break;
+      case ParamKind::kChoice:
+        for (std::size_t i = 0; i < p.choices.size(); ++i) valid += (i ? ", " : "") + p.choices[i];
+        break;
+    }
+    std::string def = p.get(defaults);
+    if (p.kind == ParamKind::kReal) def = Format("%g", std::stod(def));
+    out << "| `" << p.name << "` | " << def << " | " << p.unit << " | " << valid << " | " << p.doc << " |\n";
+  }
+  return out.str();
+}
+
+}  // namespace m3p

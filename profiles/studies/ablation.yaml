@@ -1,0 +1,20 @@
+# A planner ablation on the paper's kidnap pose: NBM3P as m3p configures it against variants that
+# change one rule each, and the random policy. Every variant is configuration (profiles/STUDIES.md,
+# `m3p params`), run on the same seeds.
+name: ablation
+description: NBM3P rule ablation at the paper's kidnap pose (collision penalty, rollout horizon, look-ahead, target radius)
+scenarios: [six_corridor]
+missions: [recover]
+kidnaps: [paper]
+planners:
+  - nbm3p
+  - {name: cfail_1e3, preset: nbm3p, set: {rollout.c_fail: 1e3}}
+  - {name: horizon_200, preset: nbm3p, set: {rollout.max_steps: 200}}
+  - {name: no_lookahead, preset: nbm3p, set: {execution.lookahead_steps: 0}}
+  - {name: radius_10m, preset: nbm3p, set: {targets.neighbourhood_radius_m: 10}}
+  - random
+seeds: {first: 1, count: 20}
+threads: 1
+limits:
+  recovery_steps: 6000
+  trial_timeout_s: 120

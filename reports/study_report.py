@@ -1,0 +1,501 @@
+#!/usr/bin/env python3
+"""The report of an m3p study, from its results database alone.
+
+    study_report.py RESULTS.db --out DIR
+
+writes DIR/index.html (self-contained: figures embedded) and DIR/report.md (figures beside it in
+DIR/*.png). Everything comes from the database (schema in profiles/STUDIES.md), so a report can be
+rebuilt from a database years later:
+
+  - provenance: commit(s) and dirty flag, host, CPU, cores, compiler, build type, how trials ran
+    (jobs, trials sharing the machine: a warning when compute figures come from such trials);
+  - per scenario / mission / kidnap setting and planner: success rate with 95% Wilson intervals,
+    wrong localizations, collisions, failed trials, steps and distance to localize (median with
+    bootstrap 95% intervals, ECDF plots), planning compute per phase (box plots), mode count over
+    time (median and quartile bands), peak memory;
+  - paired comparisons of planners on the same seeds: the difference in steps with a Wilcoxon
+    signed-rank test, and success with an exact McNemar (sign) test, stated in words;
+  - a representative episode picture per planner and the failed trials with the command that
+    replays each.
+
+Needs Debian's python3-matplotlib, python3-numpy and python3-scipy. Deterministic: the bootstrap
+uses a fixed seed.
+"""
+
+import argparse
+import base64
+import html
+import io
+import json
+import math
+import os
+import sqlite3
+import sys
+from collections import OrderedDict, defaultdict
+from datetime import datetime, timezone
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from scipy import stats  # noqa: E402
+
+BOOTSTRAP_RESAMPLES = 2000
+BOOTSTRAP_SEED = 20261215
+COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
+          "#17becf"]
+
+
+# ---------------------------------------------------------------- statistics
+
+def wilson(successes, n, z=1.959963984540054):
+    """95% Wilson score interval of a proportion."""
+    if n == 0:
+        return (float("nan"), float("nan"))
+    p = successes / n
+    denom = 1 + z * z / n
+    centre = (p + z * z / (2 * n)) / denom
+    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
+    return (max(0.0, centre - half), min(1.0, centre + half))
+
+
+def median_ci(values, rng):
+    """Median and its bootstrap 95% percentile interval."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0:
+        return (float("nan"), float("nan"), float("nan"))
+    med = float(np.median(v))
+    if v.size == 1:
+        return (med, med, med)
+    idx = rng.integers(0, v.size, size=(BOOTSTRAP_RESAMPLES, v.size))
+    meds = np.median(v[idx], axis=1)
+    return (med, float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5)))
+
+
+def wilcoxon_p(diffs):
+    d = [x for x in diffs if x != 0]
+    if len(d) == 0:
+        return 1.0
+    try:
+        return float(stats.wilcoxon(d).pvalue)
+    except ValueError:
+        return float("nan")
+
+
+def mcnemar_p(b, c):
+    """Exact McNemar test: the discordant pairs b, c under Binomial(b + c, 1/2)."""
+    if b + c == 0:
+        return 1.0
+    return float(stats.binomtest(b, b + c, 0.5).pvalue)
+
+
+# ---------------------------------------------------------------- formatting
+
+def fmt_num(x, digits=0):
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "n/a"
+    return f"{x:,.{digits}f}"
+
+
+def fmt_ci(t, digits=0):
+    med, lo, hi = t
+    if math.isnan(med):
+        return "n/a"
+    if lo == hi:
+        return fmt_num(med, digits)
+    return f"{fmt_num(med, digits)} [{fmt_num(lo, digits)}, {fmt_num(hi, digits)}]"
+
+
+def fmt_seconds(t):
+    med, lo, hi = t
+    if math.isnan(med):
+        return "n/a"
+    def s(x):
+        return f"{x * 1e3:.0f} ms" if x < 1 else f"{x:.2f} s"
+    return s(med) if lo == hi else f"{s(med)} [{s(lo)}, {s(hi)}]"
+
+
+def fmt_p(p):
+    if p is None or math.isnan(p):
+        return "n/a"
+    return f"{p:.2g}" if p >= 0.001 else "< 0.001"
+
+
+class Doc:
+    """Blocks that render both as HTML and as Markdown."""
+
+    def __init__(self, out_dir):
+        self.blocks = []
+        self.out_dir = out_dir
+        self.figures = 0
+
+    def h(self, level, text):
+        self.blocks.append(("h", level, text))
+
+    def p(self, text, cls=None):
+        self.blocks.append(("p", text, cls))
+
+    def table(self, header, rows):
+        self.blocks.append(("table", header, rows))
+
+    def figure(self, fig, caption, name=None):
+        self.figures += 1
+        name = name or f"figure_{self.figures:02d}.png"
+        buf = io.BytesIO()
+        fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
+        plt.close(fig)
+        self.image(buf.getvalue(), caption, name)
+
+    def image(self, png, caption, name):
+        with open(os.path.join(self.out_dir, name), "wb") as f:
+            f.write(png)
+        self.blocks.append(("img", png, caption, name))
+
+    def html(self, title):
+        parts = [
+            "<!DOCTYPE html><html lang='en'><head><meta charset='utf-8'>",
+            f"<title>{html.escape(title)}</title>",
+            "<style>body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1200px;margin:2em auto;"
+            "padding:0 1em;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:0.9em}"
+            "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f0f0f0}"
+            "td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd}"
+            "figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#555}.warn{background:#fff3cd;"
+            "border:1px solid #e0c36a;padding:0.6em}code{background:#f5f5f5;padding:0 3px}</style></head><body>"]
+        for b in self.blocks:
+            if b[0] == "h":
+                parts.append(f"<h{b[1]}>{html.escape(b[2])}</h{b[1]}>")
+            elif b[0] == "p":
+                cls = f" class='{b[2]}'" if b[2] else ""
+                parts.append(f"<p{cls}>{inline_html(b[1])}</p>")
+            elif b[0] == "table":
+                parts.append("<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in b[1]) + "</tr>")
+                for row in b[2]:
+                    parts.append("<tr>" + "".join(f"<td>{inline_html(str(c))}</td>" for c in row) + "</tr>")
+                parts.append("</table>")
+            elif b[0] == "img":
+                data = base64.b64encode(b[1]).decode("ascii")
+                parts.append(f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(b[2])}'>"
+                             f"<figcaption>{html.escape(b[2])}</figcaption></figure>")
+        parts.append("</body></html>")
+        return "\n".join(parts)
+
+    def markdown(self):
+        out = []
+        for b in self.blocks:
+            if b[0] == "h":
+                out.append("#" * b[1] + " " + b[2] + "\n")
+            elif b[0] == "p":
+                out.append(("> " if b[2] == "warn" else "") + b[1] + "\n")
+            elif b[0] == "table":
+                out.append("| " + " | ".join(b[1]) + " |")
+                out.append("|" + "---|" * len(b[1]))
+                for row in b[2]:
+                    out.append("| " + " | ".join(str(c).replace("|", "\\|") for c in row) + " |")
+                out.append("")
+            elif b[0] == "img":
+                out.append(f"![{b[2]}]({b[3]})\n\n*{b[2]}*\n")
+        return "\n".join(out)
+
+
+def inline_html(text):
+    """Escapes text and turns `code` spans into <code>."""
+    parts = html.escape(text).split("`")
+    return "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
+
+
+# ---------------------------------------------------------------- data
+
+def load(db_path):
+    con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
+    con.row_factory = sqlite3.Row
+    version = con.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
+    if version is None or version[0] != "1":
+        raise SystemExit(f"{db_path}: not an m3p results database of schema version 1")
+    studies = [dict(r) for r in con.execute("SELECT * FROM studies ORDER BY id")]
+    trials = [dict(r) for r in con.execute(
+        "SELECT t.*, c.preset AS preset, c.overrides AS overrides FROM trials t "
+        "LEFT JOIN configurations c ON c.id = t.configuration_id ORDER BY t.trial_index, t.id")]
+    modes = defaultdict(list)
+    for r in con.execute("SELECT trial_id, step, modes FROM mode_counts ORDER BY trial_id, step"):
+        modes[r[0]].append((r[1], r[2]))
+    pictures = [dict(r) for r in con.execute("SELECT * FROM pictures ORDER BY id")]
+    configs = [dict(r) for r in con.execute("SELECT * FROM configurations ORDER BY id")]
+    return studies, trials, modes, pictures, configs
+
+
+def group_key(t):
+    return (t["scenario"], t["mission"], t["kidnap"], t["threads"])
+
+
+def replay_command(t):
+    cmd = ["m3p run", f"--scenario {t['scenario']}", f"--mission {t['mission']}"]
+    if t["kidnap"] != "paper":
+        if t["kidnap"].startswith("pose("):
+            cmd.append(f"--kidnap {t['kidnap'][5:-1]}")
+        else:
+            cmd.append(f"--kidnap {t['kidnap']}")
+    cmd.append(f"--planner {t['preset'] or t['planner']}")
+    for name, value in json.loads(t["overrides"] or "[]"):
+        cmd.append(f"--set {name}={value}")
+    cmd.append(f"--seed {t['seed']} --threads {t['threads']}")
+    return " ".join(cmd)
+
+
+# ---------------------------------------------------------------- figures
+
+def ecdf_figure(groups, planners, field, label, title):
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for i, pl in enumerate(planners):
+        ts = groups.get(pl, [])
+        n = len(ts)
+        vals = sorted(t[field] for t in ts if t["status"] == "ok" and t["success"] and t[field] is not None)
+        if n == 0:
+            continue
+        xs = [0] + vals
+        ys = [0] + [(k + 1) / n for k in range(len(vals))]
+        ax.step(xs, ys, where="post", color=COLORS[i % len(COLORS)], label=f"{pl} ({len(vals)}/{n} succeeded)")
+    ax.set_xlabel(label)
+    ax.set_ylabel("fraction of trials succeeded")
+    ax.set_ylim(0, 1.02)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8, loc="lower right")
+    ax.set_title(title, fontsize=10)
+    return fig
+
+
+def compute_figure(groups, planners, title):
+    phases = [("belief_generation_s", "Algorithm 1"), ("targets_s", "targets"), ("candidates_s", "candidates"),
+              ("rollouts_s", "rollouts"), ("planning_compute_s", "total")]
+    fig, axes = plt.subplots(1, len(phases), figsize=(12, 3.4), sharey=False)
+    for ax, (field, name) in zip(axes, phases):
+        data, labels = [], []
+        for pl in planners:
+            vals = [t[field] * 1e3 for t in groups.get(pl, []) if t["status"] == "ok" and t[field] is not None]
+            data.append(vals if vals else [float("nan")])
+            labels.append(pl)
+        ax.boxplot(data, labels=labels, showfliers=True)
+        ax.set_title(name, fontsize=9)
+        ax.tick_params(axis="x", labelrotation=30, labelsize=7)
+        ax.grid(alpha=0.3, axis="y")
+        if ax is axes[0]:
+            ax.set_ylabel("ms per trial")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
+    return fig
+
+
+def modes_figure(groups, planners, modes, title):
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    any_data = False
+    for i, pl in enumerate(planners):
+        series = []
+        for t in groups.get(pl, []):
+            if t["status"] != "ok" or t["id"] not in modes:
+                continue
+            series.append((modes[t["id"]], t["recovery_steps"] or 0))
+        if not series:
+            continue
+        any_data = True
+        horizon = max(max(s[-1][0] for s, _ in series), max(n for _, n in series)) + 1
+        grid = np.arange(0, horizon, max(1, horizon // 400))
+        values = np.empty((len(series), grid.size))
+        for k, (points, _) in enumerate(series):
+            steps = np.array([p[0] for p in points])
+            counts = np.array([p[1] for p in points])
+            idx = np.searchsorted(steps, grid, side="right") - 1
+            values[k] = counts[np.clip(idx, 0, None)]
+        q1, med, q3 = np.percentile(values, [25, 50, 75], axis=0)
+        c = COLORS[i % len(COLORS)]
+        ax.step(grid, med, where="post", color=c, label=f"{pl} (median of {len(series)})")
+        ax.fill_between(grid, q1, q3, step="post", color=c, alpha=0.2)
+    if not any_data:
+        plt.close(fig)
+        return None
+    ax.set_xlabel("recovery step")
+    ax.set_ylabel("belief modes")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title + " (median, quartile band)", fontsize=10)
+    return fig
+
+
+# ---------------------------------------------------------------- the report
+
+def build(db_path, out_dir):
+    studies, trials, modes, pictures, configs = load(db_path)
+    rng = np.random.default_rng(BOOTSTRAP_SEED)
+    doc = Doc(out_dir)
+    names = sorted({s["name"] for s in studies})
+    title = "m3p study report: " + ", ".join(names)
+    doc.h(1, title)
+    doc.p(f"From `{os.path.basename(db_path)}`: {len(trials)} trials in {len(studies)} run(s) of the study. "
+          f"Generated {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} by `reports/study_report.py`; "
+          "every number below is computed from the database alone.")
+
+    # --- provenance
+    doc.h(2, "Provenance")
+    rows = []
+    for s in studies:
+        rows.append([s["id"], s["name"], (s["git_commit"] or "?")[:12] + (" (dirty)" if s["git_dirty"] else ""),
+                     s["host"], s["cpu_model"], s["cores"], s["compiler"], s["build_type"], s["jobs"],
+                     s["shard"] or "-", s["trials_run"] if s["trials_run"] is not None else "?",
+                     s["started_at"], s["finished_at"] or "unfinished"])
+    doc.table(["run", "study", "commit", "host", "CPU", "cores", "compiler", "build", "jobs", "shard", "trials",
+               "started", "finished"], rows)
+    commits = {s["git_commit"] for s in studies}
+    if len(commits) > 1:
+        doc.p(f"Warning: the trials come from {len(commits)} different commits.", "warn")
+    if any(s["git_dirty"] for s in studies):
+        doc.p("Warning: some runs were built from a working tree with uncommitted changes (dirty).", "warn")
+    cores = {s["host"]: s["cores"] for s in studies}
+    shared = [t for t in trials if (t["concurrent_max"] or 1) > 1 or
+              (t["concurrent_max"] or 1) * t["threads"] > (cores.get(t["host"]) or 1)]
+    if shared:
+        doc.p(f"Warning: {len(shared)} of {len(trials)} trials shared the machine with other trials (run with "
+              "--jobs > 1) or used more threads than cores: their compute and wall-clock figures are not "
+              "comparable with one-trial-at-a-time runs. Outcomes (success, steps, distance) are unaffected: a "
+              "trial is a function of its seed.", "warn")
+    else:
+        doc.p("Every trial ran alone on its machine (one trial at a time, threads <= cores): compute figures are "
+              "comparable.")
+
+    # --- configurations
+    doc.h(2, "Planner configurations")
+    rows = []
+    for c in configs:
+        ov = json.loads(c["overrides"] or "[]")
+        rows.append([c["name"], c["preset"], ", ".join(f"`{k}={v}`" for k, v in ov) or "(defaults)",
+                     c["fingerprint"]])
+    doc.table(["planner", "preset", "overrides", "fingerprint"], rows)
+    doc.p("Every parameter value of each configuration is in the database (`config_params`); `m3p params` "
+          "lists the defaults.")
+
+    # --- per group
+    groups = OrderedDict()
+    for t in trials:
+        groups.setdefault(group_key(t), OrderedDict()).setdefault(t["planner"], []).append(t)
+    doc.h(2, "Results")
+    doc.p("Success: for `recover`, the belief localized to a single mode within 0.5 m and 0.3 rad of the true "
+          "pose without a collision; for `full`, in addition the robot reached the goal. A wrong localization "
+          "(one mode left, far from the truth) counts as a failure. Steps and distance are those of the recovery "
+          "(from the kidnapping's detection to localization), over successful trials. Intervals: 95% Wilson "
+          "for rates, 95% bootstrap percentile intervals for medians.")
+    for gkey, by_planner in groups.items():
+        scenario, mission, kidnap, threads = gkey
+        planners = list(by_planner.keys())
+        label = f"{scenario}, mission {mission}, kidnap {kidnap}" + (f", {threads} threads" if threads != 1 else "")
+        doc.h(3, label)
+        rows = []
+        for pl in planners:
+            ts = by_planner[pl]
+            n = len(ts)
+            ok = [t for t in ts if t["status"] == "ok"]
+            succ = [t for t in ok if t["success"]]
+            lo, hi = wilson(len(succ), n)
+            steps = median_ci([t["recovery_steps"] for t in succ], rng)
+            dist = median_ci([t["recovery_distance_m"] for t in succ], rng)
+            comp = median_ci([t["planning_compute_s"] for t in ok if t["planning_compute_s"] is not None], rng)
+            mem = [t["peak_rss_kb"] / 1024 for t in ts if t["peak_rss_kb"]]
+            rows.append([pl, n, f"{100 * len(succ) / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]",
+                         sum(1 for t in ok if t["wrong_localization"]), sum(1 for t in ok if t["collided"]),
+                         n - len(ok), fmt_ci(steps), fmt_ci(dist, 1), fmt_seconds(comp),
+                         fmt_num(float(np.median(mem)), 1) if mem else "n/a"])
+        doc.table(["planner", "trials", "success [95% CI]", "wrong", "collisions", "failed runs",
+                   "steps to localize (median [CI])", "distance m (median [CI])", "planning compute (median [CI])",
+                   "peak MB (median)"], rows)
+        # Paired comparisons on the same seeds.
+        if len(planners) > 1:
+            sentences = []
+            for i in range(len(planners)):
+                for j in range(i + 1, len(planners)):
+                    a, b = planners[i], planners[j]
+                    sa = {t["seed"]: t for t in by_planner[a]}
+                    sb = {t["seed"]: t for t in by_planner[b]}
+                    seeds = sorted(set(sa) & set(sb))
+                    if not seeds:
+                        continue
+                    succ_a = [bool(sa[s]["status"] == "ok" and sa[s]["success"]) for s in seeds]
+                    succ_b = [bool(sb[s]["status"] == "ok" and sb[s]["success"]) for s in seeds]
+                    only_a = sum(1 for x, y in zip(succ_a, succ_b) if x and not y)
+                    only_b = sum(1 for x, y in zip(succ_a, succ_b) if y and not x)
+                    both = [s for s, x, y in zip(seeds, succ_a, succ_b) if x and y]
+                    diffs = [sa[s]["recovery_steps"] - sb[s]["recovery_steps"] for s in both]
+                    fewer = sum(1 for d in diffs if d < 0)
+                    more = sum(1 for d in diffs if d > 0)
+                    text = f"**{a} vs {b}** ({len(seeds)} paired seeds): "
+                    if both:
+                        text += (f"{a} needs fewer steps than {b} on {fewer} of the {len(both)} seeds where both "
+                                 f"succeeded (more on {more}, equal on {len(both) - fewer - more}), median difference "
+                                 f"{float(np.median(diffs)):+.0f} steps, Wilcoxon signed-rank p = "
+                                 f"{fmt_p(wilcoxon_p(diffs))}. ")
+                    else:
+                        text += "no seed on which both succeeded. "
+                    text += (f"Success: {a} alone succeeded on {only_a} seeds, {b} alone on {only_b} "
+                             f"(exact McNemar p = {fmt_p(mcnemar_p(only_a, only_b))}).")
+                    sentences.append(text)
+            doc.h(4, "Paired comparisons (same seeds)")
+            for s in sentences:
+                doc.p(s.replace("**", ""))
+        doc.figure(ecdf_figure(by_planner, planners, "recovery_steps", "steps to localize", label),
+                   f"ECDF of the steps to localize: {label}. A curve ends at the planner's success rate.")
+        doc.figure(ecdf_figure(by_planner, planners, "recovery_distance_m", "distance travelled to localize [m]",
+                               label), f"ECDF of the distance travelled to localize: {label}.")
+        doc.figure(compute_figure(by_planner, planners, label),
+                   f"Planning compute per phase and trial: {label}." +
+                   (" Some trials shared the machine (see Provenance)." if shared else ""))
+        mf = modes_figure(by_planner, planners, modes, label)
+        if mf is not None:
+            doc.figure(mf, f"Mode count over the recovery: {label}.")
+
+    # --- pictures
+    if pictures:
+        doc.h(2, "Representative episodes")
+        doc.p("One episode per scenario and planner, replayed from its seed when the study ran (the trial with the "
+              "median steps among the successful ones of its setting).")
+        for k, pic in enumerate(pictures):
+            doc.image(pic["png"], pic["caption"], f"episode_{k:02d}.png")
+
+    # --- failures
+    failures = [t for t in trials if not (t["status"] == "ok" and t["success"])]
+    doc.h(2, f"Failed trials ({len(failures)})")
+    if failures:
+        doc.p("Every trial that did not succeed, with the command that replays it (a trial is a function of its "
+              "specification and seed).")
+        rows = []
+        for t in failures:
+            reason = t["status"] if t["status"] != "ok" else (t["termination"] or "?")
+            if t["status"] == "ok" and t["wrong_localization"]:
+                reason += " (wrong pose)"
+            if t["error"]:
+                reason += ": " + t["error"][:160]
+            rows.append([t["scenario"], t["mission"], t["kidnap"], t["planner"], t["seed"], reason,
+                         f"`{replay_command(t)}`"])
+        doc.table(["scenario", "mission", "kidnap", "planner", "seed", "reason", "replay"], rows)
+    else:
+        doc.p("None.")
+    return title, doc
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("db")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args()
+    if not os.path.isfile(args.db):
+        print(f"study_report.py: {args.db}: no such results database", file=sys.stderr)
+        return 2
+    os.makedirs(args.out, exist_ok=True)
+    title, doc = build(args.db, args.out)
+    for name, text in (("index.html", doc.html(title)), ("report.md", doc.markdown())):
+        tmp = os.path.join(args.out, name + ".tmp")
+        with open(tmp, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, os.path.join(args.out, name))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
