@@ -3,7 +3,7 @@
 #   store/  the results database (SQLite) and its OMPL benchmark-log export
 #   cli/    the m3p command (thin commands over the libraries)
 #   micro/  the Google Benchmark micro-benchmarks (m3p_bench)
-find_package(SQLite3 REQUIRED)
+
 
 # Built-in study profiles: every profiles/studies/*.yaml, embedded like the built-in scenarios.
 file(GLOB M3P_BUILTIN_STUDIES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/profiles/studies/*.yaml)

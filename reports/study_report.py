@@ -159,7 +159,7 @@ class Doc:
             "<style>body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1200px;margin:2em auto;"
             "padding:0 1em;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:0.9em}"
             "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f0f0f0}"
-            "td:first-child,th:first-child{text-align:left}img{max-width:100%;border:1px solid #ddd}"
+            "td:first-child,th:first-child{text-align:left}td:nth-last-child(-n+2){text-align:left}img{max-width:100%;border:1px solid #ddd}"
             "figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#555}.warn{background:#fff3cd;"
             "border:1px solid #e0c36a;padding:0.6em}code{background:#f5f5f5;padding:0 3px}</style></head><body>"]
         for b in self.blocks:
@@ -177,6 +177,13 @@ class Doc:
                 data = base64.b64encode(b[1]).decode("ascii")
                 parts.append(f"<figure><img src='data:image/png;base64,{data}' alt='{html.escape(b[2])}'>"
                              f"<figcaption>{html.escape(b[2])}</figcaption></figure>")
+        # A check a browser test reads back (tests/study_test.cpp): how many images decoded.
+        parts.append("<p id='image-check' data-images='pending'></p><script>window.addEventListener('load', () => {"
+                     "const imgs = Array.from(document.images);"
+                     "const ok = imgs.filter(i => i.complete && i.naturalWidth > 0).length;"
+                     "const e = document.getElementById('image-check');"
+                     "e.setAttribute('data-images', ok + '/' + imgs.length);"
+                     "e.textContent = ok + ' of ' + imgs.length + ' figures displayed';});</script>")
         parts.append("</body></html>")
         return "\n".join(parts)
 
@@ -244,23 +251,28 @@ def replay_command(t):
 
 # ---------------------------------------------------------------- figures
 
-def ecdf_figure(groups, planners, field, label, title):
-    fig, ax = plt.subplots(figsize=(7, 3.6))
-    for i, pl in enumerate(planners):
-        ts = groups.get(pl, [])
-        n = len(ts)
-        vals = sorted(t[field] for t in ts if t["status"] == "ok" and t["success"] and t[field] is not None)
-        if n == 0:
-            continue
-        xs = [0] + vals
-        ys = [0] + [(k + 1) / n for k in range(len(vals))]
-        ax.step(xs, ys, where="post", color=COLORS[i % len(COLORS)], label=f"{pl} ({len(vals)}/{n} succeeded)")
-    ax.set_xlabel(label)
-    ax.set_ylabel("fraction of trials succeeded")
-    ax.set_ylim(0, 1.02)
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="lower right")
-    ax.set_title(title, fontsize=10)
+def ecdf_figure(groups, planners, title):
+    """ECDFs of the steps and of the distance to localize, one curve per planner; a curve ends at the
+    planner's success rate (failed trials never reach the top)."""
+    fig, axes = plt.subplots(1, 2, figsize=(12, 3.6))
+    for ax, (field, label) in zip(axes, [("recovery_steps", "steps to localize"),
+                                          ("recovery_distance_m", "distance travelled to localize [m]")]):
+        for i, pl in enumerate(planners):
+            ts = groups.get(pl, [])
+            n = len(ts)
+            vals = sorted(t[field] for t in ts if t["status"] == "ok" and t["success"] and t[field] is not None)
+            if n == 0 or not vals:
+                continue
+            xs = [vals[0]] + vals
+            ys = [0] + [(k + 1) / n for k in range(len(vals))]
+            ax.step(xs, ys, where="post", color=COLORS[i % len(COLORS)], label=f"{pl} ({len(vals)}/{n} succeeded)")
+        ax.set_xlabel(label)
+        ax.set_ylabel("fraction of trials")
+        ax.set_ylim(0, 1.02)
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=8, loc="lower right")
+    fig.suptitle(title, fontsize=10)
+    fig.tight_layout()
     return fig
 
 
@@ -438,10 +450,9 @@ def build(db_path, out_dir):
             doc.h(4, "Paired comparisons (same seeds)")
             for s in sentences:
                 doc.p(s.replace("**", ""))
-        doc.figure(ecdf_figure(by_planner, planners, "recovery_steps", "steps to localize", label),
-                   f"ECDF of the steps to localize: {label}. A curve ends at the planner's success rate.")
-        doc.figure(ecdf_figure(by_planner, planners, "recovery_distance_m", "distance travelled to localize [m]",
-                               label), f"ECDF of the distance travelled to localize: {label}.")
+        doc.figure(ecdf_figure(by_planner, planners, label),
+                   f"ECDFs of the steps and the distance to localize: {label}. A curve ends at the planner's "
+                   "success rate.")
         doc.figure(compute_figure(by_planner, planners, label),
                    f"Planning compute per phase and trial: {label}." +
                    (" Some trials shared the machine (see Provenance)." if shared else ""))

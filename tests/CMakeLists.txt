@@ -24,3 +24,12 @@ target_compile_definitions(cli_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
 add_dependencies(cli_test m3p)
 m3p_add_test(firm_test firm_test.cpp)
 m3p_add_test(mission_test mission_test.cpp)
+
+# Studies end to end with the real binary. One CTest test for the whole executable: its tests share
+# one study run straight through (a static fixture) that the others compare against.
+add_executable(study_test study_test.cpp)
+target_link_libraries(study_test PRIVATE m3p_study m3p_core m3p_parallel GTest::gtest_main SQLite::SQLite3)
+target_compile_definitions(study_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
+add_dependencies(study_test m3p)
+add_test(NAME study_test COMMAND study_test)
+set_tests_properties(study_test PROPERTIES TIMEOUT 900)

@@ -207,8 +207,14 @@ class ProfileReader {
       if (own_kidnap && !s.kidnap)
         throw InputError(source_, field,
                          "scenario '" + p.scenarios[i].name + "' has no kidnap pose, which kidnaps: [paper] needs");
-      for (const KidnapSpec& k : p.kidnaps)
-        if (k.kind == KidnapSpec::Kind::kPose) (void)WithKidnap(s, k, 0);  // in collision -> InputError
+      for (std::size_t k = 0; k < p.kidnaps.size(); ++k) {
+        if (p.kidnaps[k].kind != KidnapSpec::Kind::kPose) continue;
+        try {
+          (void)WithKidnap(s, p.kidnaps[k], 0);
+        } catch (const InputError& e) {
+          throw InputError(source_, Index("kidnaps", k), "in scenario '" + p.scenarios[i].name + "': " + e.what());
+        }
+      }
     }
   }
 

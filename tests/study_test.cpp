@@ -1,0 +1,497 @@
+// Studies end to end, with the real m3p binary: the schema; --jobs 1 and --jobs 2 store the same
+// trial rows; a study killed mid-way and resumed equals one run straight through; shards merged
+// equal the whole; OMPL's own importer loads the export; bad profiles exit 2 with one line naming
+// the file and field before any trial runs; trials that fail are rows; the report renders in a real
+// browser. And in process: the parameter registry, profile expansion, shards and kidnap poses.
+
+#include <fcntl.h>
+#include <gtest/gtest.h>
+#include <signal.h>
+#include <sqlite3.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <set>
+#include <sstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "m3p/common/error.hpp"
+#include "m3p/geometry/collision_map.hpp"
+#include "m3p/sim/episode.hpp"
+#include "m3p/sim/params.hpp"
+#include "store/results_db.hpp"
+#include "study/profile.hpp"
+#include "test_support.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+using namespace m3p;
+
+struct Result {
+  int code = -1;
+  std::string out, err;
+};
+
+std::string ReadFile(const fs::path& p) {
+  std::ifstream in(p);
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+// Six quick trials: two planners, three seeds, the recovery at the paper's pose.
+const char* kSmallStudy = R"(name: small
+description: a small study for the tests
+scenarios: [six_corridor]
+missions: [recover]
+kidnaps: [paper]
+planners: [nbm3p, random]
+seeds: {first: 1, count: 3}
+limits: {recovery_steps: 3000, trial_timeout_s: 300}
+)";
+
+class StudyTest : public ::testing::Test {
+ protected:
+  static fs::path Dir() {
+    static const fs::path d = [] {
+      fs::path p = fs::temp_directory_path() / ("m3p_study_" + std::to_string(::getpid()));
+      fs::create_directories(p);
+      return p;
+    }();
+    return d;
+  }
+  static void TearDownTestSuite() { fs::remove_all(Dir()); }
+
+  static Result Run(const std::string& args) {
+    static int n = 0;
+    const fs::path out = Dir() / ("stdout" + std::to_string(n) + ".txt");
+    const fs::path err = Dir() / ("stderr" + std::to_string(n++) + ".txt");
+    const std::string cmd = std::string(M3P_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const int status = std::system(cmd.c_str());
+    Result r;
+    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = ReadFile(out);
+    r.err = ReadFile(err);
+    return r;
+  }
+
+  static fs::path Write(const std::string& name, const std::string& text) {
+    const fs::path p = Dir() / name;
+    std::ofstream(p) << text;
+    return p;
+  }
+
+  // The small study run once straight through, shared by the tests that compare against it.
+  static const fs::path& Straight() {
+    static const fs::path db = [] {
+      const fs::path profile = Write("small.yaml", kSmallStudy);
+      const fs::path out = Dir() / "straight";
+      const Result r = Run("study " + profile.string() + " --out " + out.string() + " --jobs 1");
+      EXPECT_EQ(r.code, 0) << r.out << r.err;
+      return out / "results.db";
+    }();
+    return db;
+  }
+};
+
+// The rows of a table as text, without the columns that measure time or the machine (or are row
+// ids), ordered by trial key (and, for child tables, by their own key).
+std::vector<std::string> DeterministicRows(const fs::path& db_path, const std::string& table) {
+  sqlite3* db = nullptr;
+  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
+  std::string sql;
+  if (table == "trials") {
+    sql = "SELECT * FROM trials ORDER BY trial_key";
+  } else if (table == "replans") {
+    sql =
+        "SELECT t.trial_key, r.* FROM replans r JOIN trials t ON t.id = r.trial_id ORDER BY t.trial_key, "
+        "r.replan_index";
+  } else {
+    sql =
+        "SELECT t.trial_key, m.* FROM mode_counts m JOIN trials t ON t.id = m.trial_id ORDER BY t.trial_key, "
+        "m.step";
+  }
+  sqlite3_stmt* st = nullptr;
+  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr), SQLITE_OK);
+  std::set<std::string> skip = store::NonDeterministicTrialColumns();
+  for (const char* c : {"trial_id", "targets_s", "candidates_s", "rollouts_s", "compute_s"}) skip.insert(c);
+  std::vector<std::string> rows;
+  while (sqlite3_step(st) == SQLITE_ROW) {
+    std::string row;
+    for (int i = 0; i < sqlite3_column_count(st); ++i) {
+      if (skip.count(sqlite3_column_name(st, i))) continue;
+      const unsigned char* t = sqlite3_column_text(st, i);
+      row += std::string(sqlite3_column_name(st, i)) + "=" + (t ? reinterpret_cast<const char*>(t) : "NULL") + ";";
+    }
+    rows.push_back(row);
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return rows;
+}
+
+void ExpectSameTrials(const fs::path& a, const fs::path& b) {
+  for (const char* table : {"trials", "replans", "mode_counts"}) {
+    const std::vector<std::string> ra = DeterministicRows(a, table), rb = DeterministicRows(b, table);
+    ASSERT_EQ(ra.size(), rb.size()) << table;
+    for (std::size_t i = 0; i < ra.size(); ++i) EXPECT_EQ(ra[i], rb[i]) << table << " row " << i;
+  }
+}
+
+int Count(const fs::path& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* st = nullptr;
+  int n = -1;
+  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW)
+    n = sqlite3_column_int(st, 0);
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return n;
+}
+
+std::string Text(const fs::path& db_path, const std::string& sql) {
+  sqlite3* db = nullptr;
+  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
+  sqlite3_stmt* st = nullptr;
+  std::string s;
+  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW) {
+    const unsigned char* t = sqlite3_column_text(st, 0);
+    s = t ? reinterpret_cast<const char*>(t) : "";
+  }
+  sqlite3_finalize(st);
+  sqlite3_close(db);
+  return s;
+}
+
+TEST_F(StudyTest, SchemaHoldsTheStudyTheMachineAndEveryTrial) {
+  const fs::path& db = Straight();
+  EXPECT_EQ(Text(db, "PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(Text(db, "SELECT value FROM meta WHERE key='schema_version'"), "1");
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM studies"), 1);
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM studies WHERE length(git_commit) > 0 AND length(host) > 0 AND cores > 0 "
+                  "AND length(compiler) > 0 AND finished_at IS NOT NULL AND profile_text LIKE 'name: small%'"),
+            1);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trials"), 6);
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM trials WHERE status = 'ok' AND steps > 0 AND distance_m > 0 AND "
+                  "replans > 0 AND peak_rss_kb > 0 AND planning_compute_s > 0 AND initial_modes = 6"),
+            6);
+  // Paired design: both planners on seeds 1..3.
+  EXPECT_EQ(Count(db, "SELECT count(DISTINCT seed) FROM trials WHERE planner = 'nbm3p'"), 3);
+  EXPECT_EQ(Count(db, "SELECT count(DISTINCT seed) FROM trials WHERE planner = 'random'"), 3);
+  // Every parameter of every configuration is stored.
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM configurations"), 2);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM config_params"), 2 * static_cast<int>(PlannerParams().size()));
+  EXPECT_EQ(Text(db,
+                 "SELECT value FROM config_params p JOIN configurations c ON c.id = p.configuration_id WHERE "
+                 "c.name = 'random' AND p.name = 'planner'"),
+            "random");
+  // Replans and mode counts agree with the trial columns; mode counts start at Algorithm 1's.
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM trials t WHERE replans = (SELECT count(*) FROM replans r WHERE "
+                  "r.trial_id = t.id)"),
+            6);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM mode_counts WHERE step = 0 AND modes = 6"), 6);
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM trials t WHERE final_modes = (SELECT modes FROM mode_counts m WHERE "
+                  "m.trial_id = t.id ORDER BY step DESC LIMIT 1)"),
+            6);
+  // A representative picture per planner.
+  EXPECT_GE(Count(db, "SELECT count(DISTINCT planner) FROM pictures WHERE length(png) > 1000"), 2);
+  // And the report.
+  EXPECT_TRUE(fs::exists(db.parent_path() / "report" / "index.html"));
+  EXPECT_TRUE(fs::exists(db.parent_path() / "report" / "report.md"));
+}
+
+TEST_F(StudyTest, JobsDoNotChangeTheTrialRows) {
+  const fs::path out = Dir() / "jobs2";
+  const Result r = Run("study " + Write("small.yaml", kSmallStudy).string() + " --out " + out.string() +
+                       " --jobs 2 --no-report --no-pictures");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  ExpectSameTrials(Straight(), out / "results.db");
+  EXPECT_EQ(Count(out / "results.db", "SELECT max(concurrent_max) FROM trials"), 2);
+}
+
+TEST_F(StudyTest, KilledAndResumedEqualsStraightThrough) {
+  const fs::path profile = Write("small.yaml", kSmallStudy);
+  const fs::path db = Dir() / "killed.db";
+  const pid_t pid = fork();
+  ASSERT_GE(pid, 0);
+  if (pid == 0) {
+    const int devnull = open("/dev/null", O_WRONLY);
+    dup2(devnull, 1);
+    dup2(devnull, 2);
+    execl(M3P_CLI, M3P_CLI, "study", profile.c_str(), "--db", db.c_str(), "--out", (Dir() / "killed").c_str(),
+          "--no-report", "--no-pictures", static_cast<char*>(nullptr));
+    _exit(127);
+  }
+  // Kill -9 once two trials are stored (mid-way through the third, most likely).
+  const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(120);
+  while (std::chrono::steady_clock::now() < deadline) {
+    if (fs::exists(db) && Count(db, "SELECT count(*) FROM trials") >= 2) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  }
+  kill(pid, SIGKILL);
+  int status = 0;
+  waitpid(pid, &status, 0);
+  const int stored = Count(db, "SELECT count(*) FROM trials");
+  ASSERT_GE(stored, 2);
+  ASSERT_LT(stored, 6) << "the study finished before it could be killed";
+  EXPECT_EQ(Text(db, "PRAGMA integrity_check"), "ok");
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM studies WHERE finished_at IS NULL"), 1);
+
+  // Without --resume an existing database is refused, and left alone.
+  const Result refused = Run("study " + profile.string() + " --db " + db.string() + " --no-report");
+  EXPECT_EQ(refused.code, 2);
+  EXPECT_NE(refused.err.find("--resume"), std::string::npos) << refused.err;
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trials"), stored);
+
+  const Result resumed = Run("study " + profile.string() + " --db " + db.string() + " --out " +
+                             (Dir() / "killed").string() + " --resume --no-report --no-pictures");
+  ASSERT_EQ(resumed.code, 0) << resumed.out << resumed.err;
+  EXPECT_NE(resumed.out.find("already stored, skipped"), std::string::npos) << resumed.out;
+  ExpectSameTrials(Straight(), db);
+  // A second resume has nothing left to do.
+  const Result again =
+      Run("study " + profile.string() + " --db " + db.string() + " --resume --no-report --no-pictures");
+  ASSERT_EQ(again.code, 0) << again.err;
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trials"), 6);
+}
+
+TEST_F(StudyTest, ShardsMergedEqualTheWhole) {
+  const fs::path profile = Write("small.yaml", kSmallStudy);
+  std::vector<std::string> shards;
+  for (int i = 0; i < 3; ++i) {
+    const fs::path db = Dir() / ("shard" + std::to_string(i) + ".db");
+    const Result r = Run("study " + profile.string() + " --db " + db.string() + " --out " +
+                         (Dir() / "shards").string() + " --shard " + std::to_string(i) + "/3 --no-pictures");
+    ASSERT_EQ(r.code, 0) << r.out << r.err;
+    EXPECT_EQ(Count(db, "SELECT count(*) FROM trials"), 2);
+    EXPECT_EQ(Text(db, "SELECT shard FROM studies"), std::to_string(i) + "/3");
+    shards.push_back(db.string());
+  }
+  const fs::path merged = Dir() / "merged.db";
+  const Result m = Run("merge " + merged.string() + " " + shards[0] + " " + shards[1] + " " + shards[2]);
+  ASSERT_EQ(m.code, 0) << m.err;
+  ExpectSameTrials(Straight(), merged);
+  EXPECT_EQ(Count(merged, "SELECT count(*) FROM studies"), 3);
+  EXPECT_EQ(Count(merged, "SELECT count(*) FROM configurations"), 2);
+  // Merging a shard again adds nothing.
+  ASSERT_EQ(Run("merge " + merged.string() + " " + shards[1]).code, 0);
+  EXPECT_EQ(Count(merged, "SELECT count(*) FROM trials"), 6);
+  EXPECT_EQ(Text(merged, "PRAGMA integrity_check"), "ok");
+}
+
+TEST_F(StudyTest, OmplExportLoadsInOmplsOwnImporter) {
+  if (std::system("command -v ompl_benchmark_statistics >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "ompl_benchmark_statistics (Debian ompl-demos) is not installed";
+  const fs::path log = Dir() / "export.log";
+  const Result r = Run("export " + Straight().string() + " --ompl-log " + log.string());
+  ASSERT_EQ(r.code, 0) << r.err;
+  const fs::path omplDb = Dir() / "ompl.db";
+  const std::string cmd = "cd " + Dir().string() + " && /usr/bin/python3 $(command -v ompl_benchmark_statistics) " +
+                          log.string() + " -d " + omplDb.string() + " > ompl_import.txt 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << ReadFile(Dir() / "ompl_import.txt");
+  EXPECT_EQ(Count(omplDb, "SELECT count(*) FROM experiments"), 1);
+  EXPECT_EQ(Count(omplDb, "SELECT count(*) FROM plannerConfigs"), 2);
+  EXPECT_EQ(Count(omplDb, "SELECT count(*) FROM runs"), 6);
+  // solved = success, time = planning compute, and m3p's columns came through.
+  EXPECT_EQ(Count(omplDb, "SELECT count(*) FROM runs WHERE solved = 1 AND time > 0 AND steps > 0"),
+            Count(Straight(), "SELECT count(*) FROM trials WHERE success = 1"));
+  EXPECT_EQ(Count(omplDb, "SELECT sum(steps) FROM runs"), Count(Straight(), "SELECT sum(steps) FROM trials"));
+  EXPECT_EQ(Text(omplDb, "SELECT scenario FROM experiments"), "six_corridor");
+  // Mode counts as progress data.
+  EXPECT_EQ(Count(omplDb, "SELECT count(*) FROM progress"), Count(Straight(), "SELECT count(*) FROM mode_counts"));
+}
+
+TEST_F(StudyTest, BadProfilesExitTwoBeforeAnyTrialRuns) {
+  struct Case {
+    std::string name, text, field, expect;
+  };
+  const std::vector<Case> cases = {
+      {"unknown_planner.yaml", "name: x\nscenarios: [six_corridor]\nplanners: [nbm3p, rrt_magic]\n", "planners[1]",
+       "unknown planner 'rrt_magic'"},
+      {"bad_param.yaml",
+       "name: x\nscenarios: [six_corridor]\nplanners: [{name: a, preset: nbm3p, set: {rollout.cfail: 1e3}}]\n",
+       "planners[0].set.rollout.cfail", "did you mean rollout.c_fail"},
+      {"bad_value.yaml",
+       "name: x\nscenarios: [six_corridor]\nplanners: [{name: a, preset: nbm3p, set: {rrt.iterations: -5}}]\n",
+       "planners[0].set.rrt.iterations", "expected an integer"},
+      {"missing_scenario.yaml", "name: x\nscenarios: [six_corridor, no_such_world]\nplanners: [nbm3p]\n",
+       "scenarios[1]", "no_such_world"},
+      {"malformed.yaml", "name: x\nscenarios: [six_corridor\nplanners: [nbm3p]\n", "", "invalid YAML at line"},
+      {"unknown_key.yaml", "name: x\nscenarios: [six_corridor]\nplanners: [nbm3p]\nseedz: 3\n", "seedz", "unknown key"},
+      {"bad_kidnap.yaml", "name: x\nscenarios: [six_corridor]\nplanners: [nbm3p]\nkidnaps: [anywhere]\n", "kidnaps[0]",
+       "expected paper, random"},
+      {"kidnap_in_wall.yaml", "name: x\nscenarios: [six_corridor]\nplanners: [nbm3p]\nkidnaps: [[15, 14, 0]]\n",
+       "kidnaps[0]", "in collision"},
+  };
+  for (const Case& c : cases) {
+    const fs::path profile = Write(c.name, c.text);
+    const fs::path db = Dir() / (c.name + ".db");
+    const Result r = Run("study " + profile.string() + " --db " + db.string() + " --no-report");
+    EXPECT_EQ(r.code, 2) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(profile.string() + ": " + c.field), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_NE(r.err.find(c.expect), std::string::npos) << c.name << ": " << r.err;
+    EXPECT_EQ(std::count(r.err.begin(), r.err.end(), '\n'), 1) << c.name << ": one line, got " << r.err;
+    EXPECT_FALSE(fs::exists(db)) << c.name << ": nothing may be written before the profile is checked";
+  }
+  const Result r = Run("study no_such_study --no-report");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("expected a built-in study (ablation, paper, threads"), std::string::npos) << r.err;
+}
+
+TEST_F(StudyTest, FailedTrialsAreRowsNotTheEndOfTheStudy) {
+  // A timeout far below any trial's duration: every trial is killed and stored as a timeout row.
+  std::string text = kSmallStudy;
+  text.replace(text.find("trial_timeout_s: 300"), 20, "trial_timeout_s: 0.05");
+  const fs::path db = Dir() / "timeouts.db";
+  const Result r = Run("study " + Write("timeouts.yaml", text).string() + " --db " + db.string() + " --out " +
+                       (Dir() / "timeouts").string() + " --no-pictures");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trials WHERE status = 'timeout' AND error LIKE 'killed after%'"), 6);
+  EXPECT_NE(r.out.find("6 trial(s) failed"), std::string::npos) << r.out;
+  // The report lists them with the commands that replay them.
+  const std::string md = ReadFile(Dir() / "timeouts" / "report" / "report.md");
+  EXPECT_NE(md.find("Failed trials (6)"), std::string::npos);
+  EXPECT_NE(md.find("m3p run --scenario six_corridor --mission recover --planner random --set execution.max_steps=3000 "
+                    "--seed 3 --threads 1"),
+            std::string::npos);
+}
+
+TEST_F(StudyTest, ReportRendersInAHeadlessBrowser) {
+  const char* chromium = "/usr/bin/chromium";
+  if (!fs::exists(chromium)) GTEST_SKIP() << "chromium (Debian package) is not installed";
+  const fs::path index = Straight().parent_path() / "report" / "index.html";
+  ASSERT_TRUE(fs::exists(index));
+  const fs::path profile_dir = Dir() / "chromium-profile";
+  const fs::path dom = Dir() / "dom.html";
+  const std::string flags = std::string(
+                                " --headless --no-sandbox --disable-gpu --disable-quic --no-first-run "
+                                "--disable-background-networking --disable-component-update --disable-sync "
+                                "--virtual-time-budget=10000 --user-data-dir=") +
+                            profile_dir.string();
+  const std::string cmd =
+      std::string(chromium) + flags + " --dump-dom file://" + index.string() + " > " + dom.string() + " 2>/dev/null";
+  ASSERT_EQ(std::system(cmd.c_str()), 0);
+  const std::string html = ReadFile(dom);
+  const std::size_t at = html.find("data-images=\"");
+  ASSERT_NE(at, std::string::npos) << "the page's image check did not run";
+  const std::string value = html.substr(at + 13, html.find('"', at + 13) - at - 13);
+  const std::size_t slash = value.find('/');
+  ASSERT_NE(slash, std::string::npos) << value;
+  const int loaded = std::stoi(value.substr(0, slash)), total = std::stoi(value.substr(slash + 1));
+  EXPECT_GE(total, 6) << "figures and episode pictures expected";
+  EXPECT_EQ(loaded, total) << "images that did not decode in the browser";
+  // A screenshot to look at (kept beside the report).
+  const std::string shot = std::string(chromium) + flags + " --window-size=1280,2400 --screenshot=" +
+                           (Straight().parent_path() / "report" / "screenshot.png").string() + " file://" +
+                           index.string() + " >/dev/null 2>&1";
+  EXPECT_EQ(std::system(shot.c_str()), 0);
+}
+
+// ---- In process: the pieces the command is made of ----
+
+TEST(Params, EveryParameterRoundTripsItsDefault) {
+  const PlannerConfig defaults;
+  std::set<std::string> names;
+  for (const ParamInfo& p : PlannerParams()) {
+    EXPECT_TRUE(names.insert(p.name).second) << "declared twice: " << p.name;
+    EXPECT_FALSE(p.doc.empty()) << p.name;
+    PlannerConfig c;
+    SetPlannerParam(&c, p.name, p.get(defaults), "test");
+    EXPECT_EQ(ConfigFingerprint(c), ConfigFingerprint(defaults)) << p.name;
+  }
+  EXPECT_GE(names.size(), 50u);
+}
+
+TEST(Params, SetChangesTheFieldAndTheFingerprint) {
+  PlannerConfig c;
+  SetPlannerParam(&c, "rollout.c_fail", "1e3", "test");
+  EXPECT_EQ(c.nbm3p.rollout.c_fail, 1e3);
+  SetPlannerParam(&c, "rrt.iterations", "2000", "test");
+  EXPECT_EQ(c.nbm3p.rrt.iterations, 2000);
+  SetPlannerParam(&c, "execution.remove_impossible_modes", "false", "test");
+  EXPECT_FALSE(c.execution.remove_impossible_modes);
+  EXPECT_NE(ConfigFingerprint(c), ConfigFingerprint(PlannerConfig{}));
+  EXPECT_EQ(MakePlannerConfig("random", {}, "test").planner, "random");
+}
+
+TEST(Params, BadNamesAndValuesAreInputErrors) {
+  PlannerConfig c;
+  auto message = [&](const std::string& name, const std::string& value) {
+    try {
+      SetPlannerParam(&c, name, value, "src.yaml", "field");
+    } catch (const InputError& e) {
+      EXPECT_EQ(e.source(), "src.yaml");
+      EXPECT_EQ(e.field(), "field");
+      return std::string(e.what());
+    }
+    return std::string("no error");
+  };
+  EXPECT_NE(message("rollout.cfail", "1").find("did you mean rollout.c_fail"), std::string::npos);
+  EXPECT_NE(message("c_fail", "1").find("rollout.c_fail"), std::string::npos);
+  EXPECT_NE(message("rrt.iterations", "1.5").find("expected an integer in [1, 10000000]"), std::string::npos);
+  EXPECT_NE(message("gmm.delta_w", "2").find("expected a number in [0, 1]"), std::string::npos);
+  EXPECT_NE(message("gmm.delta_w", "nan").find("expected a number"), std::string::npos);
+  EXPECT_NE(message("gmm.delta_w", "0.5x").find("expected a number"), std::string::npos);
+  EXPECT_NE(message("planner", "magic").find("expected one of nbm3p, random"), std::string::npos);
+  EXPECT_NE(message("nbm3p.align_final_heading", "maybe").find("true or false"), std::string::npos);
+  EXPECT_THROW(MakePlannerConfig("no_such_planner", {}, "test"), InputError);
+}
+
+TEST(Profile, ExpandsSeedMajorWithStableKeysAndPartitionsIntoShards) {
+  const study::StudyProfile p = study::ParseStudyProfile(
+      "name: t\nscenarios: [six_corridor]\nmissions: [recover, full]\nkidnaps: [paper, random]\n"
+      "planners: [nbm3p, {name: cf, preset: nbm3p, set: {rollout.c_fail: 1e3}}]\nseeds: [4, 7]\nthreads: [1, 2]\n",
+      "t.yaml", "");
+  const std::vector<study::TrialSpec> trials = study::ExpandTrials(p);
+  ASSERT_EQ(trials.size(), 2u * 2u * 2u * 2u * 2u);
+  EXPECT_EQ(trials.front().seed, 4u);
+  EXPECT_EQ(trials[trials.size() / 2].seed, 7u);  // seed-major
+  std::set<std::string> keys;
+  for (const study::TrialSpec& t : trials) EXPECT_TRUE(keys.insert(t.key).second) << t.key;
+  EXPECT_EQ(trials.front().key, "six_corridor|recover|paper|nbm3p@" + p.planners[0].fingerprint + "|4|t1");
+  EXPECT_NE(p.planners[0].fingerprint, p.planners[1].fingerprint);
+  // Shards partition the trials.
+  std::multiset<std::string> union_keys;
+  for (int i = 0; i < 5; ++i)
+    for (const study::TrialSpec& t : study::ShardOf(trials, i, 5)) union_keys.insert(t.key);
+  EXPECT_EQ(union_keys.size(), trials.size());
+  EXPECT_EQ(std::set<std::string>(union_keys.begin(), union_keys.end()), keys);
+}
+
+TEST(Kidnap, RandomPosesAreCollisionFreeDeterministicAndSpread) {
+  const Scenario& sc = test::SixCorridor();
+  const CollisionMap map(sc.world);
+  const LandmarkSensor sensor(sc.landmarks, sc.sensor, map);
+  std::vector<int> visible;
+  double min_x = 1e9, max_x = -1e9;
+  for (std::uint64_t seed = 1; seed <= 40; ++seed) {
+    const Pose p = DrawKidnapPose(sc, seed, false);
+    EXPECT_EQ(p, DrawKidnapPose(sc, seed, false));
+    EXPECT_TRUE(map.IsDiskFree(Position(p), sc.robot_radius_m + 0.05)) << p.transpose();
+    min_x = std::min(min_x, p.x());
+    max_x = std::max(max_x, p.x());
+    const Pose q = DrawKidnapPose(sc, seed, true);
+    sensor.VisibleLandmarks(q, &visible);
+    EXPECT_FALSE(visible.empty()) << q.transpose();
+  }
+  EXPECT_GT(max_x - min_x, 15.0);
+  EXPECT_EQ(KidnapSpec::Parse("10,29,0", "t", "k").Label(), "pose(10,29,0)");
+  EXPECT_EQ(KidnapSpec::Parse("pose(10,29,0)", "t", "k").pose, Pose(10, 29, 0));
+  EXPECT_THROW(KidnapSpec::Parse("10,29", "t", "k"), InputError);
+  EXPECT_THROW(WithKidnap(sc, KidnapSpec::Parse("15,14,0", "t", "k"), 1), InputError);  // inside a block
+}
+
+}  // namespace
