@@ -172,34 +172,26 @@ std::vector<Finished> Collect(std::vector<Child>* running, double timeout_s, int
       }
       if (c.err.size() > 8192) c.err.erase(0, c.err.size() - 8192);
     }
+    // Done when both pipes reached EOF (the child exited); killed when it outlived the timeout.
     const double age = std::chrono::duration<double>(Clock::now() - c.start).count();
-    const bool timed_out = age > timeout_s;
-    if (timed_out) kill(c.pid, SIGKILL);
-    if (c.out_fd < 0 && c.err_fd < 0) {
-      Finished f;
-      f.child = c;
-      wait4(c.pid, &f.status, 0, &f.usage);
-      f.timed_out = timed_out;
-      f.wall_s = age;
-      done.push_back(std::move(f));
-      running->erase(running->begin() + static_cast<std::ptrdiff_t>(i));
+    const bool eof = c.out_fd < 0 && c.err_fd < 0;
+    const bool timed_out = !eof && age > timeout_s;
+    if (!eof && !timed_out) {
+      ++i;
       continue;
     }
     if (timed_out) {
-      // Killed: its pipes close; collect it at once.
-      Finished f;
-      if (c.out_fd >= 0) close(c.out_fd);
-      if (c.err_fd >= 0) close(c.err_fd);
-      c.out_fd = c.err_fd = -1;
-      f.child = c;
-      wait4(c.pid, &f.status, 0, &f.usage);
-      f.timed_out = true;
-      f.wall_s = age;
-      done.push_back(std::move(f));
-      running->erase(running->begin() + static_cast<std::ptrdiff_t>(i));
-      continue;
+      kill(c.pid, SIGKILL);
+      for (int* fd : {&c.out_fd, &c.err_fd})
+        if (*fd >= 0) close(*fd), *fd = -1;
     }
-    ++i;
+    Finished f;
+    f.child = c;
+    wait4(c.pid, &f.status, 0, &f.usage);
+    f.timed_out = timed_out;
+    f.wall_s = age;
+    done.push_back(std::move(f));
+    running->erase(running->begin() + static_cast<std::ptrdiff_t>(i));
   }
   return done;
 }
