@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/models/landmark_sensor.hpp"
@@ -246,17 +247,18 @@ TEST(PathProcessingTest, ShortcutKeepsEndpointsAndValidity) {
     ASSERT_TRUE(v.MotionValid(Position(path[i]), Position(path[i + 1])));
   ASSERT_FALSE(v.MotionValid(Vec2(1, 1), Vec2(9, 1)));  // the straight line hits the wall
   const ShortcutPostProcessor sc;
-  const std::vector<Pose> out = sc.Process(path, v);
+  const std::vector<Pose> out = sc.Process(path, v).waypoints;
   ASSERT_GE(out.size(), 3u);
   EXPECT_LT(out.size(), path.size());
   EXPECT_EQ(out.front(), path.front());
   EXPECT_EQ(out.back(), path.back());
   for (std::size_t i = 0; i + 1 < out.size(); ++i) EXPECT_TRUE(v.MotionValid(Position(out[i]), Position(out[i + 1])));
-  EXPECT_EQ(sc.Process(path, v), out);  // deterministic
-  EXPECT_EQ(IdentityPostProcessor().Process(path, v), path);
-  EXPECT_EQ(MakePathPostProcessor("shortcut")->name(), "shortcut");
-  EXPECT_EQ(MakePathPostProcessor("none")->name(), "none");
-  EXPECT_THROW(MakePathPostProcessor("ceres-typo"), std::invalid_argument);
+  EXPECT_EQ(sc.Process(path, v).waypoints, out);  // deterministic
+  EXPECT_EQ(IdentityPostProcessor().Process(path, v).waypoints, path);
+  EXPECT_EQ(MakePathPostProcessor("shortcut", map)->name(), "shortcut");
+  EXPECT_EQ(MakePathPostProcessor("none", map)->name(), "none");
+  EXPECT_EQ(MakePathPostProcessor("ceres", map)->name(), "ceres");
+  EXPECT_THROW(MakePathPostProcessor("ceres-typo", map), InputError);
 }
 
 // RRT* through the gap: solved, every state and motion valid, and a pure function of the stream key.

@@ -32,7 +32,8 @@ const m3p::Nbm3pPlanner& Planner() {
 
 // The planning context of the first replan (replan_index 0), as RunRecovery builds it.
 m3p::PlanningContext Context(const m3p::Executor& ex) {
-  static const std::unique_ptr<m3p::PathPostProcessor> post = m3p::MakePathPostProcessor(Config().path_post_processor);
+  static const std::unique_ptr<m3p::PathPostProcessor> post =
+      m3p::MakePathPostProcessor(Config().path_post_processor, World().map(), Config().ceres);
   m3p::PlanningContext ctx;
   ctx.models = World().models();
   ctx.graph = &World().graph();

@@ -4,14 +4,20 @@
 
 namespace m3p {
 
-namespace {
-
-void AppendTurn(double from, double to, const UnicycleParams& p, std::vector<Control>* out, double* heading) {
+void AppendTurnInPlace(double from, double to, const UnicycleParams& p, std::vector<Control>* out) {
   const double delta = WrapAngle(to - from);
   if (std::abs(delta) < 1e-9) return;
   const int n = static_cast<int>(std::ceil(std::abs(delta) / (p.omega_max_radps * p.dt_s) - 1e-9));
   const double omega = delta / (n * p.dt_s);
   for (int k = 0; k < n; ++k) out->emplace_back(0.0, omega);
+}
+
+namespace {
+
+void AppendTurn(double from, double to, const UnicycleParams& p, std::vector<Control>* out, double* heading) {
+  const double delta = WrapAngle(to - from);
+  if (std::abs(delta) < 1e-9) return;
+  AppendTurnInPlace(from, to, p, out);
   *heading = WrapAngle(from + delta);
 }
 

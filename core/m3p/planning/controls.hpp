@@ -15,6 +15,11 @@
 
 namespace m3p {
 
+/// Appends the turn in place from heading `from_rad` to `to_rad` the short way round: a constant rate
+/// of at most omega_max over a whole number of periods, so the noise-free robot ends on `to_rad`.
+/// Nothing is appended for a turn below 1e-9 rad.
+void AppendTurnInPlace(double from_rad, double to_rad, const UnicycleParams& params, std::vector<Control>* out);
+
 std::vector<Control> ControlsFromPath(const Pose& start, const std::vector<Pose>& waypoints,
                                       const UnicycleParams& params, bool align_final_heading);
 

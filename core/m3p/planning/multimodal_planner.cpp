@@ -1,9 +1,34 @@
 #include "m3p/planning/multimodal_planner.hpp"
 
+#include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/planning/controls.hpp"
 
 namespace m3p {
+
+std::string ResolveControlsKind(const std::string& controls, const PathPostProcessor* post_processor) {
+  if (controls == "track" || controls == "turn_and_drive") return controls;
+  if (controls == "auto")
+    return post_processor != nullptr && post_processor->name() == "ceres" ? "track" : "turn_and_drive";
+  throw InputError("planner configuration", "controls", "expected auto, turn_and_drive or track, got '" + controls + "'");
+}
+
+namespace {
+
+// Is the noise-free trajectory of `controls` valid under the RRT* rule (every state, every motion)?
+bool NominalTrajectoryValid(const UnicycleModel& model, const Pose& start, const std::vector<Control>& controls,
+                            const PlanValidity& validity) {
+  Pose x = start;
+  if (!validity.StateValid(Position(x))) return false;
+  for (const Control& u : controls) {
+    const Pose next = model.Propagate(x, u);
+    if (!validity.StateValid(Position(next)) || !validity.MotionValid(Position(x), Position(next))) return false;
+    x = next;
+  }
+  return true;
+}
+
+}  // namespace
 
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
                    const Nbm3pParams& params, CandidatePolicy* out) {
@@ -16,16 +41,37 @@ bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_n
   const PlannedPath path = PlanRrtStar(*ctx.models.map, ctx.models.robot_radius_m, start, goal, params.rrt, key);
   if (!path.solved) return false;
   const PlanValidity validity = MakePlanValidity(*ctx.models.map, ctx.models.robot_radius_m, start, params.rrt);
-  std::vector<Pose> wp = ctx.post_processor ? ctx.post_processor->Process(path.waypoints, validity) : path.waypoints;
+  ProcessedPath processed;
+  if (ctx.post_processor) {
+    processed = ctx.post_processor->Process(path.waypoints, validity);
+  } else {
+    processed.waypoints = processed.coarse_waypoints = path.waypoints;
+  }
   out->source_mode = static_cast<int>(mode);
   out->source_label = m.label;
   out->target_node = target_node;
   out->start = start;
   out->target = goal;
-  out->path_length_m = 0.0;
-  for (std::size_t i = 1; i < wp.size(); ++i) out->path_length_m += (Position(wp[i]) - Position(wp[i - 1])).norm();
-  out->controls = ControlsFromPath(start, wp, ctx.models.motion->params(), params.align_final_heading);
-  out->waypoints = std::move(wp);
+  out->refinement = processed.stats;
+  out->tracking_fallback = false;
+  const UnicycleModel& model = *ctx.models.motion;
+  out->controls_kind = ResolveControlsKind(params.controls, ctx.post_processor);
+  if (out->controls_kind == "track") {
+    TrackedControls tracked = TrackPath(start, processed.waypoints, model, params.tracking, params.align_final_heading);
+    if (tracked.ok && NominalTrajectoryValid(model, start, tracked.controls, validity)) {
+      out->controls = std::move(tracked.controls);
+      out->waypoints = std::move(processed.waypoints);
+    } else {
+      out->tracking_fallback = true;
+      out->controls_kind = "turn_and_drive";
+      out->waypoints = std::move(processed.coarse_waypoints);
+    }
+  } else {
+    out->waypoints = std::move(processed.waypoints);
+  }
+  if (out->controls_kind == "turn_and_drive")
+    out->controls = ControlsFromPath(start, out->waypoints, model.params(), params.align_final_heading);
+  out->path_length_m = PathLength(out->waypoints);
   return !out->controls.empty();
 }
 

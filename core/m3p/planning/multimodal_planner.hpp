@@ -17,6 +17,7 @@
 #include "m3p/common/executor.hpp"
 #include "m3p/planning/models.hpp"
 #include "m3p/planning/path_processing.hpp"
+#include "m3p/planning/path_tracking.hpp"
 #include "m3p/planning/policy.hpp"
 #include "m3p/planning/rollout.hpp"
 #include "m3p/planning/rrt_star.hpp"
@@ -59,9 +60,26 @@ struct Nbm3pParams {
   RrtStarParams rrt;
   RolloutParams rollout;
   bool align_final_heading = true;  ///< turn to the target node's heading at the end of a policy
+  /// How a path becomes controls: "turn_and_drive" (ControlsFromPath), "track" (TrackPath, continuous
+  /// controls), or "auto": track when the post-processor is "ceres", turn-and-drive otherwise.
+  std::string controls = "auto";
+  PathTrackingParams tracking;
 };
 
-/// Plans one candidate for mode `mode` towards `target_node` (RRT*, post-processing, controls).
+/// The names Nbm3pParams::controls accepts.
+inline const std::vector<std::string>& ControlsKindNames() {
+  static const std::vector<std::string> names{"auto", "turn_and_drive", "track"};
+  return names;
+}
+
+/// "track" or "turn_and_drive" for Nbm3pParams::controls and the post-processor in use; throws
+/// InputError for an unknown name.
+std::string ResolveControlsKind(const std::string& controls, const PathPostProcessor* post_processor);
+
+/// Plans one candidate for mode `mode` towards `target_node`: RRT*, post-processing, controls. With
+/// tracking controls the nominal (noise-free) trajectory is checked state by state and motion by
+/// motion with the RRT* validity rule; if any check fails the candidate falls back to turn-and-drive
+/// controls on the post-processor's coarse path (CandidatePolicy::tracking_fallback).
 /// Returns false when RRT* finds no exact solution. Pure; safe to call concurrently.
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
                    const Nbm3pParams& params, CandidatePolicy* out);

@@ -9,6 +9,7 @@
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/belief/lost_detector.hpp"
 #include "m3p/firm/firm.hpp"
+#include "m3p/planning/ceres_smoother.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
@@ -35,7 +36,8 @@ struct MissionParams {
 /// its name, unit, range and doc, in sim/params.hpp (the registry studies and `m3p run --set` use).
 struct PlannerConfig {
   std::string planner = "nbm3p";  ///< "nbm3p" or "random"
-  std::string path_post_processor = "shortcut";
+  std::string path_post_processor = "shortcut";  ///< "none", "shortcut" or "ceres" (PathPostProcessorNames)
+  CeresSmootherParams ceres;                     ///< used when path_post_processor is "ceres"
   GmmParams gmm;
   InitialBeliefParams initial_belief;
   RoadmapNodeParams roadmap;

@@ -32,6 +32,20 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["initial_belief"]["mode_means"] = means;
   nlohmann::json replans = nlohmann::json::array();
   for (const ReplanRecord& p : r.replans) {
+    nlohmann::json paths = nlohmann::json::array();
+    for (std::size_t c = 0; c < p.candidate_paths.size(); ++c) {
+      const PathRefinementStats& s = p.candidate_paths[c];
+      paths.push_back({{"controls", c < p.candidate_controls.size() ? p.candidate_controls[c] : std::string()},
+                       {"refined", s.attempted},
+                       {"rejected", s.rejected},
+                       {"length_before_m", s.length_before_m},
+                       {"length_after_m", s.length_after_m},
+                       {"min_clearance_before_m", s.min_clearance_before_m},
+                       {"min_clearance_after_m", s.min_clearance_after_m},
+                       {"solve_s", s.solve_s},
+                       {"iterations", s.iterations},
+                       {"points", s.points}});
+    }
     replans.push_back({{"step", p.step},
                        {"reason", p.reason},
                        {"modes_before", p.modes_before},
@@ -47,9 +61,18 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
                        {"targets_s", p.targets_s},
                        {"candidates_s", p.candidates_s},
                        {"rollouts_s", p.rollouts_s},
-                       {"compute_s", p.compute_s}});
+                       {"compute_s", p.compute_s},
+                       {"refinements", p.refinements},
+                       {"refinements_rejected", p.refinements_rejected},
+                       {"tracking_fallbacks", p.tracking_fallbacks},
+                       {"refine_s", p.refine_s},
+                       {"candidate_paths", paths}});
   }
   j["replans"] = replans;
+  j["refinements"] = r.refinements;
+  j["refinements_rejected"] = r.refinements_rejected;
+  j["tracking_fallbacks"] = r.tracking_fallbacks;
+  j["refine_s"] = r.refine_s;
   j["mode_history"] = r.mode_history;
   j["kidnap_pose"] = PoseJson(r.kidnap_pose);
   j["final_true_pose"] = PoseJson(r.final_true_pose);

@@ -75,7 +75,11 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   rec.kidnap_pose = truth;
 
   const std::unique_ptr<MultiModalPlanner> planner = MakeMultiModalPlanner(config);
-  const std::unique_ptr<PathPostProcessor> post = MakePathPostProcessor(config.path_post_processor);
+  const std::unique_ptr<PathPostProcessor> post =
+      MakePathPostProcessor(config.path_post_processor, world.map(), config.ceres);
+  ResolveControlsKind(config.nbm3p.controls, post.get());  // throws InputError for an unknown name
+  if (const std::string bad = config.nbm3p.tracking.Invalid(); !bad.empty())
+    throw InputError("planner configuration", "tracking." + bad.substr(0, bad.find(':')), bad.substr(bad.find(':') + 2));
 
   // Algorithm 1, with the robot standing at the kidnap pose.
   const SenseFn sense = [&](int iteration, std::vector<LandmarkObservation>* z) {
@@ -147,7 +151,19 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       planning_s += r.compute_s;
       for (const Mode& m : belief.modes()) r.mode_labels.push_back(m.label);
       r.targets = targets;
-      for (const CandidatePolicy& c : candidates) r.candidate_labels.push_back(c.source_label);
+      for (const CandidatePolicy& c : candidates) {
+        r.candidate_labels.push_back(c.source_label);
+        r.candidate_paths.push_back(c.refinement);
+        r.candidate_controls.push_back(c.controls_kind);
+        r.refinements += c.refinement.attempted ? 1 : 0;
+        r.refinements_rejected += c.refinement.rejected ? 1 : 0;
+        r.tracking_fallbacks += c.tracking_fallback ? 1 : 0;
+        if (c.refinement.attempted) r.refine_s += c.refinement.solve_s;
+      }
+      rec.refinements += r.refinements;
+      rec.refinements_rejected += r.refinements_rejected;
+      rec.tracking_fallbacks += r.tracking_fallbacks;
+      rec.refine_s += r.refine_s;
       r.candidates = static_cast<int>(candidates.size());
       r.chosen = choice.best;
       r.scores = choice.scores;

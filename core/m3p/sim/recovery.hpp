@@ -40,6 +40,13 @@ struct ReplanRecord {
   double candidates_s = 0.0;
   double rollouts_s = 0.0;
   double compute_s = 0.0;  ///< the three phases together
+  // Path post-processing and controls, one entry per candidate (in candidate order).
+  std::vector<PathRefinementStats> candidate_paths;
+  std::vector<std::string> candidate_controls;  ///< "track" or "turn_and_drive"
+  int refinements = 0;           ///< candidates whose path an optimiser refined (PathRefinementStats::attempted)
+  int refinements_rejected = 0;  ///< ... whose refinement failed the validity check (input path kept)
+  int tracking_fallbacks = 0;    ///< candidates whose tracked trajectory failed the check (turn-and-drive used)
+  double refine_s = 0.0;         ///< sum of the candidates' refinement times (part of candidates_s)
 };
 
 struct RecoveryRecord {
@@ -65,6 +72,11 @@ struct RecoveryRecord {
   // Receding horizon.
   std::vector<ReplanRecord> replans;
   std::vector<int> mode_history;  ///< number of modes after each step (index 0: after Algorithm 1)
+  // Path post-processing over every replan (sums of the ReplanRecord fields of the same names).
+  int refinements = 0;
+  int refinements_rejected = 0;
+  int tracking_fallbacks = 0;
+  double refine_s = 0.0;
   Pose kidnap_pose = Pose::Zero();
   Pose final_true_pose = Pose::Zero();
   Pose final_estimate = Pose::Zero();  ///< mean of the heaviest mode at the end
