@@ -13,7 +13,9 @@
 
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/common/rng.hpp"
+#include "m3p/planning/ceres_smoother.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
+#include "m3p/planning/path_tracking.hpp"
 #include "m3p/sim/recovery.hpp"
 
 #include "bench_support.hpp"
@@ -203,6 +205,94 @@ void BM_PlanRrtStar(benchmark::State& state) {
   state.counters["cost_m"] = p.cost;
 }
 BENCHMARK(BM_PlanRrtStar)->Unit(benchmark::kMillisecond);
+
+// The RRT* path of the mode at the kidnap pose to its Algorithm 4 target (as BM_PlanRrtStar plans it),
+// and the plan's validity rule; empty when the target is missing or RRT* fails.
+struct KidnapRrtPath {
+  m3p::PlannedPath path;
+  m3p::PlanValidity validity;
+};
+const KidnapRrtPath& KidnapPath() {
+  static const KidnapRrtPath p = [] {
+    KidnapRrtPath out;
+    const std::size_t mode = m3p_bench::KidnapModeIndex();
+    const m3p::Mode& m = KidnapBelief()[mode];
+    const int target = KidnapTargets()[mode];
+    out.validity = m3p::MakePlanValidity(World().map(), m3p_bench::SixCorridor().robot_radius_m, m.g.mean,
+                                         Config().nbm3p.rrt);
+    if (target < 0) return out;
+    const std::uint64_t key =
+        m3p::StreamKey(m3p_bench::Seed(), m3p::StreamPurpose::kCandidate, {0, static_cast<std::uint64_t>(m.label)});
+    out.path = m3p::PlanRrtStar(World().map(), m3p_bench::SixCorridor().robot_radius_m, m.g.mean,
+                                World().graph().node(target), Config().nbm3p.rrt, key);
+    return out;
+  }();
+  return p;
+}
+
+// CeresPathSmoother::Process on the kidnap-pose mode's RRT* path: the shortcut, densification
+// (0.25 m), one Ceres problem (auto-diff residuals per point and per segment, sparse normal Cholesky,
+// 1 thread, <= 50 iterations) and the validity check of every point and segment. The unit of work
+// the "ceres" post-processor adds to each candidate. The clearance field is sampled once, outside
+// the loop (as RunRecovery does once per episode).
+void BM_CeresRefine(benchmark::State& state) {
+  const KidnapRrtPath& in = KidnapPath();
+  if (!in.path.solved) {
+    state.SkipWithError("no RRT* path for the kidnap-pose mode");
+    return;
+  }
+  const m3p::CeresPathSmoother smoother(World().map(), Config().ceres);
+  m3p::ProcessedPath out;
+  for (auto _ : state) {
+    out = smoother.Process(in.path.waypoints, in.validity);
+    benchmark::DoNotOptimize(out.waypoints.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["refinements/s"] = Counter(static_cast<double>(state.iterations()), Counter::kIsRate);
+  state.counters["points"] = out.stats.points;
+  state.counters["iterations"] = out.stats.iterations;
+  state.counters["rejected"] = out.stats.rejected ? 1.0 : 0.0;
+  state.counters["length_before_m"] = out.stats.length_before_m;
+  state.counters["length_after_m"] = out.stats.length_after_m;
+  state.counters["clearance_before_m"] = out.stats.min_clearance_before_m;
+  state.counters["clearance_after_m"] = out.stats.min_clearance_after_m;
+}
+BENCHMARK(BM_CeresRefine)->Unit(benchmark::kMillisecond);
+
+// The clearance field of the Ceres smoother: CollisionMap::Clearance sampled every 0.1 m over the
+// 30 m x 38 m world, once per episode.
+void BM_CeresClearanceField(benchmark::State& state) {
+  for (auto _ : state) {
+    m3p::CeresPathSmoother smoother(World().map(), Config().ceres);
+    benchmark::DoNotOptimize(&smoother);
+  }
+  state.counters["fields/s"] = Counter(static_cast<double>(state.iterations()), Counter::kIsRate);
+}
+BENCHMARK(BM_CeresClearanceField)->Unit(benchmark::kMillisecond);
+
+// TrackPath on the refined kidnap-pose path: the tracking controller simulating the noise-free robot
+// period by period (projection on the G1 reference, path-following law, saturation).
+void BM_TrackPath(benchmark::State& state) {
+  const KidnapRrtPath& in = KidnapPath();
+  if (!in.path.solved) {
+    state.SkipWithError("no RRT* path for the kidnap-pose mode");
+    return;
+  }
+  const m3p::ProcessedPath refined =
+      m3p::CeresPathSmoother(World().map(), Config().ceres).Process(in.path.waypoints, in.validity);
+  const m3p::Pose start = KidnapBelief()[m3p_bench::KidnapModeIndex()].g.mean;
+  m3p::TrackedControls t;
+  for (auto _ : state) {
+    t = m3p::TrackPath(start, refined.waypoints, World().motion(), Config().nbm3p.tracking, true);
+    benchmark::DoNotOptimize(t.controls.data());
+    benchmark::ClobberMemory();
+  }
+  state.counters["controls/s"] =
+      Counter(static_cast<double>(state.iterations()) * static_cast<double>(t.controls.size()), Counter::kIsRate);
+  state.counters["controls"] = static_cast<double>(t.controls.size());
+  state.counters["end_error_m"] = t.end_error_m;
+}
+BENCHMARK(BM_TrackPath)->Unit(benchmark::kMicrosecond);
 
 // The whole recovery (RunRecovery with a prebuilt RecoveryWorld): Algorithm 1, every replan and the
 // simulated execution until one mode is left. The time per iteration includes the simulation;
