@@ -123,8 +123,35 @@ std::vector<ParamInfo> MakeParams() {
   v.push_back(Choice("planner", {"nbm3p", "random"},
                      "policy choice: nbm3p (Algorithms 5-6) or random (the paper's Remark 1 baseline)",
                      [](C& c) -> std::string& { return c.planner; }));
-  v.push_back(Choice("post_process", {"none", "shortcut"}, "path post-processing between RRT* and the controls",
+  v.push_back(Choice("post_process", PathPostProcessorNames(),
+                     "path post-processing between RRT* and the controls (ceres: planning/ceres_smoother.hpp)",
                      [](C& c) -> std::string& { return c.path_post_processor; }));
+  // --- The Ceres refinement (post_process = ceres; the maths in planning/ceres_smoother.hpp) ---
+  v.push_back(Bool("ceres.shortcut_first", "refine the shortcut path (true) or the raw RRT* path (false)",
+                   [](C& c) -> bool& { return c.ceres.shortcut_first; }));
+  v.push_back(Real("ceres.spacing_m", "m", 0.01, 100, "densification: at most this far between optimised points",
+                   [](C& c) -> double& { return c.ceres.spacing_m; }));
+  v.push_back(Real("ceres.w_smooth", "m", 0, 1e9, "weight of the bending energy (second differences)",
+                   [](C& c) -> double& { return c.ceres.w_smooth; }));
+  v.push_back(Real("ceres.w_length", "", 0, 1e9, "weight of the elastic-band length",
+                   [](C& c) -> double& { return c.ceres.w_length; }));
+  v.push_back(Real("ceres.w_clearance", "1/m^2", 0, 1e9, "weight of the clearance shortfall below the target",
+                   [](C& c) -> double& { return c.ceres.w_clearance; }));
+  v.push_back(Real("ceres.clearance_margin_m", "m", 0, 10, "clearance target = validity radius + this margin",
+                   [](C& c) -> double& { return c.ceres.clearance_margin_m; }));
+  v.push_back(Real("ceres.w_curvature", "m", 0, 1e9, "weight of the curvature above the bound",
+                   [](C& c) -> double& { return c.ceres.w_curvature; }));
+  v.push_back(Real("ceres.max_curvature_per_m", "1/m", 1e-6, 1e6, "curvature bound (omega_max / v_max keeps full speed)",
+                   [](C& c) -> double& { return c.ceres.max_curvature_per_m; }));
+  v.push_back(Real("ceres.w_original", "1/m^2", 0, 1e9, "weight of the distance to the densified input path",
+                   [](C& c) -> double& { return c.ceres.w_original; }));
+  v.push_back(Real("ceres.keep_start_heading_max_rad", "rad", 0, kPi,
+                   "keep the start heading when the first leg leaves within this of it",
+                   [](C& c) -> double& { return c.ceres.keep_start_heading_max_rad; }));
+  v.push_back(Int("ceres.max_iterations", "", 0, 100000, "Levenberg-Marquardt iteration bound",
+                  [](C& c) -> int& { return c.ceres.max_iterations; }));
+  v.push_back(Real("ceres.field_resolution_m", "m", 0.01, 10, "grid spacing of the sampled clearance field",
+                   [](C& c) -> double& { return c.ceres.field_resolution_m; }));
   // --- Gaussian mixture (eq. 1-3, Algorithm 2) ---
   v.push_back(Real("gmm.delta_w", "", 0, 1, "modes below this normalised weight are removed",
                    [](C& c) -> double& { return c.gmm.delta_w; }));
@@ -208,6 +235,24 @@ std::vector<ParamInfo> MakeParams() {
                   [](C& c) -> int& { return c.nbm3p.rrt.attempts; }));
   v.push_back(Bool("nbm3p.align_final_heading", "turn to the target node's heading at the end of a policy",
                    [](C& c) -> bool& { return c.nbm3p.align_final_heading; }));
+  // --- Controls from a path (planning/controls.hpp, planning/path_tracking.hpp) ---
+  v.push_back(Choice("controls", ControlsKindNames(),
+                     "turn_and_drive, track (continuous controls), or auto: track when post_process is ceres",
+                     [](C& c) -> std::string& { return c.nbm3p.controls; }));
+  v.push_back(Real("tracking.corner_turn_rad", "rad", 0.01, kPi, "vertices turning more are corners: turn in place",
+                   [](C& c) -> double& { return c.nbm3p.tracking.corner_turn_rad; }));
+  v.push_back(Real("tracking.max_fillet_tangent_m", "m", 0, 100, "a fillet starts at most this far before its vertex",
+                   [](C& c) -> double& { return c.nbm3p.tracking.max_fillet_tangent_m; }));
+  v.push_back(Real("tracking.turn_in_place_above_rad", "rad", 0, kPi,
+                   "heading error at a stretch's start above which the robot turns in place first",
+                   [](C& c) -> double& { return c.nbm3p.tracking.turn_in_place_above_rad; }));
+  v.push_back(Real("tracking.heading_gain_per_m", "1/m", 0, 1e3, "k_theta of the path-following law",
+                   [](C& c) -> double& { return c.nbm3p.tracking.heading_gain_per_m; }));
+  v.push_back(Real("tracking.lateral_gain_per_m2", "1/m^2", 0, 1e3, "k_d of the path-following law",
+                   [](C& c) -> double& { return c.nbm3p.tracking.lateral_gain_per_m2; }));
+  v.push_back(Real("tracking.end_tolerance_m", "m", 1e-6, 10,
+                   "noise-free end error above which a straight correction is added",
+                   [](C& c) -> double& { return c.nbm3p.tracking.end_tolerance_m; }));
   // --- Algorithm 6 ---
   v.push_back(Real("rollout.c_fail", "", 0, 1e300, "collision penalty of Algorithm 6 (charged c_fail / k)",
                    [](C& c) -> double& { return c.nbm3p.rollout.c_fail; }));
@@ -267,6 +312,9 @@ std::vector<PlannerPreset> MakePresets() {
       {"random",
        "the paper's Remark 1 baseline: NBM3P's targets and candidates, the policy drawn at random",
        {{"planner", "random"}}},
+      {"nbm3p_ceres",
+       "NBM3P with every candidate path refined by Ceres and followed with continuous (tracking) controls",
+       {{"post_process", "ceres"}}},
   };
 }
 
