@@ -17,8 +17,11 @@
 #include "m3p/planning/controls.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/path_tracking.hpp"
+#include "m3p/sim/record_json.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
+
+#include <nlohmann/json.hpp>
 
 namespace {
 
@@ -388,12 +391,35 @@ TEST(CeresOnSixCorridor, CandidatesIdenticalAcrossThreads) {
 }
 
 // A recovery from the paper's kidnap pose with the Ceres refinement and tracking controls still
-// localizes to the true corridor, and the record counts the refinements.
+// localizes to the true corridor, the record counts the refinements (also in its JSON), and the
+// episode is the same with the serial executor and with 2 TBB threads.
 TEST(CeresOnSixCorridor, RecoveryLocalizesCorrectly) {
   PlannerConfig config = KidnapSetup::CeresConfig();
   const TbbExecutor ex(2);
   for (std::uint64_t seed : {1u, 2u, 3u}) {
     const RecoveryRecord r = RunRecovery(test::SixCorridor(), config, seed, ex);
+    if (seed == 1) {
+      const RecoveryRecord serial = RunRecovery(test::SixCorridor(), config, seed, Serial());
+      EXPECT_EQ(serial.mode_history, r.mode_history);
+      EXPECT_EQ(serial.final_true_pose, r.final_true_pose);
+      EXPECT_EQ(serial.distance_m, r.distance_m);
+      ASSERT_EQ(serial.replans.size(), r.replans.size());
+      for (std::size_t i = 0; i < r.replans.size(); ++i) {
+        EXPECT_EQ(serial.replans[i].scores, r.replans[i].scores);
+        ASSERT_EQ(serial.replans[i].candidate_paths.size(), r.replans[i].candidate_paths.size());
+        for (std::size_t c = 0; c < r.replans[i].candidate_paths.size(); ++c)
+          EXPECT_EQ(serial.replans[i].candidate_paths[c].length_after_m, r.replans[i].candidate_paths[c].length_after_m);
+      }
+      const nlohmann::json j = nlohmann::json::parse(RecoveryRecordToJson(r));
+      for (const char* key : {"distance_m", "refinements", "refinements_rejected", "tracking_fallbacks", "refine_s"})
+        EXPECT_TRUE(j.contains(key)) << key;
+      EXPECT_EQ(j["refinements"].get<int>(), r.refinements);
+      const nlohmann::json& first = j["replans"][0];
+      EXPECT_EQ(first["candidate_paths"].size(), static_cast<std::size_t>(r.replans[0].candidates));
+      for (const char* key : {"controls", "refined", "rejected", "length_before_m", "length_after_m",
+                              "min_clearance_before_m", "min_clearance_after_m", "solve_s", "iterations", "points"})
+        EXPECT_TRUE(first["candidate_paths"][0].contains(key)) << key;
+    }
     EXPECT_TRUE(r.correct) << "seed " << seed << ": " << r.termination;
     EXPECT_FALSE(r.collided) << "seed " << seed;
     EXPECT_GT(r.refinements, 0);

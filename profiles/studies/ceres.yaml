@@ -1,0 +1,19 @@
+# The Ceres refinement against the greedy shortcut (profiles/ALGORITHMS.md, "Ceres refinement"): the
+# same NBM3P with its shortcut paths and turn-and-drive controls (nbm3p), with every candidate path
+# refined by Ceres and followed by tracking controls (nbm3p_ceres), and with the refined paths driven
+# turn-and-drive (what the controls alone buy), at the paper's kidnap pose and at random poses, on the
+# same seeds. About 3 minutes on a 2-core machine with --jobs 1.
+name: ceres
+description: shortcut + turn-and-drive vs Ceres refinement + tracking controls, paper and random kidnap poses
+scenarios: [six_corridor]
+missions: [recover]
+kidnaps: [paper, random]
+planners:
+  - nbm3p
+  - nbm3p_ceres
+  - {name: ceres_turn_and_drive, preset: nbm3p_ceres, set: {controls: turn_and_drive}}
+seeds: {first: 1, count: 10}
+threads: 1
+limits:
+  recovery_steps: 6000
+  trial_timeout_s: 120
