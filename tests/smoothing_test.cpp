@@ -408,7 +408,8 @@ TEST(CeresOnSixCorridor, RecoveryLocalizesCorrectly) {
         EXPECT_EQ(serial.replans[i].scores, r.replans[i].scores);
         ASSERT_EQ(serial.replans[i].candidate_paths.size(), r.replans[i].candidate_paths.size());
         for (std::size_t c = 0; c < r.replans[i].candidate_paths.size(); ++c)
-          EXPECT_EQ(serial.replans[i].candidate_paths[c].length_after_m, r.replans[i].candidate_paths[c].length_after_m);
+          EXPECT_EQ(serial.replans[i].candidate_paths[c].length_after_m,
+                    r.replans[i].candidate_paths[c].length_after_m);
       }
       const nlohmann::json j = nlohmann::json::parse(RecoveryRecordToJson(r));
       for (const char* key : {"distance_m", "refinements", "refinements_rejected", "tracking_fallbacks", "refine_s"})

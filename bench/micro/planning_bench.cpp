@@ -218,8 +218,8 @@ const KidnapRrtPath& KidnapPath() {
     const std::size_t mode = m3p_bench::KidnapModeIndex();
     const m3p::Mode& m = KidnapBelief()[mode];
     const int target = KidnapTargets()[mode];
-    out.validity = m3p::MakePlanValidity(World().map(), m3p_bench::SixCorridor().robot_radius_m, m.g.mean,
-                                         Config().nbm3p.rrt);
+    out.validity =
+        m3p::MakePlanValidity(World().map(), m3p_bench::SixCorridor().robot_radius_m, m.g.mean, Config().nbm3p.rrt);
     if (target < 0) return out;
     const std::uint64_t key =
         m3p::StreamKey(m3p_bench::Seed(), m3p::StreamPurpose::kCandidate, {0, static_cast<std::uint64_t>(m.label)});

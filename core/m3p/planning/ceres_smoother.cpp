@@ -231,8 +231,7 @@ ProcessedPath CeresPathSmoother::Process(const std::vector<Pose>& path, const Pl
   if (keep_heading) problem.SetManifold(&xy[2], new RayManifold(heading));
   for (std::size_t i = 1; i + 1 < n; ++i) {
     point.original = Position(q[i]);
-    problem.AddResidualBlock(InteriorPointCost::Create(point), nullptr, &xy[2 * (i - 1)], &xy[2 * i],
-                             &xy[2 * (i + 1)]);
+    problem.AddResidualBlock(InteriorPointCost::Create(point), nullptr, &xy[2 * (i - 1)], &xy[2 * i], &xy[2 * (i + 1)]);
   }
   const double length_scale = std::sqrt(p_.w_length / h);
   for (std::size_t i = 0; i + 1 < n; ++i)
@@ -256,7 +255,8 @@ ProcessedPath CeresPathSmoother::Process(const std::vector<Pose>& path, const Pl
     refined[i] = Pose(xy[2 * i], xy[2 * i + 1], 0.0);
     ok = std::isfinite(xy[2 * i]) && std::isfinite(xy[2 * i + 1]) && validity.StateValid(Position(refined[i]));
   }
-  for (std::size_t i = 0; i + 1 < n && ok; ++i) ok = validity.MotionValid(Position(refined[i]), Position(refined[i + 1]));
+  for (std::size_t i = 0; i + 1 < n && ok; ++i)
+    ok = validity.MotionValid(Position(refined[i]), Position(refined[i + 1]));
   if (ok && keep_heading) ok = (Position(refined[1]) - start).dot(heading) > 0.0;
   if (!ok) {
     out.stats.rejected = true;

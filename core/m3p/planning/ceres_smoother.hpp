@@ -58,15 +58,15 @@
 namespace m3p {
 
 struct CeresSmootherParams {
-  bool shortcut_first = true;  ///< refine the shortcut path (true) or the raw RRT* path (false)
-  double spacing_m = 0.25;     ///< densification: at most this far between optimised points
-  double w_smooth = 1.0;       ///< [m] bending energy, integral kappa^2 ds
-  double w_length = 1.0;       ///< [-] elastic-band length
-  double w_clearance = 20.0;   ///< [1/m^2] shortfall of clearance below c_target
-  double clearance_margin_m = 0.4;     ///< c_target = validity radius + this
-  double w_curvature = 20.0;           ///< [m] curvature above the bound
-  double max_curvature_per_m = 1.0;    ///< bound; <= omega_max / v_max (1.2 on six_corridor) keeps full speed
-  double w_original = 0.05;            ///< [1/m^2] distance to the densified input path
+  bool shortcut_first = true;               ///< refine the shortcut path (true) or the raw RRT* path (false)
+  double spacing_m = 0.25;                  ///< densification: at most this far between optimised points
+  double w_smooth = 1.0;                    ///< [m] bending energy, integral kappa^2 ds
+  double w_length = 1.0;                    ///< [-] elastic-band length
+  double w_clearance = 20.0;                ///< [1/m^2] shortfall of clearance below c_target
+  double clearance_margin_m = 0.4;          ///< c_target = validity radius + this
+  double w_curvature = 20.0;                ///< [m] curvature above the bound
+  double max_curvature_per_m = 1.0;         ///< bound; <= omega_max / v_max (1.2 on six_corridor) keeps full speed
+  double w_original = 0.05;                 ///< [1/m^2] distance to the densified input path
   double keep_start_heading_max_rad = 0.8;  ///< keep the start heading if the first leg is within this
   int max_iterations = 50;                  ///< Levenberg-Marquardt iteration bound
   double field_resolution_m = 0.1;          ///< clearance grid spacing
@@ -91,7 +91,7 @@ class CeresPathSmoother final : public PathPostProcessor {
  private:
   const CollisionMap* map_;
   CeresSmootherParams p_;
-  int rows_ = 0, cols_ = 0;   ///< grid samples: rows along y, columns along x
+  int rows_ = 0, cols_ = 0;    ///< grid samples: rows along y, columns along x
   std::vector<double> field_;  ///< row-major, field_[r * cols_ + c] = Clearance(x_min + c res, y_min + r res)
 };
 

@@ -10,7 +10,8 @@ std::string ResolveControlsKind(const std::string& controls, const PathPostProce
   if (controls == "track" || controls == "turn_and_drive") return controls;
   if (controls == "auto")
     return post_processor != nullptr && post_processor->name() == "ceres" ? "track" : "turn_and_drive";
-  throw InputError("planner configuration", "controls", "expected auto, turn_and_drive or track, got '" + controls + "'");
+  throw InputError("planner configuration", "controls",
+                   "expected auto, turn_and_drive or track, got '" + controls + "'");
 }
 
 namespace {

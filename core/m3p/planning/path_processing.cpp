@@ -21,7 +21,8 @@ double PathMinClearance(const CollisionMap& map, const std::vector<Pose>& path, 
   for (std::size_t i = 1; i < path.size(); ++i) {
     const Vec2 a = Position(path[i - 1]), b = Position(path[i]);
     const int steps = std::max(1, static_cast<int>(std::ceil((b - a).norm() / step_m)));
-    for (int k = 1; k <= steps; ++k) best = std::min(best, map.Clearance(a + (b - a) * (static_cast<double>(k) / steps)));
+    for (int k = 1; k <= steps; ++k)
+      best = std::min(best, map.Clearance(a + (b - a) * (static_cast<double>(k) / steps)));
   }
   return best;
 }

@@ -50,8 +50,8 @@ std::vector<Primitive> StretchReference(const std::vector<Vec2>& pts, std::size_
     const double in = Direction(pts[j - 1], pts[j]), outd = Direction(pts[j], pts[j + 1]);
     const double delta = WrapAngle(outd - in);
     if (std::abs(delta) < 1e-9) continue;
-    const double t = std::min({p.max_fillet_tangent_m, 0.5 * (pts[j] - pts[j - 1]).norm(),
-                               0.5 * (pts[j + 1] - pts[j]).norm()});
+    const double t =
+        std::min({p.max_fillet_tangent_m, 0.5 * (pts[j] - pts[j - 1]).norm(), 0.5 * (pts[j + 1] - pts[j]).norm()});
     const Vec2 u_in(std::cos(in), std::sin(in)), u_out(std::cos(outd), std::sin(outd));
     const Vec2 f0 = pts[j] - t * u_in;
     add(cursor, in, 0.0, (f0 - cursor).dot(u_in));
@@ -132,7 +132,8 @@ TrackedControls TrackPath(const Pose& start, const std::vector<Pose>& waypoints,
   double length = 0.0, turning = 0.0;
   for (std::size_t j = 1; j < pts.size(); ++j) {
     length += (pts[j] - pts[j - 1]).norm();
-    if (j + 1 < pts.size()) turning += std::abs(WrapAngle(Direction(pts[j], pts[j + 1]) - Direction(pts[j - 1], pts[j])));
+    if (j + 1 < pts.size())
+      turning += std::abs(WrapAngle(Direction(pts[j], pts[j + 1]) - Direction(pts[j - 1], pts[j])));
   }
   const long budget =
       static_cast<long>(2.0 * (length / up.v_max_mps + (turning + kPi) / up.omega_max_radps) / up.dt_s) + 100;

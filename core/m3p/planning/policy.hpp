@@ -17,7 +17,7 @@ struct CandidatePolicy {
   Pose target = Pose::Zero();
   std::vector<Pose> waypoints;  ///< the path the controls follow (start ... target)
   std::vector<Control> controls;
-  double path_length_m = 0.0;    ///< length of `waypoints`
+  double path_length_m = 0.0;      ///< length of `waypoints`
   PathRefinementStats refinement;  ///< what the path post-processor did
   std::string controls_kind;       ///< "turn_and_drive" or "track": how `controls` were made
   bool tracking_fallback = false;  ///< tracking was asked for but its nominal trajectory was not valid

@@ -141,7 +141,8 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.ceres.clearance_margin_m; }));
   v.push_back(Real("ceres.w_curvature", "m", 0, 1e9, "weight of the curvature above the bound",
                    [](C& c) -> double& { return c.ceres.w_curvature; }));
-  v.push_back(Real("ceres.max_curvature_per_m", "1/m", 1e-6, 1e6, "curvature bound (omega_max / v_max keeps full speed)",
+  v.push_back(Real("ceres.max_curvature_per_m", "1/m", 1e-6, 1e6,
+                   "curvature bound (omega_max / v_max keeps full speed)",
                    [](C& c) -> double& { return c.ceres.max_curvature_per_m; }));
   v.push_back(Real("ceres.w_original", "1/m^2", 0, 1e9, "weight of the distance to the densified input path",
                    [](C& c) -> double& { return c.ceres.w_original; }));

@@ -35,7 +35,7 @@ struct MissionParams {
 /// Every choice of an episode that is not a fact of the world. Each field is declared once, with
 /// its name, unit, range and doc, in sim/params.hpp (the registry studies and `m3p run --set` use).
 struct PlannerConfig {
-  std::string planner = "nbm3p";  ///< "nbm3p" or "random"
+  std::string planner = "nbm3p";                 ///< "nbm3p" or "random"
   std::string path_post_processor = "shortcut";  ///< "none", "shortcut" or "ceres" (PathPostProcessorNames)
   CeresSmootherParams ceres;                     ///< used when path_post_processor is "ceres"
   GmmParams gmm;

@@ -79,7 +79,8 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       MakePathPostProcessor(config.path_post_processor, world.map(), config.ceres);
   ResolveControlsKind(config.nbm3p.controls, post.get());  // throws InputError for an unknown name
   if (const std::string bad = config.nbm3p.tracking.Invalid(); !bad.empty())
-    throw InputError("planner configuration", "tracking." + bad.substr(0, bad.find(':')), bad.substr(bad.find(':') + 2));
+    throw InputError("planner configuration", "tracking." + bad.substr(0, bad.find(':')),
+                     bad.substr(bad.find(':') + 2));
 
   // Algorithm 1, with the robot standing at the kidnap pose.
   const SenseFn sense = [&](int iteration, std::vector<LandmarkObservation>* z) {
