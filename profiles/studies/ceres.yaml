@@ -2,7 +2,10 @@
 # same NBM3P with its shortcut paths and turn-and-drive controls (nbm3p), with every candidate path
 # refined by Ceres and followed by tracking controls (nbm3p_ceres), and with the refined paths driven
 # turn-and-drive (what the controls alone buy), at the paper's kidnap pose and at random poses, on the
-# same seeds. About 3 minutes on a 2-core machine with --jobs 1.
+# same seeds. A normal recovery takes under a second; some random poses (dozens of modes, every policy
+# foreseeing a mode collision, so the robot replans every few dozen steps) run for minutes in every
+# variant, hence the short trial timeout (a timed-out trial is a failed row, not a crash). About
+# 10 minutes on a 2-core machine with --jobs 1.
 name: ceres
 description: shortcut + turn-and-drive vs Ceres refinement + tracking controls, paper and random kidnap poses
 scenarios: [six_corridor]
@@ -16,4 +19,4 @@ seeds: {first: 1, count: 10}
 threads: 1
 limits:
   recovery_steps: 6000
-  trial_timeout_s: 120
+  trial_timeout_s: 30
