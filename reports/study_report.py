@@ -410,13 +410,16 @@ def build(db_path, out_dir):
             dist = median_ci([t["recovery_distance_m"] for t in succ], rng)
             comp = median_ci([t["planning_compute_s"] for t in ok if t["planning_compute_s"] is not None], rng)
             mem = [t["peak_rss_kb"] / 1024 for t in ts if t["peak_rss_kb"]]
+            refined = sum(t["refinements"] or 0 for t in ok)
+            rejected = sum(t["refinements_rejected"] or 0 for t in ok)
             rows.append([pl, n, f"{100 * len(succ) / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]",
                          sum(1 for t in ok if t["wrong_localization"]), sum(1 for t in ok if t["collided"]),
                          n - len(ok), fmt_ci(steps), fmt_ci(dist, 1), fmt_seconds(comp),
-                         fmt_num(float(np.median(mem)), 1) if mem else "n/a"])
+                         fmt_num(float(np.median(mem)), 1) if mem else "n/a",
+                         f"{refined} ({rejected})" if refined else "-"])
         doc.table(["planner", "trials", "success [95% CI]", "wrong", "collisions", "failed runs",
                    "steps to localize (median [CI])", "distance m (median [CI])", "planning compute (median [CI])",
-                   "peak MB (median)"], rows)
+                   "peak MB (median)", "Ceres refinements (rejected)"], rows)
         # Paired comparisons on the same seeds.
         if len(planners) > 1:
             sentences = []

@@ -43,6 +43,7 @@ CREATE TABLE IF NOT EXISTS trials(
   reached_goal INTEGER, goal_error_m REAL, kidnapped_at_step INTEGER, lost_detected_at_step INTEGER,
   detection_delay_steps INTEGER, roadmap_nodes INTEGER, roadmap_edges INTEGER, roadmap_build_s REAL,
   policy_solve_s REAL, rejoin_s REAL,
+  refinements INTEGER, refinements_rejected INTEGER, tracking_fallbacks INTEGER, refine_s REAL,
   wall_s REAL, peak_rss_kb INTEGER, cpu_user_s REAL, cpu_sys_s REAL,
   host TEXT, jobs INTEGER, concurrent_max INTEGER, started_at TEXT, finished_at TEXT,
   slurm_job_id TEXT, slurm_array_task_id TEXT,
@@ -148,6 +149,10 @@ void AddRecordColumns(const std::string& mission, const Json& r, Row* row) {
   row->emplace_back("replan_compute_s", compute);
   row->emplace_back("planning_compute_s", J(rec, "planning_compute_s"));
   row->emplace_back("episode_wall_s", J(r, "wall_s"));
+  row->emplace_back("refinements", J(rec, "refinements"));
+  row->emplace_back("refinements_rejected", J(rec, "refinements_rejected"));
+  row->emplace_back("tracking_fallbacks", J(rec, "tracking_fallbacks"));
+  row->emplace_back("refine_s", J(rec, "refine_s"));
   if (full) {
     row->emplace_back("reached_goal", J(r, "reached_goal"));
     row->emplace_back("goal_error_m", J(r, "goal_error_m"));

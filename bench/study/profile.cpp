@@ -83,7 +83,10 @@ class ProfileReader {
         if (ks[i].IsSequence()) {
           if (ks[i].size() != 3) throw InputError(source_, field, "expected a pose [x, y, theta] (m, m, rad)");
           std::string text;
-          for (std::size_t j = 0; j < 3; ++j) text += (j ? "," : "") + Scalar(ks[i][j], Index(field, j));
+          for (std::size_t j = 0; j < 3; ++j) {
+            if (j) text += ',';
+            text += Scalar(ks[i][j], Index(field, j));
+          }
           p.kidnaps.push_back(KidnapSpec::Parse(text, source_, field));
         } else {
           p.kidnaps.push_back(KidnapSpec::Parse(Scalar(ks[i], field), source_, field));
@@ -246,7 +249,10 @@ class ProfileReader {
       const std::string key = kv.first.Scalar();
       if (std::find_if(keys.begin(), keys.end(), [&](const char* k) { return key == k; }) == keys.end()) {
         std::string list;
-        for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+        for (const char* k : keys) {
+          if (!list.empty()) list += ", ";
+          list += k;
+        }
         throw InputError(source_, Child(path, key), "unknown key (expected one of " + list + ")");
       }
       if (!seen.insert(key).second) throw InputError(source_, Child(path, key), "key appears twice");

@@ -10,6 +10,7 @@ kidnaps: [paper, random]
 planners:
   - nbm3p
   - random
+  - nbm3p_ceres
 seeds: {first: 1, count: 4}
 threads: 1
 limits:
