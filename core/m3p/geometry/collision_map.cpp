@@ -88,11 +88,37 @@ CollisionMap::CollisionMap(World world, Options options) : world_(std::move(worl
     cell_begin_[i + 1] = cell_begin_[i] + static_cast<std::uint32_t>(lists[i].size());
     cell_edges_.insert(cell_edges_.end(), lists[i].begin(), lists[i].end());
   }
+  // Per cell, the obstacles whose bounding box meets the cell: a point can only be inside those.
+  // Built from each obstacle's box, so construction is linear in the covered area rather than
+  // cells x obstacles (worlds of hundreds of rooms have thousands of wall pieces).
+  std::vector<std::vector<std::uint32_t>> owners(lists.size());
+  for (std::size_t o = 0; o < world_.obstacles.size(); ++o) {
+    const std::vector<Vec2>& v = world_.obstacles[o].vertices;
+    if (v.empty()) continue;
+    Vec2 lo = v.front(), hi = v.front();
+    for (const Vec2& q : v) {
+      lo = lo.cwiseMin(q);
+      hi = hi.cwiseMax(q);
+    }
+    if (hi.x() < b.x_min || lo.x() > b.x_max || hi.y() < b.y_min || lo.y() > b.y_max) continue;
+    const int ix0 = std::clamp(static_cast<int>(std::floor((lo.x() - b.x_min) / options_.cell_m)), 0, nx_ - 1);
+    const int ix1 = std::clamp(static_cast<int>(std::floor((hi.x() - b.x_min) / options_.cell_m)), 0, nx_ - 1);
+    const int iy0 = std::clamp(static_cast<int>(std::floor((lo.y() - b.y_min) / options_.cell_m)), 0, ny_ - 1);
+    const int iy1 = std::clamp(static_cast<int>(std::floor((hi.y() - b.y_min) / options_.cell_m)), 0, ny_ - 1);
+    for (int iy = iy0; iy <= iy1; ++iy)
+      for (int ix = ix0; ix <= ix1; ++ix) owners[CellIndex(ix, iy)].push_back(static_cast<std::uint32_t>(o));
+  }
+  cell_obstacle_begin_.resize(owners.size() + 1);
+  cell_obstacle_begin_[0] = 0;
+  for (std::size_t i = 0; i < owners.size(); ++i) {
+    cell_obstacle_begin_[i + 1] = cell_obstacle_begin_[i] + static_cast<std::uint32_t>(owners[i].size());
+    cell_obstacles_.insert(cell_obstacles_.end(), owners[i].begin(), owners[i].end());
+  }
   centre_inside_.resize(lists.size());
   for (int iy = 0; iy < ny_; ++iy)
     for (int ix = 0; ix < nx_; ++ix) {
       const Vec2 c(b.x_min + (ix + 0.5) * options_.cell_m, b.y_min + (iy + 0.5) * options_.cell_m);
-      centre_inside_[CellIndex(ix, iy)] = InsideObstacleExact(c) ? 1 : 0;
+      centre_inside_[CellIndex(ix, iy)] = InsideObstacleExact(c, CellIndex(ix, iy)) ? 1 : 0;
     }
 }
 
@@ -104,9 +130,10 @@ bool CollisionMap::CellOf(const Vec2& p, int* ix, int* iy) const {
   return true;
 }
 
-bool CollisionMap::InsideObstacleExact(const Vec2& p) const {
-  for (const Polygon& poly : world_.obstacles)
-    if (poly.Contains(p)) return true;
+bool CollisionMap::InsideObstacleExact(const Vec2& p, int cell) const {
+  // Only obstacles whose bounding box meets p's cell can contain p (p lies in the cell).
+  for (std::uint32_t k = cell_obstacle_begin_[cell]; k < cell_obstacle_begin_[cell + 1]; ++k)
+    if (world_.obstacles[cell_obstacles_[k]].Contains(p)) return true;
   return false;
 }
 
@@ -116,7 +143,7 @@ bool CollisionMap::InsideObstacle(const Vec2& p, int cell, double known_free_rad
   const int iy = cell / nx_, ix = cell % nx_;
   const Vec2 c(world_.bounds.x_min + (ix + 0.5) * options_.cell_m, world_.bounds.y_min + (iy + 0.5) * options_.cell_m);
   if ((p - c).norm() < known_free_radius) return centre_inside_[cell] != 0;
-  return InsideObstacleExact(p);
+  return InsideObstacleExact(p, cell);
 }
 
 bool CollisionMap::IsDiskFree(const Vec2& p, double radius) const {
@@ -189,8 +216,33 @@ bool CollisionMap::IsCapsuleFree(const Vec2& a, const Vec2& b, double radius) co
 
 std::vector<int> CollisionMap::EdgesWithin(const Vec2& p, double radius) const {
   std::vector<int> out;
-  for (std::size_t e = 0; e < edges_.size(); ++e)
-    if (PointSegmentDistance(p, edges_[e].a, edges_[e].b) <= radius) out.push_back(static_cast<int>(e));
+  // The point of an edge closest to p lies in the box p +- radius, hence in one of the box's cells,
+  // and every cell lists each edge that comes within half a cell diagonal of its centre (and more):
+  // the edges listed by the box's cells are a superset, which the exact test filters. When the box
+  // leaves the grid (edges beyond the bounds), all edges are tested.
+  const Bounds& b = world_.bounds;
+  const bool inside =
+      p.x() - radius >= b.x_min && p.x() + radius <= b.x_max && p.y() - radius >= b.y_min && p.y() + radius <= b.y_max;
+  if (!inside) {
+    for (std::size_t e = 0; e < edges_.size(); ++e)
+      if (PointSegmentDistance(p, edges_[e].a, edges_[e].b) <= radius) out.push_back(static_cast<int>(e));
+    return out;
+  }
+  const int ix0 = std::clamp(static_cast<int>(std::floor((p.x() - radius - b.x_min) / options_.cell_m)), 0, nx_ - 1);
+  const int ix1 = std::clamp(static_cast<int>(std::floor((p.x() + radius - b.x_min) / options_.cell_m)), 0, nx_ - 1);
+  const int iy0 = std::clamp(static_cast<int>(std::floor((p.y() - radius - b.y_min) / options_.cell_m)), 0, ny_ - 1);
+  const int iy1 = std::clamp(static_cast<int>(std::floor((p.y() + radius - b.y_min) / options_.cell_m)), 0, ny_ - 1);
+  for (int iy = iy0; iy <= iy1; ++iy)
+    for (int ix = ix0; ix <= ix1; ++ix) {
+      const int cell = CellIndex(ix, iy);
+      for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k)
+        out.push_back(static_cast<int>(cell_edges_[k]));
+    }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  out.erase(std::remove_if(out.begin(), out.end(),
+                           [&](int e) { return PointSegmentDistance(p, edges_[e].a, edges_[e].b) > radius; }),
+            out.end());
   return out;
 }
 

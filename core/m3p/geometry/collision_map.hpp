@@ -53,7 +53,7 @@ class CollisionMap {
  private:
   int CellIndex(int ix, int iy) const { return iy * nx_ + ix; }
   bool CellOf(const Vec2& p, int* ix, int* iy) const;
-  bool InsideObstacleExact(const Vec2& p) const;
+  bool InsideObstacleExact(const Vec2& p, int cell) const;
   bool InsideObstacle(const Vec2& p, int cell, double known_free_radius) const;
 
   World world_;
@@ -63,6 +63,8 @@ class CollisionMap {
   std::vector<std::uint32_t> cell_begin_;  // CSR offsets, size nx*ny+1
   std::vector<std::uint32_t> cell_edges_;
   std::vector<std::uint8_t> centre_inside_;
+  std::vector<std::uint32_t> cell_obstacle_begin_;  // CSR offsets, size nx*ny+1
+  std::vector<std::uint32_t> cell_obstacles_;       // obstacles whose bounding box meets the cell
 };
 
 }  // namespace m3p

@@ -44,10 +44,56 @@ struct Scenario {
 /// Built-in scenario names (shipped with m3p, embedded in the binary).
 std::vector<std::string> BuiltinScenarioNames();
 
-/// Loads a scenario by built-in name, or from a path: *.yaml / *.yml (m3p format) or *.xml (the
-/// authors' FIRM setup file, with the OBJ world it names). Throws InputError naming the file, the
-/// field and what was expected.
+/// Loads a scenario by built-in name, by generator spec (`rooms:K[,key=value...]`, see
+/// GenerateRoomsScenario), or from a path: *.yaml / *.yml (m3p format) or *.xml (the authors' FIRM
+/// setup file, with the OBJ world it names). Throws InputError naming the file, the field and what
+/// was expected.
 Scenario LoadScenario(const std::string& name_or_path);
+
+/// The look-alike rooms world (profiles/SCENARIOS.md, "Generated worlds"): K square rooms with the
+/// same landmark layout inside each, doors onto shared corridors, and a few unique landmarks in the
+/// corridors. Rooms are placed in rows; each pair of rows faces one corridor (the upper row is the
+/// lower row turned by a half turn), and two spine corridors join the corridors at the west and east
+/// ends. No randomness: the world is a function of the parameters.
+struct RoomsParams {
+  int rooms = 8;            ///< K, in [1, 1024]
+  int rows = 0;             ///< rows of rooms; 0: about 0.9 sqrt(K), even (a square world)
+  double room_m = 6.0;      ///< interior side of a room, in [4, 20]
+  double door_m = 1.6;      ///< door width (RRT* needs 2 x (0.46 + 0.15) m to pass)
+  double wall_m = 0.2;      ///< wall thickness
+  double corridor_m = 3.0;  ///< corridor width (horizontal corridors and spines)
+  int unique_every = 2;     ///< a unique landmark at every n-th place along each corridor (see SCENARIOS.md)
+  int kidnap_room = -1;     ///< room of the kidnap pose; -1: K / 2
+};
+
+/// Reads `rooms:K[,key=value...]` (keys: the RoomsParams field names). Throws InputError naming the
+/// spec and the key.
+RoomsParams ParseRoomsSpec(const std::string& spec);
+/// The canonical spec of `params`: `rooms:K` followed by the fields that differ from the defaults.
+std::string RoomsSpec(const RoomsParams& params);
+
+/// Where a generated rooms world put things (world frame), for tests and studies.
+struct RoomsLayout {
+  int rows = 0, cols = 0;
+  /// Per room, the room frame: a room-local pose (u, v, phi) (u, v in [0, room_m], the door in the
+  /// wall v = room_m) is the world pose (x, y) + Rot(theta) (u, v), heading phi + theta; theta is 0
+  /// for rooms whose door faces north and pi for rooms whose door faces south.
+  std::vector<Pose> room_frames;
+  std::vector<int> unique_landmarks;  ///< indices into Scenario::landmarks of the corridor landmarks
+  int room_landmarks = 0;             ///< landmarks per room (IDs 1..room_landmarks)
+  int kidnap_room = 0;
+  int start_room = 0, goal_room = 0;
+  /// Room-local poses of the kidnap, the start and the goal.
+  Pose kidnap_local = Pose::Zero(), start_local = Pose::Zero(), goal_local = Pose::Zero();
+};
+
+/// Builds and validates the world (ValidateScenario with require_kidnap = true). Throws InputError
+/// when the parameters cannot give a look-alike world (a unique landmark within sensor range plus
+/// the largest visibility margin of a room's door, a door the planner cannot pass).
+Scenario GenerateRoomsScenario(const RoomsParams& params, RoomsLayout* layout = nullptr);
+
+/// World pose of a room-local pose in the room with frame `frame` (RoomsLayout::room_frames).
+Pose RoomToWorld(const Pose& frame, const Pose& local);
 
 /// Parses m3p's YAML scenario format; `source` names it in errors.
 Scenario ParseScenarioYaml(const std::string& text, const std::string& source);
