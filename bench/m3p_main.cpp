@@ -121,15 +121,12 @@ int main(int argc, char** argv) {
     if (full) {
       const m3p::FirmParams firm;
       std::optional<m3p::FirmRoadmap> loaded;
-      if (!roadmap_path.empty()) {
-        const bool xml = std::filesystem::path(roadmap_path).extension() == ".xml";
-        loaded = xml ? m3p::ImportAuthorsFirmRoadmap(roadmap_path) : m3p::LoadFirmRoadmap(roadmap_path);
-      }
+      if (!roadmap_path.empty()) loaded = m3p::LoadFirmRoadmapFor(roadmap_path, scenario);
       m3p::FirmRoadmap roadmap_out;
       const m3p::MissionRecord record = m3p::RunMission(world, config, firm, m3p::MissionParams{}, seed, *executor,
                                                         renderer.get(), loaded ? &*loaded : nullptr, &roadmap_out);
       std::cout << (quiet ? m3p::OneLineSummary(record) + "\n" : m3p::MissionSummary(record, scenario));
-      if (!save_roadmap_path.empty()) m3p::SaveFirmRoadmap(roadmap_out, save_roadmap_path, scenario.name);
+      if (!save_roadmap_path.empty()) m3p::SaveFirmRoadmap(roadmap_out, save_roadmap_path, scenario);
       json = m3p::MissionRecordToJson(record);
     } else {
       m3p::GaussianMixture belief;

@@ -452,17 +452,19 @@ TEST(FirmFiles, SavedRoadmapLoadsBackIdentical) {
   FirmRoadmap rm = SixCorridorRoadmap();
   FirmNode odd;  // values with long decimal expansions and an unobservable node
   odd.pose = Pose(1.0 / 3.0, 2.0 / 7.0, -kPi);
-  odd.stationary_cov << 1e-300, 1.0 / 3.0, 0.0, 1.0 / 3.0, 5e-7, -1e-12, 0.0, -1e-12, 0.1;
+  odd.stationary_cov << 1e-300, 0.0, 0.0, 0.0, 1.0 / 3.0, -1e-12, 0.0, -1e-12, 0.1;  // symmetric, PSD
   odd.observable = false;
   odd.visible_landmarks = 1;
   rm.nodes.push_back(odd);
   rm.edges.push_back(Edge(static_cast<int>(rm.nodes.size()) - 1, 0, 0.1 + 0.2, 1.0 / 3.0));
   rm.Index();
   const std::string path = TempPath("roundtrip.json");
-  SaveFirmRoadmap(rm, path, "six_corridor");
-  std::string scenario;
-  const FirmRoadmap loaded = LoadFirmRoadmap(path, &scenario);
-  EXPECT_EQ(scenario, "six_corridor");
+  SaveFirmRoadmap(rm, path, World().scenario);
+  RoadmapFileInfo info;
+  const FirmRoadmap loaded = LoadFirmRoadmap(path, &info);
+  EXPECT_EQ(info.scenario, "six_corridor");
+  EXPECT_EQ(info.version, 2);
+  EXPECT_EQ(info.geometry_fingerprint, ScenarioGeometryFingerprint(World().scenario));
   ExpectSameRoadmap(rm, loaded);
   std::filesystem::remove(path);
 }
@@ -470,7 +472,9 @@ TEST(FirmFiles, SavedRoadmapLoadsBackIdentical) {
 TEST(FirmFiles, LoadNamesTheBadField) {
   FirmRoadmap rm = HandMadeGraph({Edge(0, 1, 1.0, 0.5)}, 2);
   const std::string path = TempPath("bad.json");
-  SaveFirmRoadmap(rm, path, "tiny");
+  Scenario tiny;
+  tiny.name = "tiny";
+  SaveFirmRoadmap(rm, path, tiny);
   const std::string good = ReadText(path);
   const auto expect_error = [&](const std::string& text, const std::string& field) {
     WriteText(path, text);
@@ -491,7 +495,7 @@ TEST(FirmFiles, LoadNamesTheBadField) {
   expect_error(replace("\"success_prob\": 0.5", "\"success_prob\": 1.5"), "edges[0].success_prob");
   expect_error(replace("\"to\": 1", "\"to\": 2"), "edges[0].to");
   expect_error(replace("\"observable\": true", "\"observable\": 1"), "nodes[0].observable");
-  expect_error(replace("\"version\": 1", "\"version\": 2"), "version");
+  expect_error(replace("\"version\": 2", "\"version\": 3"), "version");
   expect_error(replace("\"runs\": 0,", ""), "edges[0].runs");
   expect_error("{\"format\": ", "");
   std::filesystem::remove(path);

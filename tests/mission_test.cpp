@@ -76,7 +76,7 @@ TEST(Mission, SavedRoadmapReproducesTheMission) {
   const MissionRecord built = RunMission(world, config, firm, MissionParams{}, seed, ex, nullptr, nullptr, &offline);
   const std::string path =
       (std::filesystem::temp_directory_path() / ("m3p_roadmap_" + std::to_string(::getpid()) + ".json")).string();
-  SaveFirmRoadmap(offline, path, SixCorridor().name);
+  SaveFirmRoadmap(offline, path, SixCorridor());
   const FirmRoadmap loaded = LoadFirmRoadmap(path);
   std::filesystem::remove(path);
   const MissionRecord again = RunMission(world, config, firm, MissionParams{}, seed, ex, nullptr, &loaded);

@@ -226,7 +226,32 @@ TEST(ScenarioYaml, CorruptedScenariosNameTheField) {
       {"section not a mapping", "robot:\n  radius_m: 0.5\n", "robot: 0.5\n", "robot", "expected a mapping, got '0.5'"},
       {"no landmarks", "  - {id: 1, x: 1, y: 1}\n  - {id: 2, x: 9, y: 9}\n", "  []\n", "landmarks",
        "at least one landmark"},
-      {"zero roadmap nodes", "{min_nodes: 20}", "{min_nodes: 0}", "roadmap.min_nodes", "expected an integer >= 1"},
+      {"zero roadmap nodes", "{min_nodes: 20}", "{min_nodes: 0}", "roadmap.min_nodes",
+       "expected an integer in [1, 600]"},
+      // Silent changes of meaning: FIRM never samples more than 600 nodes.
+      {"absurd roadmap minimum", "{min_nodes: 20}", "{min_nodes: 1000000000}", "roadmap.min_nodes",
+       "expected an integer in [1, 600] (FIRM grows its roadmap to at most 600 nodes), got 1000000000"},
+      // Geometry: polygons must be simple and have an area.
+      {"bow-tie polygon", "[[4, 4], [4, 6], [6, 6], [6, 4]]", "[[4, 4], [6, 6], [4, 6], [6, 4]]",
+       "world.obstacles[0].polygon",
+       "expected a simple polygon (block); its edges (4, 4)-(6, 6) and (4, 6)-(6, 4) cross"},
+      {"zero-area polygon", "[[4, 4], [4, 6], [6, 6], [6, 4]]", "[[4, 4], [5, 5], [6, 6]]",
+       "world.obstacles[0].polygon", "expected a polygon with non-zero area (block)"},
+      {"repeated vertices only", "[[4, 4], [4, 6], [6, 6], [6, 4]]", "[[4, 4], [4, 4], [6, 6], [6, 6]]",
+       "world.obstacles[0].polygon", "non-zero area"},
+      {"polygon doubling back", "[[4, 4], [4, 6], [6, 6], [6, 4]]", "[[4, 4], [6, 4], [6, 6], [6, 5]]",
+       "world.obstacles[0].polygon", "doubles back on itself at vertex 2 (6, 6)"},
+      // Sizes: refused before anything is allocated.
+      {"bounds of a billion metres", "x_max: 10,", "x_max: 1.0e9,", "world.bounds.x_max",
+       "expected a coordinate within +-1000000 m, got 1000000000"},
+      {"collision grid too large", "{x_min: 0, x_max: 10, y_min: 0, y_max: 10}",
+       "{x_min: -1.0e6, x_max: 1.0e6, y_min: 0, y_max: 10}", "world.bounds",
+       "expected at most 4000000 collision-grid cells of 0.5 m (about 1000000 m^2), got 8e+07"},
+      {"lattice too large", "{x_min: 0, x_max: 10, y_min: 0, y_max: 10}",
+       "{x_min: 0, x_max: 300, y_min: 0, y_max: 300}", "world.bounds",
+       "expected at most 2000000 poses in Algorithm 1's lattice (spacing 0.5 m, 12 headings), got 4334412"},
+      {"landmark far away", "{id: 2, x: 9,", "{id: 2, x: 3.0e6,", "landmarks[1].x", "within +-1000000 m"},
+      {"vertex far away", "[6, 4]]", "[6.0e7, 4]]", "world.obstacles[0].polygon[3][0]", "within +-1000000 m"},
   };
   for (const Corruption& c : cases) {
     SCOPED_TRACE(c.what);

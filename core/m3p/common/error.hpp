@@ -14,13 +14,16 @@ class InputError : public std::runtime_error {
   InputError(const std::string& source, const std::string& field, const std::string& expected)
       : std::runtime_error(source + ": " + (field.empty() ? std::string() : field + ": ") + expected),
         source_(source),
-        field_(field) {}
+        field_(field),
+        expected_(expected) {}
   const std::string& source() const { return source_; }
   const std::string& field() const { return field_; }
+  const std::string& expected() const { return expected_; }
 
  private:
   std::string source_;
   std::string field_;
+  std::string expected_;
 };
 
 /// An always-on invariant: a failure is a bug in m3p, not bad input.

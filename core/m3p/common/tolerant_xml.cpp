@@ -1,8 +1,12 @@
 #include "m3p/common/tolerant_xml.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <charconv>
+#include <cmath>
+#include <filesystem>
 #include <fstream>
+#include <iostream>
 #include <sstream>
 
 #include "m3p/common/error.hpp"
@@ -27,13 +31,58 @@ std::optional<int> ParseInt(std::string_view text) {
   return value;
 }
 
-std::string ReadTextFile(const std::string& path) {
+std::optional<AtofNumber> ParseDoubleAsAtof(std::string_view text) {
+  while (!text.empty() && IsXmlSpace(text.front())) text.remove_prefix(1);
+  while (!text.empty() && IsXmlSpace(text.back())) text.remove_suffix(1);
+  std::string_view digits = text;
+  // from_chars takes no '+' (strtod does); a '-' it handles itself.
+  if (!digits.empty() && digits.front() == '+') {
+    digits.remove_prefix(1);
+    if (!digits.empty() && (digits.front() == '+' || digits.front() == '-')) return std::nullopt;  // as strtod
+  }
+  double value = 0.0;
+  const auto [end, ec] = std::from_chars(digits.data(), digits.data() + digits.size(), value);
+  if (end == digits.data()) return std::nullopt;  // no numeric prefix
+  // Out of range: strtod gives +-HUGE_VAL (or 0 for underflow); from_chars leaves value untouched, so the
+  // number is reported as infinite and refused by the caller's range checks.
+  if (ec == std::errc::result_out_of_range) value = (digits.front() == '-') ? -HUGE_VAL : HUGE_VAL;
+  return AtofNumber{value, end == digits.data() + digits.size()};
+}
+
+namespace {
+
+std::atomic<InputWarningSink> g_warning_sink{nullptr};
+
+}  // namespace
+
+void SetInputWarningSink(InputWarningSink sink) { g_warning_sink.store(sink); }
+
+void WarnAboutInput(const std::string& source, const std::string& message) {
+  if (const InputWarningSink sink = g_warning_sink.load()) {
+    sink(source, message);
+    return;
+  }
+  std::cerr << "m3p: warning: " << source << ": " << message << "\n";
+}
+
+std::string ReadTextFile(const std::string& path, std::uintmax_t max_bytes) {
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  const fs::file_status status = fs::status(path, ec);
+  if (ec || !fs::exists(status)) throw InputError(path, "", "cannot open the file (it does not exist)");
+  if (!fs::is_regular_file(status)) throw InputError(path, "", "expected a regular file, not a directory or device");
+  const std::uintmax_t size = fs::file_size(path, ec);
+  const std::string at_most = "expected a file of at most " + std::to_string(max_bytes >> 20) + " MiB";
+  if (!ec && size > max_bytes) throw InputError(path, "", at_most + ", got " + std::to_string(size) + " bytes");
   std::ifstream in(path, std::ios::binary);
   if (!in) throw InputError(path, "", "cannot open the file");
   std::ostringstream text;
   text << in.rdbuf();
   if (in.bad()) throw InputError(path, "", "cannot read the file");
-  return text.str();
+  std::string out = text.str();
+  // The size may have grown since it was checked (a file being written).
+  if (out.size() > max_bytes) throw InputError(path, "", at_most);
+  return out;
 }
 
 namespace {
@@ -79,6 +128,8 @@ class TagScanner {
   }
 
  private:
+  static constexpr std::string_view kNameStops = "/>=<\"'";
+
   [[noreturn]] void Fail(int line, const std::string& expected) const {
     throw InputError(source_, "line " + std::to_string(line), expected);
   }
@@ -116,24 +167,41 @@ class TagScanner {
     return text_.substr(begin, pos_ - begin);
   }
 
+  static bool IsName(const std::string& word) {
+    return !word.empty() &&
+           std::none_of(word.begin(), word.end(), [](char c) { return kNameStops.find(c) != std::string_view::npos; });
+  }
+
   XmlTag ReadStartTag(int line) {
     XmlTag tag;
     tag.line = line;
-    tag.name = Word("/>=<\"'");
+    tag.name = Word(kNameStops);
     if (tag.name.empty()) Fail(line, "expected an element name after '<'");
+    std::string pending_key;  // a name already read as a would-be value (see below)
+    int pending_line = 0;
     for (;;) {
       SkipSpace();
       if (AtEnd()) Fail(line, "expected '>' or '/>' closing <" + tag.name + ">");
-      if (At('>')) break;
-      if (At('/')) {
-        Advance();
-        if (!At('>')) Fail(line_, "expected '/>' in <" + tag.name + ">");
-        break;
+      if (pending_key.empty()) {
+        if (At('>')) break;
+        if (At('/')) {
+          Advance();
+          if (!At('>')) Fail(line_, "expected '/>' in <" + tag.name + ">");
+          break;
+        }
       }
-      std::string key = Word("/>=<\"'");
-      if (key.empty()) Fail(line_, "expected an attribute name in <" + tag.name + ">, got '" + text_[pos_] + "'");
-      SkipSpace();
-      std::string value;
+      XmlAttribute attribute;
+      if (!pending_key.empty()) {
+        attribute.name = std::move(pending_key);
+        attribute.line = pending_line;
+        pending_key.clear();
+      } else {
+        attribute.line = line_;
+        attribute.name = Word(kNameStops);
+        if (attribute.name.empty())
+          Fail(line_, "expected an attribute name in <" + tag.name + ">, got '" + text_[pos_] + "'");
+        SkipSpace();
+      }
       if (At('=')) {
         Advance();
         SkipSpace();
@@ -142,14 +210,31 @@ class TagScanner {
           const int value_line = line_;
           Advance();
           const std::size_t begin = pos_;
-          if (!SkipTo(quote)) Fail(value_line, "expected the closing quote of " + tag.name + "." + key);
-          value = text_.substr(begin, pos_ - begin);
+          if (!SkipTo(quote)) Fail(value_line, "expected the closing quote of " + tag.name + "." + attribute.name);
+          attribute.value = text_.substr(begin, pos_ - begin);
           Advance();
         } else {
-          value = UnquotedValue();
+          const int value_line = line_;
+          attribute.value = UnquotedValue();
+          // `id =  x = 7.0`: what looked like id's value is the next attribute's name (TinyXML gave up on
+          // such a tag; the authors' reader then read id as atof would). Keep id without a value.
+          const std::size_t after_value = pos_;
+          const int after_line = line_;
+          SkipSpace();
+          if (At('=') && IsName(attribute.value)) {
+            pending_key = std::move(attribute.value);
+            pending_line = value_line;
+            attribute.value.clear();
+            attribute.has_value = false;
+          } else {
+            pos_ = after_value;
+            line_ = after_line;
+          }
         }
+      } else {
+        attribute.has_value = false;  // a bare name (`<tag flag/>`)
       }
-      tag.attributes.emplace_back(std::move(key), std::move(value));
+      tag.attributes.push_back(std::move(attribute));
     }
     Advance();  // '>'
     return tag;

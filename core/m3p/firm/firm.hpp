@@ -186,12 +186,33 @@ class NodeStabilizer {
 
 // ---- Files ----
 
-/// Saves the roadmap with its edge statistics as JSON (format in profiles/FIRM.md).
-void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const std::string& scenario_name);
-/// Loads a roadmap saved by SaveFirmRoadmap; throws InputError naming the file and field.
-FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name = nullptr);
+struct Scenario;
+
+/// What a roadmap file says about where it comes from.
+struct RoadmapFileInfo {
+  int version = 0;
+  std::string scenario;              ///< the name of the scenario it was built for
+  std::string geometry_fingerprint;  ///< ScenarioGeometryFingerprint of that scenario ("" in version 1 files)
+};
+
+/// The roadmap as m3p's JSON (format in profiles/FIRM.md), for `scenario`.
+std::string FirmRoadmapToJson(const FirmRoadmap& roadmap, const Scenario& scenario);
+/// Saves the roadmap with its edge statistics as JSON, atomically (WriteFileAtomically; `option` names
+/// the output in errors).
+void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const Scenario& scenario,
+                     const std::string& option = "--save-roadmap");
+/// Loads a roadmap saved by SaveFirmRoadmap; throws InputError naming the file and field. Checks the
+/// format, its sizes (limits::kMaxRoadmapNodes, kMaxRoadmapEdges), indices and values (finite poses,
+/// symmetric positive semi-definite covariances, probabilities in [0, 1], costs >= 0), not the world.
+FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info = nullptr);
 /// Imports the authors' saved roadmap (FIRMRoadMap_*.xml: <node id x y theta c11..c33/>,
-/// <edge startVertexID endVertexID successProb cost/>).
+/// <edge startVertexID endVertexID successProb cost/>), with the same value checks.
 FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path);
+
+/// Loads the roadmap file at `path` (the authors' XML when it ends in .xml, else m3p's JSON) for
+/// `scenario`, refusing one that does not belong to it: an m3p file saved for another scenario name or
+/// geometry fingerprint, or any node whose robot disk is outside the bounds or in collision (the error
+/// names the node). The authors' files carry no scenario, so their nodes are what is checked.
+FirmRoadmap LoadFirmRoadmapFor(const std::string& path, const Scenario& scenario);
 
 }  // namespace m3p

@@ -1,14 +1,13 @@
 // FIRM roadmap files: m3p's JSON format (SaveFirmRoadmap / LoadFirmRoadmap, documented field by field
-// in profiles/FIRM.md) and the import of the authors' saved roadmap (FIRMRoadMap_*.xml).
-//
-// The authors' file is not one XML document (it has two top-level elements, <Nodes> and <Edges>), so
-// it is read with a small tolerant scanner: comments are skipped, every start tag <name a="v" .../> is
-// collected with its attributes (values quoted with " or '), closing tags, declarations and text are
-// ignored, and only <node> and <edge> tags are used.
+// in profiles/FIRM.md) and the import of the authors' saved roadmap (FIRMRoadMap_*.xml), read with the
+// tolerant tag scanner of common/tolerant_xml.hpp (the file is not one XML document: <Nodes> and <Edges>
+// are both top-level). LoadFirmRoadmapFor adds the checks that a roadmap belongs to the scenario it is
+// loaded into.
 
+#include <Eigen/Eigenvalues>
 #include <charconv>
 #include <cmath>
-#include <fstream>
+#include <filesystem>
 #include <limits>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -20,8 +19,12 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/limits.hpp"
+#include "m3p/common/output_file.hpp"
 #include "m3p/common/tolerant_xml.hpp"
 #include "m3p/firm/firm.hpp"
+#include "m3p/geometry/collision_map.hpp"
+#include "m3p/scenario/scenario.hpp"
 
 namespace m3p {
 
@@ -30,7 +33,9 @@ namespace {
 using nlohmann::json;
 
 constexpr const char* kFormatName = "m3p-firm-roadmap";
-constexpr int kFormatVersion = 1;
+constexpr int kFormatVersion = 2;
+constexpr double kAuthorsNodeToleranceM =
+    0.05;  ///< see CheckNodesInWorld  ///< 2: scenario_fingerprint; 1 (still read): the scenario name only
 
 json PoseJson(const Pose& p) { return json::array({p[0], p[1], p[2]}); }
 
@@ -38,6 +43,26 @@ json CovJson(const Mat3& c) {
   json rows = json::array();
   for (int r = 0; r < 3; ++r) rows.push_back(json::array({c(r, 0), c(r, 1), c(r, 2)}));
   return rows;
+}
+
+std::string Num(double v) {
+  std::ostringstream out;
+  out.precision(10);
+  out << v;
+  return out.str();
+}
+
+/// "" when `cov` is a usable stationary covariance (symmetric, positive semi-definite), else what it is.
+/// Both hold up to the rounding of values printed with 6 significant digits, as the authors' files are:
+/// their near-singular covariances come out with eigenvalues down to -4e-7 of the largest entry (the
+/// Monte Carlo factorisation clamps such eigenvalues to 0).
+std::string CovarianceProblem(const Mat3& cov) {
+  const double scale = cov.cwiseAbs().maxCoeff();
+  if ((cov - cov.transpose()).cwiseAbs().maxCoeff() > 1e-6 * scale) return "it is not symmetric";
+  const Eigen::SelfAdjointEigenSolver<Mat3> eig(cov, Eigen::EigenvaluesOnly);
+  if (eig.eigenvalues().minCoeff() < -1e-5 * scale)
+    return "it is not positive semi-definite (eigenvalue " + Num(eig.eigenvalues().minCoeff()) + ")";
+  return "";
 }
 
 // ---- JSON validation: every accessor names the field it failed on ----
@@ -63,7 +88,9 @@ class JsonReader {
   }
   int Integer(const json& object, const std::string& key, const std::string& field, int min) const {
     const json& v = Member(object, key, field);
-    if (!v.is_number_integer() || v.get<long long>() < min || v.get<long long>() > std::numeric_limits<int>::max())
+    // An unsigned integer above LLONG_MAX would wrap in get<long long>().
+    if (!v.is_number_integer() || (v.is_number_unsigned() && v.get<unsigned long long>() > 1ull << 31) ||
+        v.get<long long>() < min || v.get<long long>() > std::numeric_limits<int>::max())
       Fail(field + key, "an integer >= " + std::to_string(min));
     return v.get<int>();
   }
@@ -91,35 +118,40 @@ class JsonReader {
   std::string path_;
 };
 
+/// Reads the attributes of one tag of the authors' roadmap as their reader did (sscanf "%lf": the numeric
+/// prefix, with a warning naming the line when there is more), refusing non-finite values.
 class TagReader {
  public:
   TagReader(const XmlTag& tag, const std::string& source) : tag_(tag), source_(source) {}
 
   double Number(std::string_view key) const {
-    std::string_view text = Raw(key);
-    while (!text.empty() && IsXmlSpace(text.front())) text.remove_prefix(1);
-    while (!text.empty() && IsXmlSpace(text.back())) text.remove_suffix(1);
-    if (!text.empty() && text.front() == '+') text.remove_prefix(1);
-    double value = 0.0;
-    const auto [end, ec] = std::from_chars(text.data(), text.data() + text.size(), value);
-    if (text.empty() || ec != std::errc() || end != text.data() + text.size() || !std::isfinite(value))
-      Fail(key, "a finite number, got '" + std::string(Raw(key)) + "'");
-    return value;
+    const XmlAttribute& a = Attribute(key);
+    if (!a.has_value) {
+      WarnAboutInput(source_, "line " + std::to_string(a.line) + ": " + tag_.name + "." + std::string(key) +
+                                  " has no value; read as 0, as the authors' reader did");
+      return 0.0;
+    }
+    const std::optional<AtofNumber> n = ParseDoubleAsAtof(a.value);
+    if (!n || !std::isfinite(n->value)) Fail(key, "a finite number, got '" + a.value + "'");
+    if (!n->exact)
+      WarnAboutInput(source_, "line " + std::to_string(a.line) + ": " + tag_.name + "." + std::string(key) + " = '" +
+                                  a.value + "' read as " + Num(n->value) +
+                                  ", its numeric prefix, as the authors' reader did");
+    return n->value;
   }
   int Integer(std::string_view key) const {
     const double v = Number(key);
-    if (v != std::floor(v) || std::abs(v) > 1e9) Fail(key, "an integer, got '" + std::string(Raw(key)) + "'");
+    if (v != std::floor(v) || std::abs(v) > 1e9) Fail(key, "an integer, got '" + Attribute(key).value + "'");
     return static_cast<int>(v);
   }
-
- private:
   [[noreturn]] void Fail(std::string_view key, const std::string& expected) const {
     throw InputError(source_, "line " + std::to_string(tag_.line) + ": " + tag_.name + "." + std::string(key),
                      expected);
   }
-  std::string_view Raw(std::string_view key) const {
-    for (const auto& [k, v] : tag_.attributes)
-      if (k == key) return v;
+
+ private:
+  const XmlAttribute& Attribute(std::string_view key) const {
+    if (const XmlAttribute* a = tag_.FindAttribute(key)) return *a;
     Fail(key, "the attribute (it is missing)");
   }
 
@@ -127,13 +159,55 @@ class TagReader {
   const std::string& source_;
 };
 
+void CheckRoadmapSize(const std::string& path, std::size_t nodes, std::size_t edges, const std::string& node_field,
+                      const std::string& edge_field) {
+  if (nodes > limits::kMaxRoadmapNodes)
+    throw InputError(path, node_field,
+                     "at most " + std::to_string(limits::kMaxRoadmapNodes) + " nodes, got " + std::to_string(nodes));
+  if (edges > limits::kMaxRoadmapEdges)
+    throw InputError(path, edge_field,
+                     "at most " + std::to_string(limits::kMaxRoadmapEdges) + " edges, got " + std::to_string(edges));
+}
+
+/// Every node's robot disk inside the bounds and free of the obstacles; the error names the node (by its
+/// index, and by `node_names[i]` when given, e.g. the authors' ids and lines). `tolerance_m`: the disk
+/// checked is smaller by this much, and a node within it only draws a warning (the authors checked their
+/// robot mesh, a polygon inside m3p's disk, with FCL: one node of their six_corridor roadmap lies 1.1 cm
+/// inside m3p's disk of a wall).
+void CheckNodesInWorld(const FirmRoadmap& roadmap, const std::string& path, const Scenario& scenario,
+                       const std::vector<std::string>& node_names, double tolerance_m) {
+  const CollisionMap map(scenario.world);
+  const double r = scenario.robot_radius_m;
+  const double r_strict = std::max(0.5 * r, r - tolerance_m);
+  for (std::size_t i = 0; i < roadmap.nodes.size(); ++i) {
+    const Pose& p = roadmap.nodes[i].pose;
+    if (map.IsDiskFree(Position(p), r)) continue;
+    const std::string name = i < node_names.size() ? node_names[i] : "nodes[" + std::to_string(i) + "]";
+    const std::string at = "(" + Num(p.x()) + ", " + Num(p.y()) + ")";
+    if (r_strict < r && map.IsDiskFree(Position(p), r_strict)) {
+      WarnAboutInput(path, name + " at " + at + ": the robot disk (radius " + Num(r) + " m) touches an obstacle of " +
+                               scenario.name + " by less than " + Num(tolerance_m) +
+                               " m; the robot may collide near this node");
+      continue;
+    }
+    const Bounds& b = scenario.world.bounds;
+    const bool inside = p.x() - r >= b.x_min && p.x() + r <= b.x_max && p.y() - r >= b.y_min && p.y() + r <= b.y_max;
+    throw InputError(path, name,
+                     "a node whose robot disk (radius " + Num(r) + " m) is " +
+                         (inside ? "collision free" : "inside the bounds") + " in " + scenario.name + " (" +
+                         scenario.source + "); at " + at + " it is " + (inside ? "in collision" : "outside") +
+                         ": is this the roadmap of another world?");
+  }
+}
+
 }  // namespace
 
-void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const std::string& scenario_name) {
+std::string FirmRoadmapToJson(const FirmRoadmap& roadmap, const Scenario& scenario) {
   json j;
   j["format"] = kFormatName;
   j["version"] = kFormatVersion;
-  j["scenario"] = scenario_name;
+  j["scenario"] = scenario.name;
+  j["scenario_fingerprint"] = ScenarioGeometryFingerprint(scenario);
   json nodes = json::array();
   for (const FirmNode& n : roadmap.nodes) {
     nodes.push_back({{"pose", PoseJson(n.pose)},
@@ -153,18 +227,20 @@ void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const 
   }
   j["nodes"] = std::move(nodes);
   j["edges"] = std::move(edges);
-  std::ofstream out(path, std::ios::binary | std::ios::trunc);
-  if (!out) throw InputError(path, "", "cannot open the file for writing");
-  out << j.dump(1) << "\n";
-  if (!out) throw InputError(path, "", "cannot write the file");
+  return j.dump(1) + "\n";
 }
 
-FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name) {
-  const std::string text = ReadTextFile(path);
+void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const Scenario& scenario,
+                     const std::string& option) {
+  WriteFileAtomically(path, FirmRoadmapToJson(roadmap, scenario), option);
+}
+
+FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
+  const std::string text = ReadTextFile(path, limits::kMaxDataFileBytes);
   json j;
   try {
     j = json::parse(text);
-  } catch (const json::parse_error& e) {
+  } catch (const json::exception& e) {
     throw InputError(path, "", std::string("valid JSON (") + e.what() + ")");
   }
   const JsonReader r(path);
@@ -172,12 +248,21 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
   const json& format = r.Member(j, "format", "");
   if (!format.is_string() || format.get<std::string>() != kFormatName)
     r.Fail("format", std::string("\"") + kFormatName + "\"");
-  if (r.Integer(j, "version", "", 0) != kFormatVersion) r.Fail("version", std::to_string(kFormatVersion));
+  const int version = r.Integer(j, "version", "", 0);
+  if (version != 1 && version != kFormatVersion) r.Fail("version", "1 or " + std::to_string(kFormatVersion));
   const json& scenario = r.Member(j, "scenario", "");
   if (!scenario.is_string()) r.Fail("scenario", "a string");
+  std::string fingerprint;
+  if (version >= 2) {
+    const json& f = r.Member(j, "scenario_fingerprint", "");
+    if (!f.is_string()) r.Fail("scenario_fingerprint", "a string");
+    fingerprint = f.get<std::string>();
+  }
 
   FirmRoadmap rm;
   const json& nodes = r.Array(j, "nodes", "");
+  const json& edges = r.Array(j, "edges", "");
+  CheckRoadmapSize(path, nodes.size(), edges.size(), "nodes", "edges");
   for (std::size_t i = 0; i < nodes.size(); ++i) {
     const std::string field = "nodes[" + std::to_string(i) + "].";
     const json& n = nodes[i];
@@ -190,11 +275,12 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
       r.Numbers(cov[row], 3, field + "covariance[" + std::to_string(row) + "]", v);
       for (int c = 0; c < 3; ++c) node.stationary_cov(row, c) = v[c];
     }
+    if (const std::string why = CovarianceProblem(node.stationary_cov); !why.empty())
+      r.Fail(field + "covariance", "a symmetric positive semi-definite matrix; " + why);
     node.observable = r.Boolean(n, "observable", field);
     node.visible_landmarks = r.Integer(n, "visible_landmarks", field, 0);
     rm.nodes.push_back(node);
   }
-  const json& edges = r.Array(j, "edges", "");
   const int n_nodes = static_cast<int>(rm.nodes.size());
   for (std::size_t i = 0; i < edges.size(); ++i) {
     const std::string field = "edges[" + std::to_string(i) + "].";
@@ -205,6 +291,7 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
     if (edge.from >= n_nodes) r.Fail(field + "from", "a node index < " + std::to_string(n_nodes));
     if (edge.to >= n_nodes) r.Fail(field + "to", "a node index < " + std::to_string(n_nodes));
     edge.cost = r.Number(e, "cost", field);
+    if (edge.cost < 0.0) r.Fail(field + "cost", "a cost >= 0");
     edge.success_prob = r.Number(e, "success_prob", field);
     if (edge.success_prob < 0.0 || edge.success_prob > 1.0) r.Fail(field + "success_prob", "a probability in [0, 1]");
     edge.runs = r.Integer(e, "runs", field, 0);
@@ -214,7 +301,11 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
     rm.edges.push_back(edge);
   }
   rm.Index();
-  if (scenario_name != nullptr) *scenario_name = scenario.get<std::string>();
+  if (info != nullptr) {
+    info->version = version;
+    info->scenario = scenario.get<std::string>();
+    info->geometry_fingerprint = fingerprint;
+  }
   return rm;
 }
 
@@ -223,7 +314,13 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, std::string* scenario_name)
 // stationary covariance); visible_landmarks is not in the file (0). Edges: successProb and cost as
 // stored, runs = 0 and nominal_steps = 0 (unknown), length_m = the straight-line distance of the nodes.
 FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
-  const std::vector<XmlTag> tags = ScanXmlTags(ReadTextFile(path), path);
+  const std::vector<XmlTag> tags = ScanXmlTags(ReadTextFile(path, limits::kMaxDataFileBytes), path);
+  std::size_t node_tags = 0, edge_tags = 0;
+  for (const XmlTag& tag : tags) {
+    node_tags += tag.name == "node" ? 1 : 0;
+    edge_tags += tag.name == "edge" ? 1 : 0;
+  }
+  CheckRoadmapSize(path, node_tags, edge_tags, "node", "edge");
   FirmRoadmap rm;
   std::map<int, int> index_of_id;
   static constexpr const char* kCov[3][3] = {{"c11", "c12", "c13"}, {"c21", "c22", "c23"}, {"c31", "c32", "c33"}};
@@ -232,12 +329,13 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
     const TagReader r(tag, path);
     const int id = r.Integer("id");
     if (!index_of_id.emplace(id, static_cast<int>(rm.nodes.size())).second)
-      throw InputError(path, "line " + std::to_string(tag.line) + ": node.id",
-                       "a unique id (" + std::to_string(id) + " repeats)");
+      r.Fail("id", "a unique id (" + std::to_string(id) + " repeats)");
     FirmNode node;
     node.pose = Pose(r.Number("x"), r.Number("y"), WrapAngle(r.Number("theta")));
     for (int row = 0; row < 3; ++row)
       for (int c = 0; c < 3; ++c) node.stationary_cov(row, c) = r.Number(kCov[row][c]);
+    if (const std::string why = CovarianceProblem(node.stationary_cov); !why.empty())
+      r.Fail("c11", "a symmetric positive semi-definite covariance c11..c33; " + why);
     node.observable = node.stationary_cov.trace() > 0.0;
     node.visible_landmarks = 0;
     rm.nodes.push_back(node);
@@ -248,24 +346,58 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
     const auto node_index = [&](const char* key) {
       const int id = r.Integer(key);
       const auto it = index_of_id.find(id);
-      if (it == index_of_id.end())
-        throw InputError(path, "line " + std::to_string(tag.line) + ": edge." + key,
-                         "the id of a <node> (" + std::to_string(id) + " is none)");
+      if (it == index_of_id.end()) r.Fail(key, "the id of a <node> (" + std::to_string(id) + " is none)");
       return it->second;
     };
     FirmEdge edge;
     edge.from = node_index("startVertexID");
     edge.to = node_index("endVertexID");
     edge.success_prob = r.Number("successProb");
-    if (edge.success_prob < 0.0 || edge.success_prob > 1.0)
-      throw InputError(path, "line " + std::to_string(tag.line) + ": edge.successProb", "a probability in [0, 1]");
+    if (edge.success_prob < 0.0 || edge.success_prob > 1.0) r.Fail("successProb", "a probability in [0, 1]");
     edge.cost = r.Number("cost");
+    if (edge.cost < 0.0) r.Fail("cost", "a cost >= 0");
     edge.runs = 0;
     edge.length_m = (Position(rm.nodes[edge.from].pose) - Position(rm.nodes[edge.to].pose)).norm();
     edge.nominal_steps = 0;
     rm.edges.push_back(edge);
   }
   rm.Index();
+  return rm;
+}
+
+FirmRoadmap LoadFirmRoadmapFor(const std::string& path, const Scenario& scenario) {
+  const bool authors = std::filesystem::path(path).extension() == ".xml";
+  std::vector<std::string> node_names;
+  FirmRoadmap rm;
+  if (authors) {
+    rm = ImportAuthorsFirmRoadmap(path);
+    // Name nodes as the file does: by id and line.
+    for (const XmlTag& tag : ScanXmlTags(ReadTextFile(path, limits::kMaxDataFileBytes), path))
+      if (tag.name == "node")
+        node_names.push_back("line " + std::to_string(tag.line) + ": node " +
+                             (tag.Find("id") ? "id=" + *tag.Find("id") : std::string("without id")));
+  } else {
+    RoadmapFileInfo info;
+    rm = LoadFirmRoadmap(path, &info);
+    if (info.scenario != scenario.name)
+      throw InputError(path, "scenario",
+                       "a roadmap saved for the scenario '" + scenario.name + "' (" + scenario.source +
+                           "), got one saved for '" + info.scenario + "'");
+    const std::string fingerprint = ScenarioGeometryFingerprint(scenario);
+    if (info.version >= 2 && info.geometry_fingerprint != fingerprint)
+      throw InputError(
+          path, "scenario_fingerprint",
+          "the geometry fingerprint " + fingerprint + " of " + scenario.name + " (" + scenario.source + "), got " +
+              info.geometry_fingerprint +
+              ": the roadmap was built for a world with other obstacles, bounds, landmarks or robot radius");
+    if (info.version < 2)
+      WarnAboutInput(path,
+                     "a version 1 roadmap file has no geometry fingerprint; only its scenario name and its "
+                     "nodes are checked against " +
+                         scenario.source);
+  }
+  // m3p's own roadmaps were built with its disk model: no tolerance.
+  CheckNodesInWorld(rm, path, scenario, node_names, authors ? kAuthorsNodeToleranceM : 0.0);
   return rm;
 }
 

@@ -5,13 +5,21 @@
 // "-->" closes it). A full XML parser rejects such files, so they are read with m3p's tolerant tag
 // scanner (common/tolerant_xml.hpp). The importer looks tags up by name only (the first one, or all of
 // them for landmarks).
+//
+// As tolerant as the authors' reader (TinyXML's QueryDoubleAttribute, i.e. sscanf "%lf", like atof), and
+// saying so with a warning naming the line: a number with trailing junk ("18.0.0", "3..0") is its numeric
+// prefix; an attribute without a value (`<landmark id =  x = 7.0 .../>`) is 0. Defaults where the authors'
+// code had them: eta_rd, eta_thetad (0, the initial values of their reader) and, for the setup files
+// written before their reader took them from the file, camera_range 2.5 m and camera_half_fov 10 degrees
+// (ompl::magic::CAMERA_DETECTION_RANGE and CAMERA_HALF_FIELD_OF_VIEW of their CamAruco2DObservationModel).
+// Observation and motion models other than CamAruco2DObservationModel and UnicycleMotionModel are named
+// in a clear refusal. Choices documented in profiles/SCENARIOS.md.
 
 #include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <filesystem>
 #include <fstream>
-#include <iostream>
 #include <limits>
 #include <optional>
 #include <sstream>
@@ -21,6 +29,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/limits.hpp"
 #include "m3p/common/tolerant_xml.hpp"
 #include "m3p/scenario/scenario.hpp"
 
@@ -37,28 +46,27 @@ std::string Num(double v) {
   return out.str();
 }
 
-void Warn(const std::string& source, const std::string& message) {
-  std::cerr << "m3p: warning: " << source << ": " << message << "\n";
-}
+std::string Line(int line) { return "line " + std::to_string(line); }
 
 // ---- OBJ meshes ------------------------------------------------------------------------------
 
 struct ObjMesh {
   std::vector<Eigen::Vector3d> vertices;
+  std::vector<int> vertex_lines;        ///< line of each vertex
   std::vector<std::vector<int>> faces;  ///< 0-based vertex indices, in file order
+  std::vector<int> face_lines;
 };
 
 /// Reads the 'v' and 'f' lines of an OBJ file; every other statement is ignored.
 ObjMesh ReadObj(const std::string& path) {
-  std::istringstream in(ReadTextFile(path));
+  std::istringstream in(ReadTextFile(path, limits::kMaxDataFileBytes));
   ObjMesh mesh;
-  std::vector<int> face_lines;
   std::string line;
   for (int line_no = 1; std::getline(in, line); ++line_no) {
     std::istringstream words(line);
     std::string keyword;
     if (!(words >> keyword)) continue;
-    const std::string where = "line " + std::to_string(line_no);
+    const std::string where = Line(line_no);
     if (keyword == "v") {
       Eigen::Vector3d v;
       for (int k = 0; k < 3; ++k) {
@@ -68,6 +76,7 @@ ObjMesh ReadObj(const std::string& path) {
         v[k] = *x;
       }
       mesh.vertices.push_back(v);
+      mesh.vertex_lines.push_back(line_no);
     } else if (keyword == "f") {
       std::vector<int> face;
       std::string word;
@@ -83,14 +92,14 @@ ObjMesh ReadObj(const std::string& path) {
       }
       if (face.size() < 3) throw InputError(path, where, "expected a face with at least 3 vertices");
       mesh.faces.push_back(std::move(face));
-      face_lines.push_back(line_no);
+      mesh.face_lines.push_back(line_no);
     }
   }
   if (mesh.vertices.empty()) throw InputError(path, "", "expected vertices ('v x y z' lines), found none");
   for (std::size_t f = 0; f < mesh.faces.size(); ++f)
     for (const int index : mesh.faces[f])
       if (index >= static_cast<int>(mesh.vertices.size()))
-        throw InputError(path, "line " + std::to_string(face_lines[f]),
+        throw InputError(path, Line(mesh.face_lines[f]),
                          "expected vertex indices up to " + std::to_string(mesh.vertices.size()) + ", got " +
                              std::to_string(index + 1));
   return mesh;
@@ -99,7 +108,7 @@ ObjMesh ReadObj(const std::string& path) {
 // ---- The setup file --------------------------------------------------------------------------
 
 /// Looks up tags and attributes of one setup file; errors name the file, "<Element>.<attribute>"
-/// and the line.
+/// and the line; warnings about tolerated input name the line.
 class SetupReader {
  public:
   SetupReader(std::string path, std::vector<XmlTag> tags) : path_(std::move(path)), tags_(std::move(tags)) {}
@@ -118,30 +127,43 @@ class SetupReader {
                      "missing (required): expected an element <" + std::string(name) + " .../>");
   }
 
-  const std::string& Text(const XmlTag& tag, std::string_view key) const {
-    if (const std::string* value = tag.Find(key)) return *value;
-    throw InputError(path_, Field(tag, key),
-                     "missing (required) in <" + tag.name + "> at line " + std::to_string(tag.line));
+  const XmlAttribute& Attribute(const XmlTag& tag, std::string_view key) const {
+    if (const XmlAttribute* a = tag.FindAttribute(key)) return *a;
+    throw InputError(path_, Field(tag, key), "missing (required) in <" + tag.name + "> at " + Line(tag.line));
   }
+  const std::string& Text(const XmlTag& tag, std::string_view key) const { return Attribute(tag, key).value; }
+
+  /// The attribute as the authors' reader took it (see the file comment), with a warning when that
+  /// differs from what the file literally says.
   double Number(const XmlTag& tag, std::string_view key) const {
-    const std::string& text = Text(tag, key);
-    if (const std::optional<double> v = ParseDouble(text)) return *v;
-    throw InputError(path_, Field(tag, key),
-                     "expected a number, got '" + text + "' (line " + std::to_string(tag.line) + ")");
+    const XmlAttribute& a = Attribute(tag, key);
+    if (!a.has_value) {
+      Warn(a.line, Field(tag, key) + " has no value; read as 0, as the authors' atof did");
+      return 0.0;
+    }
+    const std::optional<AtofNumber> n = ParseDoubleAsAtof(a.value);
+    if (!n) throw InputError(path_, Field(tag, key), "expected a number, got '" + a.value + "' (" + Line(a.line) + ")");
+    if (!n->exact)
+      Warn(a.line, Field(tag, key) + " = '" + a.value + "' read as " + Num(n->value) +
+                       ", its numeric prefix, as the authors' TinyXML/atof did");
+    return n->value;
   }
   /// The attribute's value, or `fallback` when the attribute is absent.
   double Number(const XmlTag& tag, std::string_view key, double fallback) const {
-    return tag.Find(key) ? Number(tag, key) : fallback;
+    return tag.FindAttribute(key) ? Number(tag, key) : fallback;
   }
   int Integer(const XmlTag& tag, std::string_view key) const {
-    const std::string& text = Text(tag, key);
-    if (const std::optional<int> v = ParseInt(text)) return *v;
-    throw InputError(path_, Field(tag, key),
-                     "expected an integer, got '" + text + "' (line " + std::to_string(tag.line) + ")");
+    const double v = Number(tag, key);
+    if (!(v == std::floor(v) && std::abs(v) <= 1e9))
+      throw InputError(path_, Field(tag, key),
+                       "expected an integer, got '" + Text(tag, key) + "' (" + Line(Attribute(tag, key).line) + ")");
+    return static_cast<int>(v);
   }
   Pose ReadPose(const XmlTag& tag) const {
     return Pose(Number(tag, "x"), Number(tag, "y"), WrapAngle(Number(tag, "theta")));
   }
+
+  void Warn(int line, const std::string& message) const { WarnAboutInput(path_, Line(line) + ": " + message); }
 
   /// The file an attribute names: as written (relative to the working directory), else relative to
   /// the setup file's directory, else its bare file name in that directory.
@@ -163,6 +185,53 @@ class SetupReader {
   std::vector<XmlTag> tags_;
 };
 
+// The models the authors' setup files name; m3p implements the first of each list.
+constexpr const char* kObservationModels[] = {"CamAruco2DObservationModel", "HeadingBeaconObservationModel",
+                                              "TwoDBeaconObservationModel"};
+constexpr const char* kMotionModels[] = {"UnicycleMotionModel", "OmnidirectionalMotionModel", "TwoDPointMotionModel"};
+
+/// The element of the supported model; a clear refusal naming the unsupported one the file uses instead.
+const XmlTag& RequireModel(const SetupReader& xml, const char* const (&models)[3], const char* what,
+                           const char* m3p_model) {
+  if (const XmlTag* tag = xml.First(models[0])) return *tag;
+  for (const char* other : models) {
+    if (const XmlTag* tag = xml.First(other))
+      throw InputError(xml.path(), other,
+                       std::string("unsupported ") + what + " (" + Line(tag->line) + "): m3p implements only " +
+                           models[0] + " (" + m3p_model + ")");
+  }
+  return xml.Require(models[0]);
+}
+
+/// The sensor of the CamAruco2DObservationModel element, with the authors' defaults.
+SensorParams ReadCamera(const SetupReader& xml, const XmlTag& camera) {
+  SensorParams sensor;
+  // Setup files written before the authors' reader took the range and the field of view from the file
+  // lack them; their code then used its constants CAMERA_DETECTION_RANGE and CAMERA_HALF_FIELD_OF_VIEW.
+  constexpr double kAuthorsCameraRangeM = 2.5, kAuthorsCameraHalfFovDeg = 10.0;
+  auto with_default = [&](const char* key, double fallback, const char* unit) {
+    if (camera.FindAttribute(key)) return xml.Number(camera, key);
+    xml.Warn(camera.line, SetupReader::Field(camera, key) + " missing; using " + Num(fallback) + " " + unit +
+                              ", the authors' constant from before their setup files carried it");
+    return fallback;
+  };
+  sensor.range_m = with_default("camera_range", kAuthorsCameraRangeM, "m");
+  sensor.half_fov_rad = DegToRad(with_default("camera_half_fov", kAuthorsCameraHalfFovDeg, "degrees"));
+  if (const XmlAttribute* fov = camera.FindAttribute("camera_horizontal_fov"))
+    xml.Warn(fov->line, SetupReader::Field(camera, "camera_horizontal_fov") + " = " + fov->value +
+                            " ignored, as the authors' reader ignored it (the half field of view is camera_half_fov)");
+  sensor.sigma_range_m = xml.Number(camera, "sigma_range");
+  sensor.sigma_bearing_rad = DegToRad(xml.Number(camera, "sigma_angle"));
+  sensor.eta_range = xml.Number(camera, "eta_rd", 0.0);
+  sensor.eta_bearing = xml.Number(camera, "eta_thetad", 0.0);
+  for (const char* key : {"eta_rphi", "eta_thetaphi"})
+    if (const double eta = xml.Number(camera, key, 0.0); eta != 0.0)
+      xml.Warn(camera.FindAttribute(key)->line,
+               SetupReader::Field(camera, key) + " = " + Num(eta) +
+                   " ignored: noise that grows with the viewing angle is not modelled");
+  return sensor;
+}
+
 }  // namespace
 
 std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
@@ -178,7 +247,15 @@ std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
     if (!on_top) continue;
     Polygon polygon;
     polygon.name = "obj_face_" + std::to_string(f + 1);
-    for (const int i : face) polygon.vertices.emplace_back(mesh.vertices[i].x(), mesh.vertices[i].y());
+    for (const int i : face) {
+      const Eigen::Vector3d& v = mesh.vertices[i];
+      if (!(std::abs(v.x()) <= limits::kMaxCoordinateM && std::abs(v.y()) <= limits::kMaxCoordinateM))
+        throw InputError(path, Line(mesh.vertex_lines[i]),
+                         "expected a top-face vertex (of the face at " + Line(mesh.face_lines[f]) +
+                             ") with finite x and y within +-" + Num(limits::kMaxCoordinateM) + " m, got (" +
+                             Num(v.x()) + ", " + Num(v.y()) + ")");
+      polygon.vertices.emplace_back(v.x(), v.y());
+    }
     // Faces without footprint area (collinear vertices, as SketchUp leaves along some walls) cover
     // nothing and would only add spurious edges.
     if (std::abs(polygon.SignedArea()) < 1e-9) continue;
@@ -199,12 +276,23 @@ double ReadObjFootprintRadius(const std::string& path) {
 }
 
 Scenario ImportFirmSetupXml(const std::string& path) {
-  const SetupReader xml(path, ScanXmlTags(ReadTextFile(path), path));
+  const SetupReader xml(path, ScanXmlTags(ReadTextFile(path, limits::kMaxScenarioFileBytes), path));
 
   Scenario s;
   s.source = path;
   s.name = fs::path(path).stem().string();
 
+  // The models first: a file written for another sensor is refused as such, not for a missing attribute.
+  const XmlTag& camera =
+      RequireModel(xml, kObservationModels, "observation model", "range and bearing to landmarks with IDs");
+  const XmlTag& motion = RequireModel(xml, kMotionModels, "motion model", "a unicycle");
+
+  std::size_t landmark_tags = 0;
+  for (const XmlTag& tag : xml.tags()) landmark_tags += tag.name == "landmark" ? 1 : 0;
+  if (landmark_tags > limits::kMaxLandmarks)
+    throw InputError(path, "landmark",
+                     "expected at most " + std::to_string(limits::kMaxLandmarks) + " landmarks, got " +
+                         std::to_string(landmark_tags));
   for (const XmlTag& tag : xml.tags()) {
     if (tag.name != "landmark") continue;
     Landmark landmark;
@@ -215,19 +303,8 @@ Scenario ImportFirmSetupXml(const std::string& path) {
   if (s.landmarks.empty())
     throw InputError(path, "landmark", "missing (required): expected <landmark id x y/> elements");
 
-  const XmlTag& camera = xml.Require("CamAruco2DObservationModel");
-  s.sensor.range_m = xml.Number(camera, "camera_range");
-  s.sensor.half_fov_rad = DegToRad(xml.Number(camera, "camera_half_fov"));
-  s.sensor.sigma_range_m = xml.Number(camera, "sigma_range");
-  s.sensor.sigma_bearing_rad = DegToRad(xml.Number(camera, "sigma_angle"));
-  s.sensor.eta_range = xml.Number(camera, "eta_rd");
-  s.sensor.eta_bearing = xml.Number(camera, "eta_thetad");
-  for (const char* key : {"eta_rphi", "eta_thetaphi"})
-    if (const double eta = xml.Number(camera, key, 0.0); eta != 0.0)
-      Warn(path, SetupReader::Field(camera, key) + " = " + Num(eta) +
-                     " ignored: noise that grows with the viewing angle is not modelled");
+  s.sensor = ReadCamera(xml, camera);
 
-  const XmlTag& motion = xml.Require("UnicycleMotionModel");
   s.motion.sigma_v_mps = xml.Number(motion, "sigmaV");
   s.motion.eta_v = xml.Number(motion, "etaV");
   s.motion.sigma_omega_radps = xml.Number(motion, "sigmaOmega");
@@ -261,19 +338,30 @@ Scenario ImportFirmSetupXml(const std::string& path) {
     if (const std::optional<fs::path> mesh = xml.ResolveModel(*robot, "robotFile", &tried))
       s.robot_radius_m = ReadObjFootprintRadius(mesh->string());
     else
-      Warn(path,
-           "robot mesh not found (tried " + tried + "); using the default radius " + Num(s.robot_radius_m) + " m");
+      WarnAboutInput(
+          path, "robot mesh not found (tried " + tried + "); using the default radius " + Num(s.robot_radius_m) + " m");
   } else {
-    Warn(path, "no <Robot robotFile=.../>; using the default radius " + Num(s.robot_radius_m) + " m");
+    WarnAboutInput(path, "no <Robot robotFile=.../>; using the default radius " + Num(s.robot_radius_m) + " m");
   }
 
   if (const XmlTag* tag = xml.First("StartPose")) s.start = xml.ReadPose(*tag);
   if (const XmlTag* tag = xml.First("GoalPose")) s.goal = xml.ReadPose(*tag);
   if (const XmlTag* tag = xml.First("KidnappedState")) s.kidnap = xml.ReadPose(*tag);
-  if (const XmlTag* tag = xml.First("FIRMNodes")) s.min_roadmap_nodes = xml.Integer(*tag, "minNodes");
+  if (const XmlTag* tag = xml.First("FIRMNodes")) {
+    s.min_roadmap_nodes = xml.Integer(*tag, "minNodes");
+    if (const XmlAttribute* max = tag->FindAttribute("maxNodes"))
+      xml.Warn(max->line, "FIRMNodes.maxNodes = " + max->value +
+                              " ignored: m3p grows the roadmap from minNodes until start reaches goal");
+  }
 
   s.description = "Imported from the FIRM setup " + path + " with the world mesh " + obj->string() + ".";
-  ValidateScenario(s, /*require_kidnap=*/false);
+  try {
+    ValidateScenario(s, /*require_kidnap=*/false);
+  } catch (const InputError& e) {
+    // The world (its polygons and bounds) comes from the mesh: name the mesh.
+    if (e.field().rfind("world.", 0) == 0) throw InputError(obj->string(), e.field(), e.expected());
+    throw;
+  }
   return s;
 }
 

@@ -63,9 +63,43 @@ std::vector<Polygon> ReadObjTopFaces(const std::string& path);
 /// Robot disk radius from an OBJ mesh: half the larger extent of its x-y footprint.
 double ReadObjFootprintRadius(const std::string& path);
 
-/// Checks a scenario for values no episode can run with (NaN, negative noise, empty bounds,
-/// start/goal/kidnap poses outside the bounds or in collision). Throws InputError.
+/// Checks a scenario for values no episode can run with (NaN, negative noise, empty bounds, polygons
+/// that are not simple or have no area, sizes past common/limits.hpp, start/goal/kidnap poses outside the
+/// bounds or in collision). Throws InputError. The setup footprint is checked with the default planner
+/// parameters (DefaultFootprintParams) before the collision map is built for the pose checks.
 /// `require_kidnap`: a recovery run needs the kidnap pose; the goal is then optional.
 void ValidateScenario(const Scenario& scenario, bool require_kidnap);
+
+/// The planner parameters that size the setup of an episode (collision grid, landmark hash, Algorithm 1
+/// lattice).
+struct FootprintParams {
+  double collision_cell_m = 0.5;                   ///< CollisionMap::Options::cell_m
+  double collision_max_radius_m = 1.5;             ///< CollisionMap::Options::max_radius_m
+  double landmark_margin_m = 0.5;                  ///< LandmarkSensor max_margin_m (the measurement's margin_max_m)
+  double lattice_spacing_m = 0.5;                  ///< InitialBeliefParams::spacing_m
+  double lattice_heading_step_rad = 0.5235987756;  ///< InitialBeliefParams::heading_step_rad
+};
+/// The defaults of the structures above (CollisionMap::Options, MeasurementUpdateParams, InitialBeliefParams).
+FootprintParams DefaultFootprintParams();
+
+/// What setting up an episode on a scenario costs, estimated from the scenario alone, before anything is
+/// allocated; every figure is an upper bound of the loops it counts (doubles: they may be astronomical).
+struct SetupFootprint {
+  double collision_cells = 0;  ///< cells of the collision grid
+  double collision_tests = 0;  ///< grid construction: edge x cell distance tests + cell centre x vertex tests
+  double landmark_cells = 0;   ///< cells of the landmark hash (cell = sensor range + margin)
+  double occluder_tests = 0;   ///< landmark x obstacle edge tests for the landmarks' occluder lists
+  double lattice_poses = 0;    ///< Algorithm 1's lattice (cells x headings) before the collision test
+};
+SetupFootprint EstimateSetupFootprint(const Scenario& scenario, const FootprintParams& params);
+/// Refuses (InputError naming the field that drives it: world.bounds, world.obstacles, sensor.range_m,
+/// landmarks) a scenario whose footprint exceeds common/limits.hpp. Needs finite bounds and coordinates
+/// (ValidateScenario checks them first).
+void CheckSetupFootprint(const Scenario& scenario, const FootprintParams& params);
+
+/// A fingerprint of the scenario's geometry (bounds, obstacle polygons, robot radius, landmarks with their
+/// IDs) as 16 hex digits: FNV-1a over the exact bit patterns. Saved roadmaps carry it, so that a roadmap
+/// is only ever loaded into the world it was built in.
+std::string ScenarioGeometryFingerprint(const Scenario& scenario);
 
 }  // namespace m3p

@@ -20,6 +20,8 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/limits.hpp"
+#include "m3p/common/tolerant_xml.hpp"
 #include "m3p/scenario/scenario.hpp"
 
 namespace m3p {
@@ -225,8 +227,7 @@ class ScenarioYamlReader {
         if (!v.IsSequence() || v.size() != 2) Fail(v_path, "expected a vertex [x, y], got " + Describe(v));
         polygon.vertices.emplace_back(Number(v[0], Index(v_path, 0)), Number(v[1], Index(v_path, 1)));
       }
-      MakeCounterClockwise(&polygon);
-      world.obstacles.push_back(std::move(polygon));
+      world.obstacles.push_back(std::move(polygon));  // in file order: errors name the vertices as written
     }
     return world;
   }
@@ -252,23 +253,25 @@ Scenario ParseScenarioYaml(const std::string& text, const std::string& source) {
   YAML::Node root;
   try {
     root = YAML::Load(text);
-  } catch (const YAML::ParserException& e) {
+  } catch (const YAML::Exception& e) {
     throw InputError(source, "",
                      "invalid YAML at line " + std::to_string(e.mark.line + 1) + ", column " +
                          std::to_string(e.mark.column + 1) + ": " + e.msg);
   }
-  Scenario scenario = ScenarioYamlReader(source).Read(root);
+  Scenario scenario;
+  try {
+    scenario = ScenarioYamlReader(source).Read(root);
+  } catch (const YAML::Exception& e) {
+    // The reader checks every node's type before using it; this is a safety net for yaml-cpp's own throws.
+    throw InputError(source, "", "invalid YAML at line " + std::to_string(e.mark.line + 1) + ": " + e.msg);
+  }
   ValidateScenario(scenario, /*require_kidnap=*/false);
+  for (Polygon& polygon : scenario.world.obstacles) MakeCounterClockwise(&polygon);
   return scenario;
 }
 
 Scenario LoadScenarioYamlFile(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw InputError(path, "", "cannot open the file");
-  std::ostringstream text;
-  text << in.rdbuf();
-  if (in.bad()) throw InputError(path, "", "cannot read the file");
-  return ParseScenarioYaml(text.str(), path);
+  return ParseScenarioYaml(ReadTextFile(path, limits::kMaxScenarioFileBytes), path);
 }
 
 Scenario LoadScenario(const std::string& name_or_path) {

@@ -166,7 +166,12 @@ FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig&
   const Scenario& sc = world.scenario();
   if (!sc.start) throw InputError(sc.source, "start", "a start pose is required for the mission");
   if (!sc.goal) throw InputError(sc.source, "goal", "a goal pose is required for the mission");
-  // The roadmap nodes of the seed, as many as the uniqueness graph has and more if needed.
+  // The roadmap nodes of the seed, as many as the uniqueness graph has and more if needed. A minimum above
+  // max_nodes would silently become max_nodes: refuse it.
+  if (sc.min_roadmap_nodes > firm.max_nodes)
+    throw InputError(sc.source, "roadmap.min_nodes",
+                     "expected at most " + std::to_string(firm.max_nodes) + " (the FIRM max_nodes), got " +
+                         std::to_string(sc.min_roadmap_nodes));
   const int floor_count = std::max(sc.min_roadmap_nodes, firm.min_nodes);
   std::vector<Pose> sequence = world.graph().nodes();
   if (static_cast<int>(sequence.size()) < firm.max_nodes) {

@@ -34,10 +34,31 @@ std::unique_ptr<MultiModalPlanner> MakeMultiModalPlanner(const PlannerConfig& co
   throw InputError("planner configuration", "planner", "expected nbm3p or random, got '" + config.planner + "'");
 }
 
+namespace {
+
+CollisionMap::Options MapOptions(const Scenario& scenario, const PlannerConfig& config) {
+  return CollisionMap::Options{0.5, std::max(1.5, scenario.robot_radius_m + config.nbm3p.rrt.clearance_m + 0.5)};
+}
+
+// The world, once its setup footprint under this configuration is known to fit common/limits.hpp (the
+// scenario's loader checked it with the default configuration).
+const World& CheckedWorld(const Scenario& scenario, const PlannerConfig& config) {
+  const CollisionMap::Options map = MapOptions(scenario, config);
+  FootprintParams footprint;
+  footprint.collision_cell_m = map.cell_m;
+  footprint.collision_max_radius_m = map.max_radius_m;
+  footprint.landmark_margin_m = config.gmm.measurement.margin_max_m;
+  footprint.lattice_spacing_m = config.initial_belief.spacing_m;
+  footprint.lattice_heading_step_rad = config.initial_belief.heading_step_rad;
+  CheckSetupFootprint(scenario, footprint);
+  return scenario.world;
+}
+
+}  // namespace
+
 RecoveryWorld::RecoveryWorld(const Scenario& scenario, const PlannerConfig& config, std::uint64_t seed)
     : scenario_(&scenario),
-      map_(scenario.world,
-           CollisionMap::Options{0.5, std::max(1.5, scenario.robot_radius_m + config.nbm3p.rrt.clearance_m + 0.5)}),
+      map_(CheckedWorld(scenario, config), MapOptions(scenario, config)),
       motion_(scenario.motion),
       sensor_(scenario.landmarks, scenario.sensor, map_, config.gmm.measurement.margin_max_m),
       graph_(SampleRoadmapNodes(map_, scenario.robot_radius_m, config.roadmap, seed), sensor_, config.uniqueness) {}
