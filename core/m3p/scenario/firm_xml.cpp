@@ -232,6 +232,18 @@ SensorParams ReadCamera(const SetupReader& xml, const XmlTag& camera) {
   return sensor;
 }
 
+/// True when every vertex lies on the line through the first two distinct ones (within rounding).
+bool AllCollinear(const std::vector<Vec2>& v) {
+  std::size_t k = 1;
+  while (k < v.size() && v[k] == v[0]) ++k;
+  if (k == v.size()) return true;
+  const Vec2 d = v[k] - v[0];
+  return std::all_of(v.begin(), v.end(), [&](const Vec2& p) {
+    const Vec2 e = p - v[0];
+    return std::abs(d.x() * e.y() - d.y() * e.x()) <= 1e-9 * d.norm() * e.norm();
+  });
+}
+
 }  // namespace
 
 std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
@@ -256,9 +268,10 @@ std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
                              Num(v.x()) + ", " + Num(v.y()) + ")");
       polygon.vertices.emplace_back(v.x(), v.y());
     }
-    // Faces without footprint area (collinear vertices, as SketchUp leaves along some walls) cover
-    // nothing and would only add spurious edges.
-    if (std::abs(polygon.SignedArea()) < 1e-9) continue;
+    // Faces whose vertices all lie on one line (as SketchUp leaves along some walls) cover nothing and
+    // would only add spurious edges. Other faces without net area (a bow-tie) are kept, for
+    // ValidateScenario to refuse.
+    if (AllCollinear(polygon.vertices)) continue;
     MakeCounterClockwise(&polygon);
     footprints.push_back(std::move(polygon));
   }
