@@ -25,11 +25,6 @@ DbOptions* AddDbCommands(CLI::App* app);
 int RunDbCommands(const DbOptions& options);
 bool DbCommandParsed(const DbOptions& options);
 
-/// Writes `text` to `path` atomically (a temporary file beside it, then rename): an existing file is
-/// replaced only by a complete one.
-void WriteFileAtomically(const std::string& path, const std::string& text);
-/// Throws InputError(path, option, ...) unless `path` can be created (its directory exists).
-void CheckWritable(const std::string& path, const std::string& option);
 /// The command line as one string, for the records.
 std::string CommandLine(int argc, char** argv);
 extern std::string g_command_line;

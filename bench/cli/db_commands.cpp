@@ -11,6 +11,7 @@
 
 #include "cli/commands.hpp"
 #include "m3p/common/error.hpp"
+#include "m3p/common/output_file.hpp"
 #include "store/ompl_export.hpp"
 #include "store/results_db.hpp"
 
@@ -98,7 +99,7 @@ int RunDbCommands(const DbOptions& o) {
     for (const std::string& in : o.merge_inputs) RequireDatabase(in, "inputs");
     if (std::filesystem::exists(o.merge_out) && std::filesystem::is_directory(o.merge_out))
       throw InputError(o.merge_out, "out", "expected a database file, got a directory");
-    if (!std::filesystem::exists(o.merge_out)) CheckWritable(o.merge_out, "out");
+    if (!std::filesystem::exists(o.merge_out)) CheckOutputFile(o.merge_out, "out");
     store::ResultsDb::Merge(o.merge_out, o.merge_inputs);
     store::ResultsDb out(o.merge_out, false);
     std::cout << "Merged " << o.merge_inputs.size() << " database(s) into " << o.merge_out << ": " << out.CountTrials()
@@ -107,7 +108,7 @@ int RunDbCommands(const DbOptions& o) {
   }
   if (o.export_->parsed()) {
     RequireDatabase(o.export_db, "db");
-    CheckWritable(o.ompl_log, "--ompl-log");
+    CheckOutputFile(o.ompl_log, "--ompl-log");
     const std::vector<std::string> files = store::ExportOmplLog(o.export_db, o.ompl_log);
     std::cout << "Wrote " << files.size() << " OMPL benchmark log(s) (one experiment each):";
     for (const std::string& f : files) std::cout << ' ' << f;

@@ -15,6 +15,7 @@
 #include "cli/commands.hpp"
 #include "cli/report_text.hpp"
 #include "m3p/common/error.hpp"
+#include "m3p/common/output_file.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/render/episode_renderer.hpp"
@@ -47,28 +48,6 @@ std::string CommandLine(int argc, char** argv) {
   std::string s;
   for (int i = 0; i < argc; ++i) s += (i ? " " : "") + std::string(argv[i]);
   return s;
-}
-
-void WriteFileAtomically(const std::string& path, const std::string& text) {
-  const std::string tmp = path + ".tmp." + std::to_string(getpid());
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw InputError(path, "", "cannot write here (check that the directory exists and is writable)");
-    out << text << '\n';
-    if (!out.flush()) {
-      std::filesystem::remove(tmp);
-      throw InputError(path, "", "write failed");
-    }
-  }
-  std::filesystem::rename(tmp, path);
-}
-
-void CheckWritable(const std::string& path, const std::string& option) {
-  const std::filesystem::path p(path);
-  if (std::filesystem::is_directory(p)) throw InputError(path, option, "expected a file path, got a directory");
-  const std::filesystem::path dir = p.has_parent_path() ? p.parent_path() : std::filesystem::path(".");
-  if (!std::filesystem::is_directory(dir)) throw InputError(path, option, "expected a path in an existing directory");
-  if (access(dir.c_str(), W_OK) != 0) throw InputError(path, option, "the directory is not writable");
 }
 
 RunOptions* AddRunCommand(CLI::App* app) {
@@ -105,8 +84,8 @@ RunOptions* AddRunCommand(CLI::App* app) {
 
 int RunRunCommand(const RunOptions& o) {
   if (o.threads < 0) throw InputError("command line", "--threads", "expected a number >= 0");
-  if (!o.json_path.empty()) CheckWritable(o.json_path, "--json");
-  if (!o.save_roadmap_path.empty()) CheckWritable(o.save_roadmap_path, "--save-roadmap");
+  if (!o.json_path.empty()) CheckOutputFile(o.json_path, "--json");
+  if (!o.save_roadmap_path.empty()) CheckOutputFile(o.save_roadmap_path, "--save-roadmap");
   const MissionKind mission = ParseMissionKind(o.mission, "command line", "--mission");
   if (mission == MissionKind::kRecover && (!o.roadmap_path.empty() || !o.save_roadmap_path.empty()))
     throw InputError("command line", o.roadmap_path.empty() ? "--save-roadmap" : "--roadmap",
@@ -134,10 +113,7 @@ int RunRunCommand(const RunOptions& o) {
   if (!o.render_dir.empty()) renderer = std::make_unique<EpisodeRenderer>(scenario, o.render_dir);
 
   std::optional<FirmRoadmap> roadmap;
-  if (!o.roadmap_path.empty()) {
-    const bool xml = std::filesystem::path(o.roadmap_path).extension() == ".xml";
-    roadmap = xml ? ImportAuthorsFirmRoadmap(o.roadmap_path) : LoadFirmRoadmap(o.roadmap_path);
-  }
+  if (!o.roadmap_path.empty()) roadmap = LoadFirmRoadmapFor(o.roadmap_path, scenario);
 
   const std::unique_ptr<Executor> executor = MakeExecutor(o.threads);
   const RecoveryWorld world(scenario, config, o.seed);
@@ -151,7 +127,7 @@ int RunRunCommand(const RunOptions& o) {
   const EpisodeResult result = RunEpisode(world, config, mission, o.seed, *executor, options);
   if (mission == MissionKind::kFull) {
     std::cout << (o.quiet ? OneLineSummary(result.full) + "\n" : MissionSummary(result.full, scenario));
-    if (!o.save_roadmap_path.empty()) SaveFirmRoadmap(offline, o.save_roadmap_path, scenario.name);
+    if (!o.save_roadmap_path.empty()) SaveFirmRoadmap(offline, o.save_roadmap_path, scenario);
   } else {
     if (renderer) renderer->OnRecoveryEnd(result.recovery, &belief);
     std::cout << (o.quiet ? OneLineSummary(result.recovery) + "\n" : RecoverySummary(result.recovery, scenario));
@@ -161,7 +137,7 @@ int RunRunCommand(const RunOptions& o) {
     for (const std::string& p : renderer->written()) std::cout << ' ' << p;
     std::cout << '\n';
   }
-  if (!o.json_path.empty()) WriteFileAtomically(o.json_path, EpisodeResultToJson(result));
+  if (!o.json_path.empty()) WriteFileAtomically(o.json_path, EpisodeResultToJson(result) + "\n", "--json");
   return 0;
 }
 

@@ -10,6 +10,7 @@
 
 #include "cli/commands.hpp"
 #include "m3p/common/error.hpp"
+#include "m3p/common/output_file.hpp"
 #include "m3p/common/format.hpp"
 #include "store/results_db.hpp"
 #include "study/machine.hpp"
@@ -112,7 +113,7 @@ int RunStudyCommands(const StudyOptions& o) {
       throw InputError(db, "--db", "exists: pass --resume to continue that study, or --fresh to replace it");
     }
   } else {
-    CheckWritable(db, "--db");
+    CheckOutputFile(db, "--db");
   }
   const std::vector<Scenario> scenarios = study::LoadStudyScenarios(profile);
 

@@ -9,6 +9,7 @@
 
 #include "m3p/common/error.hpp"
 #include "m3p/common/format.hpp"
+#include "m3p/common/limits.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/common/tolerant_xml.hpp"
 #include "m3p/scenario/scenario.hpp"
@@ -336,7 +337,8 @@ StudyProfile LoadStudyProfile(const std::string& name_or_path) {
     throw InputError(name_or_path, "", "expected a built-in study (" + list + ") or an existing profile file");
   }
   const std::filesystem::path path(name_or_path);
-  return ParseStudyProfile(ReadTextFile(name_or_path), name_or_path, path.parent_path().string());
+  return ParseStudyProfile(ReadTextFile(name_or_path, limits::kMaxScenarioFileBytes), name_or_path,
+                           path.parent_path().string());
 }
 
 void SetTrialCount(StudyProfile* profile, int n) {
