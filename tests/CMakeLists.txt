@@ -36,3 +36,15 @@ add_test(NAME study_test COMMAND study_test)
 set_tests_properties(study_test PROPERTIES TIMEOUT 900)
 m3p_add_test(smoothing_test smoothing_test.cpp)
 target_link_libraries(smoothing_test PRIVATE nlohmann_json::nlohmann_json)
+
+# Studies on Slurm: the scripts `m3p study --slurm` writes and its checks (always run), and a real
+# one-node Slurm cluster started by the test (skipped, saying why, only where its daemons cannot
+# start). Two CTest tests of one executable; the cluster's tests share one cluster and one study.
+add_executable(slurm_test slurm_test.cpp)
+target_link_libraries(slurm_test PRIVATE m3p_study GTest::gtest_main SQLite::SQLite3)
+target_compile_definitions(slurm_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
+add_dependencies(slurm_test m3p)
+add_test(NAME slurm_scripts_test COMMAND slurm_test --gtest_filter=SlurmScripts.*)
+add_test(NAME slurm_cluster_test COMMAND slurm_test --gtest_filter=SlurmCluster.*)
+set_tests_properties(slurm_scripts_test PROPERTIES TIMEOUT 300)
+set_tests_properties(slurm_cluster_test PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")

@@ -7,7 +7,6 @@
 #include <fcntl.h>
 #include <gtest/gtest.h>
 #include <signal.h>
-#include <sqlite3.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -26,6 +25,7 @@
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/sim/episode.hpp"
 #include "m3p/sim/params.hpp"
+#include "results_db_support.hpp"
 #include "store/results_db.hpp"
 #include "study/profile.hpp"
 #include "test_support.hpp"
@@ -102,75 +102,9 @@ class StudyTest : public ::testing::Test {
   }
 };
 
-// The rows of a table as text, without the columns that measure time or the machine (or are row
-// ids), ordered by trial key (and, for child tables, by their own key).
-std::vector<std::string> DeterministicRows(const fs::path& db_path, const std::string& table) {
-  sqlite3* db = nullptr;
-  EXPECT_EQ(sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr), SQLITE_OK);
-  std::string sql;
-  if (table == "trials") {
-    sql = "SELECT * FROM trials ORDER BY trial_key";
-  } else if (table == "replans") {
-    sql =
-        "SELECT t.trial_key, r.* FROM replans r JOIN trials t ON t.id = r.trial_id ORDER BY t.trial_key, "
-        "r.replan_index";
-  } else {
-    sql =
-        "SELECT t.trial_key, m.* FROM mode_counts m JOIN trials t ON t.id = m.trial_id ORDER BY t.trial_key, "
-        "m.step";
-  }
-  sqlite3_stmt* st = nullptr;
-  EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr), SQLITE_OK);
-  std::set<std::string> skip = store::NonDeterministicTrialColumns();
-  for (const char* c : {"trial_id", "targets_s", "candidates_s", "rollouts_s", "compute_s"}) skip.insert(c);
-  std::vector<std::string> rows;
-  while (sqlite3_step(st) == SQLITE_ROW) {
-    std::string row;
-    for (int i = 0; i < sqlite3_column_count(st); ++i) {
-      if (skip.count(sqlite3_column_name(st, i))) continue;
-      const unsigned char* t = sqlite3_column_text(st, i);
-      row += std::string(sqlite3_column_name(st, i)) + "=" + (t ? reinterpret_cast<const char*>(t) : "NULL") + ";";
-    }
-    rows.push_back(row);
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return rows;
-}
-
-void ExpectSameTrials(const fs::path& a, const fs::path& b) {
-  for (const char* table : {"trials", "replans", "mode_counts"}) {
-    const std::vector<std::string> ra = DeterministicRows(a, table), rb = DeterministicRows(b, table);
-    ASSERT_EQ(ra.size(), rb.size()) << table;
-    for (std::size_t i = 0; i < ra.size(); ++i) EXPECT_EQ(ra[i], rb[i]) << table << " row " << i;
-  }
-}
-
-int Count(const fs::path& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
-  sqlite3_stmt* st = nullptr;
-  int n = -1;
-  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW)
-    n = sqlite3_column_int(st, 0);
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return n;
-}
-
-std::string Text(const fs::path& db_path, const std::string& sql) {
-  sqlite3* db = nullptr;
-  sqlite3_open_v2(db_path.c_str(), &db, SQLITE_OPEN_READONLY, nullptr);
-  sqlite3_stmt* st = nullptr;
-  std::string s;
-  if (sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr) == SQLITE_OK && sqlite3_step(st) == SQLITE_ROW) {
-    const unsigned char* t = sqlite3_column_text(st, 0);
-    s = t ? reinterpret_cast<const char*>(t) : "";
-  }
-  sqlite3_finalize(st);
-  sqlite3_close(db);
-  return s;
-}
+using test::Count;
+using test::ExpectSameTrials;
+using test::Text;
 
 TEST_F(StudyTest, SchemaHoldsTheStudyTheMachineAndEveryTrial) {
   const fs::path& db = Straight();

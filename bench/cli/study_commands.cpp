@@ -1,12 +1,19 @@
 // `m3p study [PROFILE]` and `m3p studies`: seeded trials of every planner of a profile into a
-// results database, then the summary table and the report.
+// results database, then the summary table and the report. With --slurm, the study is submitted
+// to a Slurm cluster instead: a job array over its shards and a dependent merge job
+// (bench/study/slurm.hpp, profiles/SLURM.md).
 
+#include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 #include <optional>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include "cli/commands.hpp"
 #include "m3p/common/error.hpp"
@@ -15,6 +22,7 @@
 #include "study/machine.hpp"
 #include "study/profile.hpp"
 #include "study/runner.hpp"
+#include "study/slurm.hpp"
 
 namespace m3p::cli {
 
@@ -33,6 +41,13 @@ struct StudyOptions {
   bool no_report = false;
   bool no_pictures = false;
   bool quiet = false;
+  // Slurm (the "Slurm" option group)
+  bool slurm = false;
+  int shards = 0;
+  std::string partition;
+  std::string time_limit;
+  int cpus_per_task = 0;
+  bool dry_run = false;
 };
 
 StudyOptions* AddStudyCommands(CLI::App* app) {
@@ -55,6 +70,17 @@ StudyOptions* AddStudyCommands(CLI::App* app) {
   s->add_flag("--no-report", o->no_report, "Do not write the report at the end");
   s->add_flag("--no-pictures", o->no_pictures, "Do not store representative episode pictures");
   s->add_flag("--quiet", o->quiet, "Print only errors and the report's location");
+  CLI::Option_group* slurm = s->add_option_group(
+      "Slurm",
+      "Submit the study to a Slurm cluster: a job array over its shards, then a merge job (profiles/SLURM.md)");
+  slurm->add_flag("--slurm", o->slurm,
+                  "Write the sbatch scripts into the output folder and submit them (a re-submission resumes)");
+  slurm->add_option("--shards", o->shards, "Array tasks, one shard each (default: the trial count, at most 100)");
+  slurm->add_option("--partition", o->partition, "Slurm partition (default: the cluster's default)");
+  slurm->add_option("--time", o->time_limit, "Time limit per job, HH:MM:SS or D-HH:MM:SS (default: the partition's)");
+  slurm->add_option("--cpus-per-task", o->cpus_per_task,
+                    "CPUs per array task = threads per trial (default: --threads, else the profile's)");
+  slurm->add_flag("--dry-run", o->dry_run, "Print the scripts and the sbatch commands; write and submit nothing");
   o->studies = app->add_subcommand("studies", "List the built-in study profiles");
   return o;
 }
@@ -77,6 +103,224 @@ std::pair<int, int> ParseShard(const std::string& text) {
   throw InputError("command line", "--shard", "expected I/N with 0 <= I < N, got '" + text + "'");
 }
 
+namespace fs = std::filesystem;
+
+// A Slurm command failed (the controller is unreachable, sbatch refused a job): exit code 1.
+class SlurmCommandError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+// sbatch's message, one line (its stderr, else its stdout).
+std::string OneLine(const study::CommandOutput& r) {
+  std::string text = r.err.empty() ? r.out : r.err;
+  std::string line;
+  std::stringstream ss(text);
+  for (std::string part; std::getline(ss, part);)
+    if (!part.empty()) line += (line.empty() ? "" : "; ") + part;
+  return line.empty() ? Format("exit code %d", r.exit_code) : line;
+}
+
+// Submits `script` with sbatch --parsable and the extra options; returns the job id.
+std::string Sbatch(const std::vector<std::string>& options, const std::string& script) {
+  std::vector<std::string> argv = {"sbatch", "--parsable"};
+  argv.insert(argv.end(), options.begin(), options.end());
+  argv.push_back(script);
+  const study::CommandOutput r = study::RunProgram(argv);
+  const std::string id = study::ParseSbatchJobId(r.out);
+  if (r.exit_code != 0 || id.empty()) throw SlurmCommandError("sbatch refused " + script + ": " + OneLine(r));
+  return id;
+}
+
+// Jobs of this study (its array or merge script) that are still queued or running, as squeue
+// names them ("12_[1-3]", "13").
+std::vector<std::string> ActiveJobs(const study::SlurmLayout& layout) {
+  const study::CommandOutput r =
+      study::RunProgram({"squeue", "--noheader", "--user=" + std::to_string(getuid()), "--format=%i|%o"});
+  if (r.exit_code != 0) throw SlurmCommandError("squeue failed: " + OneLine(r));
+  std::vector<std::string> ids;
+  std::stringstream ss(r.out);
+  for (std::string line; std::getline(ss, line);) {
+    const std::size_t bar = line.find('|');
+    if (bar == std::string::npos) continue;
+    const std::string command = line.substr(bar + 1);
+    if (command == layout.ArrayScript() || command == layout.MergeScript()) ids.push_back(line.substr(0, bar));
+  }
+  return ids;
+}
+
+void WriteScript(const std::string& path, const std::string& text) {
+  std::string body = text;
+  if (!body.empty() && body.back() == '\n') body.pop_back();  // WriteFileAtomically ends the file with one
+  WriteFileAtomically(path, body);
+  chmod(path.c_str(), 0755);
+}
+
+void RemoveDatabase(const std::string& path) {
+  for (const char* suffix : {"", "-wal", "-shm"}) fs::remove(path + suffix);
+}
+
+// `m3p study PROFILE --slurm`: checks everything, writes the two scripts and submits them.
+int SubmitToSlurm(const StudyOptions& o, study::StudyProfile profile) {
+  if (!o.shard.empty())
+    throw InputError("command line", "--shard", "with --slurm the job array gives every task its shard (see --shards)");
+  if (!o.db.empty())
+    throw InputError("command line", "--db",
+                     "with --slurm the shards go to OUT/shards/K.db and the merged database is OUT/results.db "
+                     "(choose OUT with --out)");
+  if (o.study->count("--jobs") > 0 && o.jobs != 1)
+    throw InputError("command line", "--jobs", "with --slurm every array task runs one trial at a time (use --shards)");
+
+  // Threads per trial are the task's CPUs, unless the profile sweeps them and --threads is not given.
+  study::SlurmParams sp;
+  const bool threads_given = o.threads > 0;
+  const bool cpus_given = o.study->count("--cpus-per-task") > 0;
+  if (threads_given && cpus_given && o.threads != o.cpus_per_task)
+    throw InputError("command line", "--threads",
+                     "with --slurm every trial runs with its task's CPUs: give --cpus-per-task or --threads, not "
+                     "two different values");
+  sp.threads_follow_cpus = threads_given || profile.threads.size() == 1;
+  const int largest = *std::max_element(profile.threads.begin(), profile.threads.end());
+  sp.cpus_per_task = cpus_given ? o.cpus_per_task : threads_given ? o.threads : largest;
+  if (!sp.threads_follow_cpus && cpus_given && o.cpus_per_task < largest)
+    throw InputError("command line", "--cpus-per-task",
+                     Format("expected at least %d: the profile runs trials with up to %d threads", largest, largest));
+  if (sp.threads_follow_cpus) profile.threads = {sp.cpus_per_task};
+  if (o.trials > 0) sp.trials = o.trials;
+  sp.partition = o.partition;
+  sp.time_limit = o.time_limit;
+  sp.pictures = !o.no_pictures && profile.pictures;
+  sp.report = !o.no_report;
+
+  // The profile is checked as `m3p study` checks it: every scenario loads.
+  study::LoadStudyScenarios(profile);
+  const int trial_count = static_cast<int>(study::ExpandTrials(profile).size());
+  sp.shards = o.study->count("--shards") > 0 ? o.shards : std::min(trial_count, 100);
+
+  study::SlurmLayout layout;
+  layout.m3p = fs::read_symlink("/proc/self/exe").string();
+  bool builtin = false;
+  for (const std::string& n : study::BuiltinStudyNames()) builtin = builtin || n == o.profile;
+  layout.profile = builtin ? o.profile : fs::absolute(o.profile).lexically_normal().string();
+  std::string out = fs::absolute(o.out.empty() ? "studies/" + profile.name : o.out).lexically_normal().string();
+  while (out.size() > 1 && out.back() == '/') out.pop_back();
+  layout.out_dir = out;
+  layout.name = profile.name;
+  study::ValidateSlurmParams(sp, layout, trial_count);
+  if (fs::exists(layout.out_dir) && !fs::is_directory(layout.out_dir))
+    throw InputError(layout.out_dir, "--out", "expected a directory, got a file");
+  if (!o.dry_run && study::FindOnPath("sbatch").empty())
+    throw InputError("sbatch", "",
+                     "not found on PATH: --slurm submits with Slurm's sbatch (Debian package "
+                     "slurm-client); --dry-run shows the scripts without it");
+  if (!o.fresh && fs::exists(layout.MergedDb()) && !fs::exists(layout.ArrayScript()))
+    throw InputError(layout.MergedDb(), "--out",
+                     "holds a study that was not submitted with --slurm: pass --fresh to replace it, or choose "
+                     "another --out");
+
+  // What the shard databases already hold: a re-submission runs only the shards left unfinished.
+  std::vector<study::ShardState> shards;
+  if (o.fresh) {
+    for (int k = 0; k < sp.shards; ++k) shards.push_back({k, 0, 0, false});
+  } else {
+    shards = study::InspectShards(profile, study::BuildGitState().commit, sp, layout);
+  }
+  std::vector<int> pending, complete;
+  for (const study::ShardState& st : shards) (!o.fresh && st.Complete() ? complete : pending).push_back(st.index);
+
+  const std::string array_script = study::SlurmArrayScript(sp, layout, trial_count);
+  const std::string merge_script = study::SlurmMergeScript(sp, layout);
+  const std::vector<std::string> array_options = {"--array=" + study::SlurmIndexList(pending)};
+  const std::string cpu_text = Format("%d CPU%s per task", sp.cpus_per_task, sp.cpus_per_task == 1 ? "" : "s");
+  const std::string plan =
+      Format("m3p study %s --slurm: %d trials in %d shard(s) (at most %d per task), ", profile.name.c_str(),
+             trial_count, sp.shards, (trial_count + sp.shards - 1) / sp.shards) +
+      cpu_text + (sp.time_limit.empty() ? ", the partition's time limit" : ", time limit " + sp.time_limit) +
+      (sp.partition.empty() ? ", the default partition" : ", partition " + sp.partition) + "\n";
+  const std::string progress =
+      complete.empty() ? ""
+                       : Format("Shards complete (kept): %s; to run: %s\n", study::SlurmIndexList(complete).c_str(),
+                                pending.empty() ? "none" : study::SlurmIndexList(pending).c_str());
+
+  if (o.dry_run) {
+    std::cout << plan << progress << "--dry-run: nothing written, nothing submitted.\n\n"
+              << "# " << layout.ArrayScript() << "\n"
+              << array_script << "\n# " << layout.MergeScript() << "\n"
+              << merge_script << "\n# The submission:\n";
+    if (!pending.empty())
+      std::cout << "sbatch --parsable " << array_options[0] << ' ' << layout.ArrayScript() << "\n"
+                << "sbatch --parsable --dependency=afterok:<array job id> " << layout.MergeScript() << "\n";
+    else
+      std::cout << "sbatch --parsable " << layout.MergeScript() << "\n";
+    return 0;
+  }
+
+  // A shard must never run twice at once (two writers of one database).
+  const std::vector<std::string> active = ActiveJobs(layout);
+  if (!active.empty()) {
+    std::string list;
+    for (const std::string& id : active) list += (list.empty() ? "" : " ") + id;
+    throw InputError(layout.out_dir, "--out",
+                     "jobs of this study are still queued or running (" + list +
+                         "): wait for them, or cancel them with scancel, before submitting it again");
+  }
+
+  fs::create_directories(layout.LogDir());
+  fs::create_directories(layout.ShardDir());
+  WriteScript(layout.ArrayScript(), array_script);
+  WriteScript(layout.MergeScript(), merge_script);
+
+  // Slurm's own check of the first job (partition, time limit, CPUs) before anything is submitted.
+  {
+    std::vector<std::string> argv = {"sbatch", "--test-only"};
+    if (!pending.empty()) argv.push_back(array_options[0]);
+    argv.push_back(pending.empty() ? layout.MergeScript() : layout.ArrayScript());
+    const study::CommandOutput r = study::RunProgram(argv);
+    if (r.exit_code != 0) throw InputError("sbatch --test-only", "", "Slurm refused the job: " + OneLine(r));
+  }
+  if (o.fresh) {
+    for (int k = 0; k < sp.shards; ++k) RemoveDatabase(layout.ShardDb(k));
+    RemoveDatabase(layout.MergedDb());
+  }
+
+  std::string array_id, merge_id;
+  if (!pending.empty()) array_id = Sbatch(array_options, layout.ArrayScript());
+  try {
+    merge_id = Sbatch(
+        array_id.empty() ? std::vector<std::string>{} : std::vector<std::string>{"--dependency=afterok:" + array_id},
+        layout.MergeScript());
+  } catch (const SlurmCommandError& e) {
+    std::cerr << "m3p: submitted array job " << array_id << ", but not the merge job: " << e.what()
+              << "\nm3p: submit it with: sbatch --dependency=afterok:" << array_id << ' ' << layout.MergeScript()
+              << '\n';
+    return 1;
+  }
+  {
+    std::ofstream log(layout.ScriptDir() + "/submissions.log", std::ios::app);
+    log << store::UtcNow() << " array_job=" << (array_id.empty() ? "-" : array_id)
+        << " tasks=" << (pending.empty() ? "-" : study::SlurmIndexList(pending)) << " merge_job=" << merge_id
+        << " command=" << g_command_line << '\n';
+  }
+
+  if (!o.quiet) {
+    std::cout << plan << progress << "Scripts: " << layout.ArrayScript() << ", " << layout.MergeScript() << " (logs in "
+              << layout.LogDir() << "/)\n";
+  }
+  if (!array_id.empty())
+    std::cout << "Submitted array job " << array_id << " (tasks " << study::SlurmIndexList(pending)
+              << ") and merge job " << merge_id << " (runs once every task of " << array_id << " has succeeded)\n";
+  else
+    std::cout << "Every shard is complete: submitted merge job " << merge_id << '\n';
+  std::cout << "When job " << merge_id << " has finished: " << layout.MergedDb()
+            << (sp.report ? ", report " + layout.ReportIndex() : std::string()) << '\n';
+  if (!o.quiet)
+    std::cout << "Follow them with: squeue -j " << (array_id.empty() ? "" : array_id + ",") << merge_id
+              << ". Should a task fail, run this command again (finished shards are kept), or re-run task K "
+                 "alone: sbatch --array=K "
+              << layout.ArrayScript() << '\n';
+  return 0;
+}
+
 }  // namespace
 
 int RunStudyCommands(const StudyOptions& o) {
@@ -86,6 +330,10 @@ int RunStudyCommands(const StudyOptions& o) {
       std::cout << n << (d.empty() ? "" : "  " + d) << '\n';
     }
     return 0;
+  }
+  if (!o.slurm) {
+    for (const char* opt : {"--shards", "--partition", "--time", "--cpus-per-task", "--dry-run"})
+      if (o.study->count(opt) > 0) throw InputError("command line", opt, "only with --slurm");
   }
   if (o.jobs < 1 || o.jobs > 1024) throw InputError("command line", "--jobs", "expected a number in [1, 1024]");
   if (o.threads < 0 || o.threads > 1024)
@@ -99,6 +347,14 @@ int RunStudyCommands(const StudyOptions& o) {
   // the outputs.
   study::StudyProfile profile = study::LoadStudyProfile(o.profile);
   if (o.trials > 0) study::SetTrialCount(&profile, o.trials);
+  if (o.slurm) {
+    try {
+      return SubmitToSlurm(o, profile);
+    } catch (const SlurmCommandError& e) {
+      std::cerr << "m3p: " << e.what() << '\n';
+      return 1;
+    }
+  }
   const std::string out_dir = o.out.empty() ? "studies/" + profile.name : o.out;
   const std::string db = o.db.empty() ? out_dir + "/results.db" : o.db;
   if (std::filesystem::exists(out_dir) && !std::filesystem::is_directory(out_dir))
