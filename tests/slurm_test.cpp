@@ -10,9 +10,10 @@
 // exit 2 before anything is written.
 //
 // Skipped, with the reason and the daemons' logs, only where the daemons cannot start (Slurm not
-// installed, or not startable here). The daemons die with this process (PR_SET_PDEATHSIG) even if
-// it is killed; normally they are stopped by the pids in their pid files once every job is gone.
-// When a test fails the temporary directory is kept and the logs' tails are printed.
+// installed, or not startable here). Normally the daemons are stopped by the pids in their pid files
+// once every job is gone; they also die with this process (PR_SET_PDEATHSIG) should it be killed.
+// When a test fails the temporary directory is kept and the logs' tails are printed. A guard process
+// ends what a test killed outright (CTest's timeout) would leave behind (see StartGuard).
 
 #include <arpa/inet.h>
 #include <fcntl.h>
@@ -27,6 +28,7 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <chrono>
 #include <cstdlib>
 #include <filesystem>
@@ -220,6 +222,7 @@ class OneNodeSlurm {
          << "PartitionName=m3p Nodes=ALL Default=YES MaxTime=INFINITE State=UP\n";
     conf.close();
     setenv("SLURM_CONF", conf_.c_str(), 1);
+    StartGuard();
 
     slurmctld_ = Launch({programs_["slurmctld"], "-D", "-f", conf_.string()}, dir_ / "log" / "slurmctld.stderr");
     slurmd_ = Launch({programs_["slurmd"], "-D", "-f", conf_.string()}, dir_ / "log" / "slurmd.stderr");
@@ -248,6 +251,12 @@ class OneNodeSlurm {
     StopDaemon(&slurmd_, dir_ / "slurmd.pid");
     StopDaemon(&slurmctld_, dir_ / "slurmctld.pid");
     StopDaemon(&munged_, dir_ / "munge" / "munged.pid");
+    if (guard_fd_ >= 0) {
+      // Stopped in order: the guard has nothing to do.
+      [[maybe_unused]] const ssize_t n = write(guard_fd_, "stopped", 7);
+      close(guard_fd_);
+      guard_fd_ = -1;
+    }
   }
 
   /// The tails of every daemon log, for a failure message.
@@ -303,6 +312,60 @@ class OneNodeSlurm {
     return done();
   }
 
+  // The daemons die with this process (PR_SET_PDEATHSIG), but a job step (slurmstepd, which ignores
+  // SIGTERM, and the m3p task under it) would outlive a test killed before Stop(), say at CTest's
+  // timeout. A guard, detached into its own session so that a kill of this process tree misses it,
+  // waits for this process to end (end of file on a pipe); unless Stop() said "stopped", it kills
+  // every process started for this cluster: exactly those whose environment has SLURM_CONF=<this
+  // cluster's slurm.conf> (the daemons, the job steps and the jobs inherit it).
+  void StartGuard() {
+    int fds[2];
+    if (pipe2(fds, O_CLOEXEC) != 0) return;
+    const std::string marker = "SLURM_CONF=" + conf_.string();
+    std::fflush(nullptr);
+    const pid_t pid = fork();
+    if (pid == 0) {
+      close(fds[1]);
+      setsid();
+      if (fork() != 0) _exit(0);  // the guard is reparented: no longer in this process tree
+      const int devnull = ::open("/dev/null", O_RDWR);
+      for (const int fd : {STDIN_FILENO, STDOUT_FILENO, STDERR_FILENO}) dup2(devnull, fd);
+      char buf[16];
+      std::string said;
+      for (ssize_t n; (n = read(fds[0], buf, sizeof buf)) != 0;) {
+        if (n > 0) said.append(buf, static_cast<std::size_t>(n));
+        if (n < 0 && errno != EINTR) break;
+      }
+      if (said == "stopped") _exit(0);
+      const auto sweep = [&](int sig) {
+        std::error_code ec;
+        for (fs::directory_iterator it("/proc", ec), last; !ec && it != last; it.increment(ec)) {
+          const std::string name = it->path().filename().string();
+          if (name.empty() || name.find_first_not_of("0123456789") != std::string::npos) continue;
+          const pid_t p = static_cast<pid_t>(std::stol(name));
+          if (p == getpid()) continue;
+          std::ifstream env(it->path() / "environ", std::ios::binary);
+          for (std::string var; std::getline(env, var, '\0');)
+            if (var == marker) {
+              kill(p, sig);
+              break;
+            }
+        }
+      };
+      sweep(SIGTERM);
+      sleep(2);
+      sweep(SIGKILL);
+      _exit(0);
+    }
+    close(fds[0]);
+    if (pid > 0) {
+      waitpid(pid, nullptr, 0);
+      guard_fd_ = fds[1];
+    } else {
+      close(fds[1]);
+    }
+  }
+
   // Starts a daemon in the foreground as a child that dies with this process.
   static pid_t Launch(const std::vector<std::string>& args, const fs::path& log) {
     const pid_t parent = getpid();
@@ -349,6 +412,7 @@ class OneNodeSlurm {
 
   fs::path dir_, conf_, socket_;
   std::string user_;
+  int guard_fd_ = -1;  ///< write end of the guard's pipe
   std::map<std::string, std::string> programs_;
   pid_t munged_ = -1, slurmctld_ = -1, slurmd_ = -1;
 };
