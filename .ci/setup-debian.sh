@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Installs m3p's build and run dependencies from Debian 12 packages. Idempotent; needs root (runs
 # itself through sudo when started as another user). Debian's OMPL CMake config names the Boost
-# libraries below without depending on them, so they are listed explicitly.
+# libraries below without depending on them, so they are listed explicitly. The Slurm and munge
+# packages are for tests/slurm_test.cpp, which starts a one-node cluster of its own: no service is
+# started by this install (see policy-rc.d below).
 set -euo pipefail
 
 packages=(
@@ -13,6 +15,7 @@ packages=(
   libsqlite3-dev sqlite3
   python3 python3-matplotlib python3-numpy python3-scipy
   ompl-demos chromium
+  slurmctld slurmd slurm-client munge
 )
 
 missing=()
@@ -27,5 +30,18 @@ fi
 as_root=()
 if [ "$(id -u)" -ne 0 ]; then as_root=(sudo); fi
 echo "setup-debian: installing ${missing[*]}"
+
+# Package scripts start their services at install time (munge's would leave munged running; the
+# Slurm daemons' are skipped only for want of /etc/slurm/slurm.conf). policy-rc.d exit code 101
+# ("action forbidden", invoke-rc.d(8)), which invoke-rc.d and deb-systemd-invoke obey, keeps every
+# service stopped during this install; it is put in place only when the system has none (Docker's
+# Debian images ship one that does the same) and removed afterwards.
+policy=/usr/sbin/policy-rc.d
+if [ ! -e "$policy" ]; then
+  printf '#!/bin/sh\n# Written by m3p .ci/setup-debian.sh for the length of one install: no service starts.\nexit 101\n' |
+    "${as_root[@]}" tee "$policy" >/dev/null
+  "${as_root[@]}" chmod 755 "$policy"
+  trap '"${as_root[@]}" rm -f "$policy"' EXIT
+fi
 "${as_root[@]}" apt-get update -qq
 DEBIAN_FRONTEND=noninteractive "${as_root[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"

@@ -226,12 +226,20 @@ class OneNodeSlurm {
 
     slurmctld_ = Launch({programs_["slurmctld"], "-D", "-f", conf_.string()}, dir_ / "log" / "slurmctld.stderr");
     slurmd_ = Launch({programs_["slurmd"], "-D", "-f", conf_.string()}, dir_ / "log" / "slurmd.stderr");
+    std::string exited;
     const bool idle = WaitFor(
         [&] {
+          for (auto [name, pid] : {std::pair{"munged", &munged_}, {"slurmctld", &slurmctld_}, {"slurmd", &slurmd_}})
+            if (int status = 0; *pid > 0 && waitpid(*pid, &status, WNOHANG) == *pid) {
+              exited = name;
+              *pid = -1;
+              return true;
+            }
           const Result r = Shell(dir_ / "log", programs_["sinfo"] + " --noheader --format=%t");
           return r.code == 0 && r.out.rfind("idle", 0) == 0;
         },
         45.0);
+    if (!exited.empty()) return exited + " exited at start" + LogTails();
     if (!idle) return "the Slurm daemons did not bring the node up (sinfo never said idle)" + LogTails();
     return "";
   }
