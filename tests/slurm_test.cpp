@@ -626,6 +626,37 @@ TEST_F(SlurmCluster, AResubmittedStudyRunsOnlyItsUnfinishedShards) {
   EXPECT_TRUE(merge_only.array_id.empty());
   ASSERT_EQ(merge_only.states, "COMPLETED") << JobLogs();
   ExpectSameTrials(single, merged);
+
+  // Refused, before anything is submitted: a job of this study still queued (a shard must never
+  // have two writers), another shard count, an edited profile. --fresh would start over.
+  const std::string study = "study " + Profile().string() + " --slurm --out " + ClusterOut().string();
+  const Result held =
+      Shell(Work(), cluster_->program("sbatch") + " --parsable --hold --array=0 " + array_script.string());
+  ASSERT_EQ(held.code, 0) << held.err;
+  const std::string held_id = held.out.substr(0, held.out.find_first_of(";\n"));
+  Result r = M3pRun(study + " --shards 4");
+  EXPECT_EQ(r.code, 2) << r.out << r.err;
+  EXPECT_NE(r.err.find("jobs of this study are still queued or running (" + held_id), std::string::npos) << r.err;
+  Shell(Work(), cluster_->program("scancel") + " " + held_id);
+  EXPECT_NE(cluster_->WaitForJobs({held_id}, 60.0), "");
+  r = M3pRun(study + " --shards 2 --dry-run");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find(".db: --shards: is a shard of a submission with more than 2 shards; pass --fresh"),
+            std::string::npos)
+      << r.err;
+  r = M3pRun(study + " --shards 8 --dry-run");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("shards/0.db: --shards: holds shard 0/4 of another submission, not 0/8"), std::string::npos)
+      << r.err;
+  const fs::path edited = Work() / "edited" / "slurm_small.yaml";
+  fs::create_directories(edited.parent_path());
+  std::ofstream(edited) << std::string(kProfile) + "pictures: true\n";
+  r = M3pRun("study " + edited.string() + " --slurm --shards 4 --dry-run --out " + ClusterOut().string());
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("holds trials of another profile text"), std::string::npos) << r.err;
+  r = M3pRun("study " + edited.string() + " --slurm --shards 4 --dry-run --fresh --out " + ClusterOut().string());
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("sbatch --parsable --array=0-3 "), std::string::npos) << r.out;
 }
 
 // ---- Without a cluster ----
@@ -733,7 +764,8 @@ TEST_F(SlurmScripts, BadOptionsExitTwoWithOneLineBeforeAnythingIsWritten) {
   r = Shell(Dir(),
             "env PATH=/nonexistent " + M3p() + " study " + Profile() + " --slurm --out " + (Dir() / "never").string());
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("sbatch: not found on PATH"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("sbatch: not found on PATH: --slurm submits with Slurm's sbatch and squeue"), std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(Dir() / "never"));
   // A folder holding a study that was not submitted to Slurm is not taken over.
   const fs::path local = Dir() / "local";

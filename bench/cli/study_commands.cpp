@@ -11,6 +11,7 @@
 #include <fstream>
 #include <iostream>
 #include <optional>
+#include <regex>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -209,10 +210,12 @@ int SubmitToSlurm(const StudyOptions& o, study::StudyProfile profile) {
   study::ValidateSlurmParams(sp, layout, trial_count);
   if (fs::exists(layout.out_dir) && !fs::is_directory(layout.out_dir))
     throw InputError(layout.out_dir, "--out", "expected a directory, got a file");
-  if (!o.dry_run && study::FindOnPath("sbatch").empty())
-    throw InputError("sbatch", "",
-                     "not found on PATH: --slurm submits with Slurm's sbatch (Debian package "
-                     "slurm-client); --dry-run shows the scripts without it");
+  if (!o.dry_run)
+    for (const char* program : {"sbatch", "squeue"})
+      if (study::FindOnPath(program).empty())
+        throw InputError(program, "",
+                         "not found on PATH: --slurm submits with Slurm's sbatch and squeue (Debian package "
+                         "slurm-client); --dry-run shows the scripts without them");
   if (!o.fresh && fs::exists(layout.MergedDb()) && !fs::exists(layout.ArrayScript()))
     throw InputError(layout.MergedDb(), "--out",
                      "holds a study that was not submitted with --slurm: pass --fresh to replace it, or choose "
@@ -279,7 +282,12 @@ int SubmitToSlurm(const StudyOptions& o, study::StudyProfile profile) {
     if (r.exit_code != 0) throw InputError("sbatch --test-only", "", "Slurm refused the job: " + OneLine(r));
   }
   if (o.fresh) {
-    for (int k = 0; k < sp.shards; ++k) RemoveDatabase(layout.ShardDb(k));
+    // Every shard database, also those of an earlier submission with more shards.
+    static const std::regex kShardDb(R"(^\d+\.db$)");
+    std::vector<std::string> old;
+    for (const fs::directory_entry& e : fs::directory_iterator(layout.ShardDir()))
+      if (std::regex_match(e.path().filename().string(), kShardDb)) old.push_back(e.path().string());
+    for (const std::string& db : old) RemoveDatabase(db);
     RemoveDatabase(layout.MergedDb());
   }
 
