@@ -145,15 +145,21 @@ struct Finished {
   double wall_s = 0.0;
 };
 
-// Collects children until `wanted` of them finished or (wanted = 0) until none is due; enforces
-// the timeout. Blocks in poll() for at most `max_wait_ms`.
+// Collects the children that finished, and kills (and collects) those that outlived `timeout_s`.
+// Blocks in poll() for at most `max_wait_ms`, and never past the first child's deadline.
 std::vector<Finished> Collect(std::vector<Child>* running, double timeout_s, int max_wait_ms) {
   std::vector<pollfd> fds;
   for (Child& c : *running) {
     if (c.out_fd >= 0) fds.push_back({c.out_fd, POLLIN, 0});
     if (c.err_fd >= 0) fds.push_back({c.err_fd, POLLIN, 0});
   }
-  if (!fds.empty()) poll(fds.data(), fds.size(), max_wait_ms);
+  // Wake up no later than the first deadline, so a timeout is enforced to the millisecond.
+  int wait_ms = max_wait_ms;
+  for (const Child& c : *running) {
+    const double left_s = timeout_s - std::chrono::duration<double>(Clock::now() - c.start).count();
+    wait_ms = std::min(wait_ms, std::max(0, static_cast<int>(std::ceil(left_s * 1e3))));
+  }
+  if (!fds.empty()) poll(fds.data(), fds.size(), wait_ms);
   std::vector<Finished> done;
   for (std::size_t i = 0; i < running->size();) {
     Child& c = (*running)[i];
