@@ -50,3 +50,4 @@ add_test(NAME slurm_scripts_test COMMAND slurm_test --gtest_filter=SlurmScripts.
 add_test(NAME slurm_cluster_test COMMAND slurm_test --gtest_filter=SlurmCluster.*)
 set_tests_properties(slurm_scripts_test PROPERTIES TIMEOUT 300)
 set_tests_properties(slurm_cluster_test PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+m3p_add_test(robust_recovery_test robust_recovery_test.cpp)

@@ -162,6 +162,37 @@ TEST(GaussianMixtureTest, Prune) {
   EXPECT_EQ(one.size(), 1u);
 }
 
+// The negligible-contribution rule: thousands of equally likely modes are all kept (the paper's rule keeps
+// one of them); clearly lighter modes go, lightest first, only while their total stays within the budget.
+TEST(GaussianMixtureTest, PruneNegligible) {
+  std::vector<Mode> equal;
+  for (int i = 0; i < 4000; ++i) equal.push_back(MakeMode(Pose(0.01 * i, 0, 0), 1.0));
+  GaussianMixture all(equal);
+  EXPECT_EQ(all.PruneNegligible(0.01, 0.01, 0.01), 0);
+  EXPECT_EQ(all.size(), 4000u);
+  GaussianMixture paper(equal);
+  EXPECT_EQ(paper.Prune(0.01), 3999);  // the paper's rule: one survivor the data did not single out
+  // 0.5, 0.3, 0.195 and three light ones (0.002, 0.002, 0.001): all three go (total 0.005 <= 0.01).
+  GaussianMixture gmm({MakeMode(Pose(0, 0, 0), 0.5), MakeMode(Pose(1, 0, 0), 0.3), MakeMode(Pose(2, 0, 0), 0.195),
+                       MakeMode(Pose(3, 0, 0), 0.002), MakeMode(Pose(4, 0, 0), 0.002), MakeMode(Pose(5, 0, 0), 0.001)});
+  double removed = 0.0;
+  EXPECT_EQ(gmm.PruneNegligible(0.01, 0.01, 0.01, &removed), 3);
+  EXPECT_NEAR(removed, 0.005, 1e-15);
+  ASSERT_EQ(gmm.size(), 3u);
+  EXPECT_NEAR(gmm[2].weight, 0.195 / 0.995, 1e-15);
+  // A budget of 0.0035: the lightest (0.001) and then one of the 0.002s (the higher index first) fit.
+  GaussianMixture tight({MakeMode(Pose(0, 0, 0), 0.5), MakeMode(Pose(1, 0, 0), 0.495), MakeMode(Pose(3, 0, 0), 0.002),
+                         MakeMode(Pose(4, 0, 0), 0.002), MakeMode(Pose(5, 0, 0), 0.001)});
+  EXPECT_EQ(tight.PruneNegligible(0.01, 0.01, 0.0035), 2);
+  ASSERT_EQ(tight.size(), 3u);
+  EXPECT_EQ(tight[2].g.mean.x(), 3.0);
+  // Relative: 0.004 is below delta_w but not below 1% of the heaviest (0.396 x 0.01 = 0.00396): kept.
+  GaussianMixture rel({MakeMode(Pose(0, 0, 0), 0.3), MakeMode(Pose(1, 0, 0), 0.3), MakeMode(Pose(2, 0, 0), 0.396),
+                       MakeMode(Pose(3, 0, 0), 0.004)});
+  EXPECT_EQ(rel.PruneNegligible(0.01, 0.01, 0.01), 0);
+  EXPECT_EQ(rel.size(), 4u);
+}
+
 // Merge: two modes within the thresholds become one, by moment matching (mean, sum w (P + d d^T), weight).
 TEST(GaussianMixtureTest, MergeByMomentMatching) {
   Mat3 p0, p1;
@@ -247,13 +278,19 @@ GaussianMixture RandomMixture(Rng& rng, int n) {
   return GaussianMixture(std::move(modes));
 }
 
-// Invariants after many random updates: weights positive summing to 1, SPD covariances, wrapped headings.
-TEST(GaussianMixtureTest, InvariantsUnderRandomUpdates) {
+// Invariants after many random updates: weights positive summing to 1, SPD covariances, wrapped headings,
+// and the prune rule's own: under kPaper no mode below delta_w survives; under kNegligible a mode below
+// min(delta_w, prune_relative x w_max) survives only when removing it too would have exceeded the
+// mass budget.
+class GmmInvariants : public ::testing::TestWithParam<PruneRule> {};
+
+TEST_P(GmmInvariants, UnderRandomUpdates) {
   Rng rng(StreamKey(41, StreamPurpose::kMonteCarlo));
   const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
   const LandmarkSensor sensor(RandomLandmarks(rng, 40), SensorWithRange(2.5), map);
   const UnicycleModel model(UnicycleParams{});
   GmmParams params;
+  params.prune_rule = GetParam();
   Pose truth(10, 5, 0);
   GaussianMixture gmm = RandomMixture(rng, 20);
   std::vector<LandmarkObservation> z;
@@ -266,10 +303,11 @@ TEST(GaussianMixtureTest, InvariantsUnderRandomUpdates) {
     truth[1] = std::clamp(truth[1], 1.0, 9.0);
     gmm.Predict(model, u);
     sensor.ObserveNoisy(truth, rng, &z);
-    gmm.Update(sensor, z, params, model.params().dt_s);
+    const GmmUpdateStats stats = gmm.Update(sensor, z, params, model.params().dt_s);
     ++updates;
     multi += gmm.size() > 1;
-    double sum = 0.0;
+    double sum = 0.0, wmax = 0.0;
+    for (const Mode& m : gmm.modes()) wmax = std::max(wmax, m.weight);
     for (const Mode& m : gmm.modes()) {
       ASSERT_GT(m.weight, 0.0);
       sum += m.weight;
@@ -277,12 +315,20 @@ TEST(GaussianMixtureTest, InvariantsUnderRandomUpdates) {
       ASSERT_LT(m.g.mean[2], kPi);
       ASSERT_EQ(Eigen::LLT<Mat3>(m.g.cov).info(), Eigen::Success);
       ASSERT_LE((m.g.cov - m.g.cov.transpose()).cwiseAbs().maxCoeff(), 1e-12 * m.g.cov.cwiseAbs().maxCoeff());
-      ASSERT_GE(m.weight, params.delta_w * (1 - 1e-12));  // pruned below delta_w (the heaviest always exceeds it)
+      if (params.prune_rule == PruneRule::kPaper) {
+        ASSERT_GE(m.weight, params.delta_w * (1 - 1e-12));  // pruned below delta_w (the heaviest always exceeds it)
+      } else if (m.weight < std::min(params.delta_w, params.prune_relative * wmax) * (1 - 1e-12)) {
+        // Survived although light: removing it as well would have exceeded the budget (weights here are
+        // renormalised after the removal of pruned_mass).
+        ASSERT_GT(stats.pruned_mass + m.weight * (1.0 - stats.pruned_mass), params.prune_mass_budget * (1 - 1e-12));
+      }
     }
     ASSERT_NEAR(sum, 1.0, 1e-12) << step;
   }
   EXPECT_GT(multi, 100);
 }
+
+INSTANTIATE_TEST_SUITE_P(PruneRules, GmmInvariants, ::testing::Values(PruneRule::kPaper, PruneRule::kNegligible));
 
 void ExpectIdentical(const GaussianMixture& a, const GaussianMixture& b) {
   ASSERT_EQ(a.size(), b.size());

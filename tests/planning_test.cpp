@@ -380,10 +380,12 @@ TEST(RolloutTest, StandingStillGainsZero) {
   }
 }
 
-// Driving into a wall is charged -c_fail / k at the first collision step k (the disk of radius 0.2
-// touches the divider at x = 9.7 and the right room's bound at x = 19.8).
+// Algorithm 6 as printed (CollisionModel::kPaper): driving into a wall is charged -c_fail / k at the first
+// collision step k (the disk of radius 0.2 touches the divider at x = 9.7 and the right room's bound at
+// x = 19.8).
 TEST(RolloutTest, CollisionIsChargedAtFirstCollisionStep) {
-  const RolloutFixture f;
+  RolloutFixture f;
+  f.params.collision_model = CollisionModel::kPaper;
   const GaussianMixture b = RolloutFixture::TwoModes(Pose(8.02, 3, 0));
   const std::vector<Control> into_wall(60, Control(0.5, 0.0));
   const int k = static_cast<int>(std::ceil((9.9 - 0.2 - 8.02) / (0.5 * f.motion.params().dt_s)));
@@ -393,8 +395,62 @@ TEST(RolloutTest, CollisionIsChargedAtFirstCollisionStep) {
     EXPECT_EQ(r.collision_step, k);
     EXPECT_EQ(r.steps, k);
     EXPECT_EQ(r.modes_after, 2);
+    EXPECT_TRUE(r.robot_collided);
+    EXPECT_TRUE(r.risk_collision);
     EXPECT_NEAR(r.gain, -f.params.c_fail / k + 0.0, 1e-6);
   }
+}
+
+// kAvoidable: the same collision at step 34 is one the receding horizon foresees (the look-ahead runs
+// from step 10 on, 10 steps ahead), so it is not charged and is no risk; the rollout stops there. A
+// collision within the first unprotected_steps is charged and is the policy's risk.
+TEST(RolloutTest, AvoidableCollisionsAreNotCharged) {
+  RolloutFixture f;
+  f.params.collision_model = CollisionModel::kAvoidable;
+  const std::vector<Control> into_wall(60, Control(0.5, 0.0));
+  const GaussianMixture far = RolloutFixture::TwoModes(Pose(8.02, 3, 0));
+  for (std::size_t hyp : {0u, 1u}) {
+    const RolloutResult r = RolloutPolicy(far, into_wall, hyp, f.models, f.gmm, f.params);
+    EXPECT_EQ(r.collision_step, 34);
+    EXPECT_TRUE(r.robot_collided);
+    EXPECT_FALSE(r.risk_collision);
+    EXPECT_DOUBLE_EQ(r.gain, 0.0);
+  }
+  // Starting 0.3 m from the divider: the disk touches it at step 2 (x = 9.42 + 2 x 0.05 = 9.52 ... 9.72).
+  const GaussianMixture near = RolloutFixture::TwoModes(Pose(9.42, 3, 0));
+  const RolloutResult r = RolloutPolicy(near, into_wall, 0, f.models, f.gmm, f.params);
+  ASSERT_GT(r.collision_step, 0);
+  EXPECT_LE(r.collision_step, f.params.unprotected_steps);
+  EXPECT_TRUE(r.risk_collision);
+  EXPECT_NEAR(r.gain, -f.params.c_fail / r.collision_step, 1e-6);
+}
+
+// kHypothesis: only the hypothesised robot's collision counts; a mode the policy drives into an obstacle
+// while the hypothesised robot stays free is removed (the constraint information of Proposition 1).
+TEST(RolloutTest, HypothesisModelRemovesModesDrivenIntoObstacles) {
+  RolloutFixture f;
+  f.params.collision_model = CollisionModel::kHypothesis;
+  // Mode 0 at (7.0, 3) and mode 1 at (18.5, 3), both heading east, drive 1.5 m: mode 0 ends at 8.5, free of
+  // the divider (x = 9.9); mode 1's disk (radius 0.2) reaches the room's bound (x = 20) at step 26.
+  Mat3 c = Mat3::Zero();
+  c.diagonal() << 0.02 * 0.02, 0.02 * 0.02, 0.01 * 0.01;
+  std::vector<Mode> modes(2);
+  modes[0].g = Gaussian{Pose(7.0, 3, 0), c};
+  modes[1].g = Gaussian{Pose(18.5, 3, 0), c};
+  modes[0].weight = modes[1].weight = 0.5;
+  modes[1].label = 1;
+  const GaussianMixture b(modes);
+  const std::vector<Control> east(30, Control(0.5, 0.0));
+  const RolloutResult r0 = RolloutPolicy(b, east, 0, f.models, f.gmm, f.params);
+  EXPECT_FALSE(r0.robot_collided);
+  EXPECT_EQ(r0.modes_after, 1);  // mode 1's robot disk (shrunk by its uncertainty) collides: impossible, removed
+  EXPECT_DOUBLE_EQ(r0.gain, 1.0);
+  const RolloutResult r1 = RolloutPolicy(b, east, 1, f.models, f.gmm, f.params);
+  EXPECT_TRUE(r1.robot_collided);
+  EXPECT_TRUE(r1.risk_collision);
+  // Touching counts: the disk reaches x = 20 when 18.5 + 0.05 k + 0.2 >= 20, k = 26.
+  EXPECT_EQ(r1.collision_step, 26);
+  EXPECT_NEAR(r1.gain, -f.params.c_fail / 26, 1e-6);
 }
 
 }  // namespace

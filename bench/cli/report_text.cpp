@@ -15,7 +15,8 @@ std::string Ms(double s) { return Format("%8.2f ms", 1e3 * s); }
 
 std::string OneLineSummary(const RecoveryRecord& r) {
   return Format("seed %llu: %s%s, %d steps, %zu replans, planning compute %.3f s, final error %.3f m / %.1f deg%s",
-                static_cast<unsigned long long>(r.seed), r.localized ? "localized" : "NOT localized",
+                static_cast<unsigned long long>(r.seed),
+                r.localized ? "localized" : ("NOT localized (" + r.termination + ")").c_str(),
                 r.localized ? (r.correct ? " (correct)" : " (WRONG mode)") : "", r.steps, r.replans.size(),
                 r.planning_compute_s, r.final_error_m, RadToDeg(r.final_error_rad), r.collided ? ", COLLIDED" : "");
 }
@@ -31,18 +32,25 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
       "\nAlgorithm 1: %zu valid lattice samples -> %zu after prefilter -> %d modes after %d observations (%s)\n",
       r.initial_samples, r.initial_prefilter_survivors, r.initial_modes, r.initial_iterations,
       Ms(r.belief_generation_s).c_str());
-  for (std::size_t i = 0; i < r.initial_mode_means.size(); ++i) {
+  constexpr std::size_t kListed = 12;  // a belief of thousands of modes is summarised, not listed
+  for (std::size_t i = 0; i < r.initial_mode_means.size() && i < kListed; ++i) {
     const Pose& m = r.initial_mode_means[i];
     out << Format("  m%zu  (%6.2f, %6.2f, %6.2f rad)\n", i, m[0], m[1], m[2]);
   }
+  if (r.initial_mode_means.size() > kListed)
+    out << Format("  ... and %zu more modes\n", r.initial_mode_means.size() - kListed);
   out << "\nReplans (compute per phase):\n";
   out << "   #   step  reason               modes  cands  chosen      targets   candidates     rollouts        total  "
          "alive\n";
   for (std::size_t i = 0; i < r.replans.size(); ++i) {
     const ReplanRecord& p = r.replans[i];
-    const std::string chosen = p.chosen >= 0 ? Format("from m%d", p.chosen_source_label) : std::string("none");
+    const std::string chosen = p.kind == "exploration" ? std::string("explore")
+                               : p.chosen >= 0         ? Format("from m%d", p.chosen_source_label)
+                                                       : std::string("none");
     std::string alive;
-    for (int l : p.mode_labels) alive += Format(alive.empty() ? "m%d" : " m%d", l);
+    for (std::size_t a = 0; a < p.mode_labels.size() && a < kListed; ++a)
+      alive += Format(alive.empty() ? "m%d" : " m%d", p.mode_labels[a]);
+    if (p.mode_labels.size() > kListed) alive += Format(" ... (%zu)", p.mode_labels.size());
     out << Format("  %2zu  %5d  %-19s  %5d  %5d  %-8s  %s  %s  %s  %s  %s\n", i, p.step, p.reason.c_str(),
                   p.modes_before, p.candidates, chosen.c_str(), Ms(p.targets_s).c_str(), Ms(p.candidates_s).c_str(),
                   Ms(p.rollouts_s).c_str(), Ms(p.compute_s).c_str(), alive.c_str());
@@ -62,9 +70,23 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
     out << Format("localized %s after %d steps (%.1f s of motion); final error %.3f m, %.2f deg\n",
                   r.correct ? "to the true pose" : "to a WRONG hypothesis", r.steps, r.steps * dt, r.final_error_m,
                   RadToDeg(r.final_error_rad));
+  } else if (r.termination == "unsolvable") {
+    out << Format("not localized after %d steps: unsolvable (%s)\n", r.steps,
+                  r.unsolvable_reason == "indistinguishable"
+                      ? "every remaining mode has a twin no place on the roadmap tells apart"
+                      : Format("no motion within the collision-risk bound is expected to tell the modes apart; the "
+                               "least risky informative one would risk %.0f%%",
+                               100.0 * std::min(1.0, r.required_risk))
+                            .c_str());
   } else {
     out << Format("not localized (%s) after %d steps\n", r.termination.c_str(), r.steps);
   }
+  if (r.exploration_motions > 0)
+    out << Format("        %d exploratory motions (%d steps) while the belief was too large or uninformative\n",
+                  r.exploration_motions, r.exploration_steps);
+  if (r.accepted_risk > 0.0)
+    out << Format("        collision risk accepted along the way (as the planner saw it): %.1f%%\n",
+                  100.0 * r.accepted_risk);
   out << (r.collided ? "        the robot COLLIDED\n" : "        no collision\n");
   double replans_s = 0.0;
   for (const ReplanRecord& p : r.replans) replans_s += p.compute_s;
@@ -113,8 +135,15 @@ std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
     std::string rec = RecoverySummary(m.recovery, scenario);
     out << rec.substr(rec.find('\n') + 1);
     out << "--- end of recovery ---\n";
-    out << Format("Rejoined the roadmap in %.3f s (Monte Carlo edges of the new node); new policy: %zu nodes to G\n",
-                  m.rejoin_s, m.final_policy_nodes.size());
+    if (m.recovered) {
+      out << Format("Rejoined the roadmap in %.3f s (Monte Carlo edges of the new node); new policy: %zu nodes to G%s\n",
+                    m.rejoin_s, m.final_policy_nodes.size(),
+                    m.recovery_correct ? "" : " (from a WRONG localization: the robot is not where it believes)");
+    } else {
+      out << Format("The recovery ended without localizing the robot (%s%s%s); the mission ends here\n",
+                    m.recovery.termination.c_str(), m.recovery.unsolvable_reason.empty() ? "" : ": ",
+                    m.recovery.unsolvable_reason.c_str());
+    }
   }
   out << Format("\nMission: %s after %d steps (%.1f s of motion); %s; final distance to the goal %.3f m\n",
                 m.reached_goal ? "reached the goal" : ("ended: " + m.termination).c_str(), m.steps, m.steps * dt,

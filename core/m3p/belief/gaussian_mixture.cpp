@@ -50,6 +50,55 @@ int GaussianMixture::Prune(double threshold) {
   return removed;
 }
 
+int GaussianMixture::PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass) {
+  if (removed_mass) *removed_mass = 0.0;
+  if (modes_.size() <= 1) return 0;
+  double wmax = 0.0;
+  for (const Mode& m : modes_) wmax = std::max(wmax, m.weight);
+  const double limit = std::min(threshold, relative * wmax);
+  // Candidates (never the heaviest: its weight is not below relative x itself for relative <= 1).
+  boost::container::small_vector<std::size_t, 16> light;
+  for (std::size_t i = 0; i < modes_.size(); ++i)
+    if (modes_[i].weight < limit) light.push_back(i);
+  if (light.empty()) {
+    Normalize();
+    return 0;
+  }
+  double total = 0.0;
+  for (const Mode& m : modes_) total += m.weight;
+  std::stable_sort(light.begin(), light.end(), [&](std::size_t a, std::size_t b) {
+    if (modes_[a].weight != modes_[b].weight) return modes_[a].weight < modes_[b].weight;
+    return a > b;
+  });
+  std::vector<char> drop(modes_.size(), 0);
+  double removed = 0.0;
+  int count = 0;
+  for (std::size_t i : light) {
+    const double w = modes_[i].weight / total;
+    if (removed + w > mass_budget) break;
+    removed += w;
+    drop[i] = 1;
+    ++count;
+  }
+  if (removed_mass) *removed_mass = removed;
+  if (count == 0) {
+    Normalize();
+    return 0;
+  }
+  std::vector<Mode> kept;
+  kept.reserve(modes_.size() - count);
+  for (std::size_t i = 0; i < modes_.size(); ++i)
+    if (!drop[i]) kept.push_back(modes_[i]);
+  modes_ = std::move(kept);
+  Normalize();
+  return count;
+}
+
+int GaussianMixture::PruneWith(const GmmParams& params) {
+  if (params.prune_rule == PruneRule::kPaper) return Prune(params.delta_w);
+  return PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget);
+}
+
 int GaussianMixture::RemoveImpossible(const CollisionMap& map) {
   std::vector<Mode> kept;
   for (const Mode& m : modes_)
@@ -59,6 +108,31 @@ int GaussianMixture::RemoveImpossible(const CollisionMap& map) {
   modes_ = std::move(kept);
   Normalize();
   return removed;
+}
+
+int GaussianMixture::RemoveColliding(const CollisionMap& map, double robot_radius_m, double margin_sigmas,
+                                     double min_margin_m) {
+  auto impossible = [&](const Mode& m) {
+    const double sigma = std::sqrt(std::max(0.0, MaxPositionVariance(m.g.cov)));
+    const double radius = std::max(0.0, robot_radius_m - std::max(min_margin_m, margin_sigmas * sigma));
+    return radius > 0.0 ? !map.IsDiskFree(Position(m.g.mean), radius) : map.IsPointBlocked(Position(m.g.mean));
+  };
+  bool any = false;
+  for (std::size_t i = 0; i < modes_.size() && !any; ++i) any = impossible(modes_[i]);
+  if (!any) return 0;
+  std::vector<Mode> kept;
+  for (const Mode& m : modes_)
+    if (!impossible(m)) kept.push_back(m);
+  const int removed = static_cast<int>(modes_.size() - kept.size());
+  if (kept.empty()) return 0;
+  modes_ = std::move(kept);
+  Normalize();
+  return removed;
+}
+
+int GaussianMixture::RemoveImpossibleWith(const CollisionMap& map, double robot_radius_m, const GmmParams& params) {
+  if (params.impossible_rule == ImpossibleRule::kMeanInObstacle) return RemoveImpossible(map);
+  return RemoveColliding(map, robot_radius_m, params.impossible_margin_sigmas, params.impossible_min_margin_m);
 }
 
 Mode MergeModes(const std::vector<const Mode*>& parts) {
@@ -145,7 +219,7 @@ int GaussianMixture::Merge(double distance_m, double angle_rad) {
 
 GmmUpdateStats GaussianMixture::Update(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                        const GmmParams& params, double dt_s, const Executor& ex) {
-  return UpdateImpl(sensor, z, params, dt_s, params.delta_w, false, ex);
+  return UpdateImpl(sensor, z, params, dt_s, 0.0, false, ex);
 }
 
 GmmUpdateStats GaussianMixture::UpdateRelative(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
@@ -190,12 +264,16 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
     m.weight = std::max(w, std::numeric_limits<double>::min());
   }
   Normalize();
-  if (relative) {
+  if (relative && params.prune_rule == PruneRule::kPaper) {
     double wmax = 0.0;
     for (const Mode& m : modes_) wmax = std::max(wmax, m.weight);
     stats.pruned = Prune(threshold * wmax);
+  } else if (relative) {
+    stats.pruned = PruneNegligible(1.0, threshold, params.prune_mass_budget, &stats.pruned_mass);
+  } else if (params.prune_rule == PruneRule::kNegligible) {
+    stats.pruned = PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget, &stats.pruned_mass);
   } else {
-    stats.pruned = Prune(threshold);
+    stats.pruned = PruneWith(params);
   }
   stats.merged = Merge(params.merge_distance_m, params.merge_angle_rad);
   stats.modes_after = static_cast<int>(modes_.size());

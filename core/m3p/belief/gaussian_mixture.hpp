@@ -9,7 +9,9 @@
 //      else beta = max(beta - 1, 0) and gamma = 1 (the paper leaves gamma unassigned on that branch;
 //      a mode that agrees with the observation is not penalised);
 //   4. w_i = w'_i gamma, normalised again (the paper multiplies after normalising);
-//   5. modes with w_i < delta_w are removed and the weights renormalised;
+//   5. modes of negligible weight are removed and the weights renormalised (PruneRule: the paper's
+//      w_i < delta_w, or by default the "negligible contribution" reading that never removes modes
+//      the data do not single out, see PruneNegligible);
 //   6. near-identical modes (position within merge_distance_m and wrapped heading within
 //      merge_angle_rad of a heavier mode) are merged by moment matching.
 // Invariants after every public mutation: weights positive and summing to 1, covariances
@@ -25,13 +27,37 @@
 
 namespace m3p {
 
+/// Which modes the weight update removes (step 5).
+enum class PruneRule {
+  /// The paper's rule: every mode with w_i < delta_w (the heaviest is kept). Leaves a single mode when
+  /// thousands of equally likely modes each weigh less than delta_w: a confident wrong belief.
+  kPaper,
+  /// The paper's words, "modes with negligible contribution to the belief": a mode is removed only when
+  /// w_i < delta_w and w_i < prune_relative x w_max, lightest first, while the removed modes together
+  /// weigh at most prune_mass_budget. Equally likely modes are never removed, however many.
+  kNegligible,
+};
+
+/// When a mode is impossible because the robot, had it been there, would be in collision (the
+/// constraint information of the paper's Proposition 1; applied during execution and in rollouts).
+enum class ImpossibleRule {
+  kMeanInObstacle,  ///< the mode's mean lies inside an obstacle
+  kRobotDisk,       ///< the robot disk at the mean, shrunk by the mode's uncertainty, collides (RemoveColliding)
+};
+
 struct GmmParams {
-  double delta_w = 0.01;                  ///< modes below this normalised weight are removed
+  double delta_w = 0.01;  ///< modes below this normalised weight may be removed (the paper's delta_w)
+  PruneRule prune_rule = PruneRule::kNegligible;
+  double prune_relative = 0.01;     ///< kNegligible: ... and lighter than this fraction of the heaviest mode
+  double prune_mass_budget = 0.01;  ///< kNegligible: the removed modes together weigh at most this
   double gamma_rate = 1e-4;               ///< c of gamma = exp(-c alpha beta) in Algorithm 2
   double merge_distance_m = 0.05;         ///< merge modes closer than this ...
   double merge_angle_rad = 0.0523598776;  ///< ... and within this heading difference (3 degrees)
   MeasurementUpdateParams measurement;
   std::size_t parallel_grain = 64;  ///< modes per task when updating in parallel
+  ImpossibleRule impossible_rule = ImpossibleRule::kRobotDisk;
+  double impossible_margin_sigmas = 1.0;  ///< kRobotDisk: shrink the disk by this many sigma_p ...
+  double impossible_min_margin_m = 0.05;  ///< ... and at least this much
 };
 
 struct Mode {
@@ -46,6 +72,7 @@ struct GmmUpdateStats {
   int modes_before = 0;
   int modes_after = 0;
   int pruned = 0;
+  double pruned_mass = 0.0;  ///< total weight of the pruned modes (before renormalisation)
   int merged = 0;
 };
 
@@ -79,8 +106,22 @@ class GaussianMixture {
   void Normalize();
   /// Removes modes with weight < threshold (never the heaviest); renormalises. Returns the count.
   int Prune(double threshold);
+  /// Removes modes with weight < threshold and < relative x (heaviest weight), lightest first (ties:
+  /// the higher index first), as long as the removed weight in total stays <= mass_budget;
+  /// renormalises. Returns the count. Prune(t) is PruneNegligible(t, 1, infinity).
+  int PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass = nullptr);
+  /// Step 5 with the rule of `params`.
+  int PruneWith(const GmmParams& params);
   /// Removes modes whose mean's position is blocked (inside an obstacle): the robot cannot be there.
   int RemoveImpossible(const CollisionMap& map);
+  /// Removes modes where the robot would be in collision: the disk of radius
+  /// robot_radius_m - max(min_margin_m, margin_sigmas x sigma_p) at the mean is not free (sigma_p: the
+  /// mode's largest position standard deviation; the radius is at least 0, the point test). A robot that
+  /// has not collided is not where its disk would touch an obstacle, up to the mode's uncertainty.
+  /// Keeps the belief when every mode would go. Returns the count.
+  int RemoveColliding(const CollisionMap& map, double robot_radius_m, double margin_sigmas, double min_margin_m);
+  /// RemoveImpossible or RemoveColliding, by params.impossible_rule.
+  int RemoveImpossibleWith(const CollisionMap& map, double robot_radius_m, const GmmParams& params);
   /// Merges near-identical modes (step 6). Returns the number of modes absorbed.
   int Merge(double distance_m, double angle_rad);
 

@@ -85,7 +85,7 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
       break;
     }
   }
-  belief.Prune(gmm.delta_w);
+  belief.PruneWith(gmm);
   // Stable, readable labels: modes numbered 0.. in order of their position (x, then y).
   auto& ms = belief.mutable_modes();
   std::sort(ms.begin(), ms.end(), [](const Mode& a, const Mode& b) {

@@ -54,6 +54,14 @@ struct FirmParams {
   double funnel_covariance_factor = 3.0;
   int stabilizer_step_limit = 300;  ///< steps allowed in the stabilizer before an edge fails
   double edge_step_factor = 2.0;    ///< edge step limit = factor x nominal steps + stabilizer limit
+  /// What an edge whose belief is not in the target funnel by the edge step limit (a stabilizer
+  /// timeout) means, in execution and in dynamic programming alike (SolveFirmPolicy):
+  ///   kContinue: the policy goes on from the target node (its next edge starts there); DP prices a
+  ///     timeout as arriving there (Q = cost + (p_success + p_timeout) J(to) + p_collision F);
+  ///   kFail: the edge has failed and the mission ends ("edge_failed"); DP prices every failure as
+  ///     the terminal failure cost (Q = cost + p_success J(to) + (1 - p_success) F).
+  enum class TimeoutPolicy { kContinue, kFail };
+  TimeoutPolicy stabilizer_timeout = TimeoutPolicy::kContinue;
   // Covariance (x I) of a node that cannot be localized [m^2, rad^2]: its funnel bound and where the Monte
   // Carlo of its edges starts. 1e-3 (3 cm, 1.8 deg) is of the order of 10 m of dead reckoning; a value
   // near 1 makes every edge out of such a node fail, and six_corridor's halls are mostly unobservable.
@@ -77,7 +85,8 @@ struct FirmNode {
 struct FirmEdge {
   int from = 0, to = 0;
   double cost = 0.0;          ///< expected cost from Monte Carlo (successful and failed runs)
-  double success_prob = 0.0;  ///< fraction of runs that reached the target funnel
+  double success_prob = 0.0;    ///< fraction of runs that reached the target funnel
+  double collision_prob = 0.0;  ///< fraction of runs that collided (the rest of the failures timed out)
   int runs = 0;
   double length_m = 0.0;  ///< nominal path length
   int nominal_steps = 0;
@@ -145,8 +154,14 @@ struct FirmPolicy {
 };
 
 /// Value iteration: J(goal) = 0, J(i) = min over edges e = (i, j) of
-///   cost_e + p_e J(j) + (1 - p_e) failure_cost.
-FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_cost);
+///   cost_e + p_e J(j) + (1 - p_e) failure_cost                          (timeouts_continue false)
+///   cost_e + (1 - c_e) J(j) + c_e failure_cost, c_e = collision_prob    (timeouts_continue true).
+FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_cost, bool timeouts_continue = false);
+/// The same, with failure_cost and the timeout rule of `params` (what execution does).
+FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, const FirmParams& params);
+/// Steps an edge may take (nominal part and stabilizer) before it counts as timed out:
+/// ceil(edge_step_factor x nominal_steps) + stabilizer_step_limit (Monte Carlo and execution alike).
+int EdgeStepLimit(int nominal_steps, const FirmParams& params);
 
 /// The node path the policy takes from `start` (start ... goal), empty when the goal is unreachable.
 std::vector<int> PolicyPath(const FirmRoadmap& roadmap, const FirmPolicy& policy, int start);

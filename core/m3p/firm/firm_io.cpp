@@ -221,6 +221,7 @@ std::string FirmRoadmapToJson(const FirmRoadmap& roadmap, const Scenario& scenar
                      {"to", e.to},
                      {"cost", e.cost},
                      {"success_prob", e.success_prob},
+                     {"collision_prob", e.collision_prob},
                      {"runs", e.runs},
                      {"length_m", e.length_m},
                      {"nominal_steps", e.nominal_steps}});
@@ -294,6 +295,13 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
     if (edge.cost < 0.0) r.Fail(field + "cost", "a cost >= 0");
     edge.success_prob = r.Number(e, "success_prob", field);
     if (edge.success_prob < 0.0 || edge.success_prob > 1.0) r.Fail(field + "success_prob", "a probability in [0, 1]");
+    // Optional (files written before it existed): unknown, every failure counts as a collision.
+    edge.collision_prob = 1.0 - edge.success_prob;
+    if (e.contains("collision_prob")) {
+      edge.collision_prob = r.Number(e, "collision_prob", field);
+      if (edge.collision_prob < 0.0 || edge.collision_prob > 1.0 - edge.success_prob + 1e-12)
+        r.Fail(field + "collision_prob", "a probability in [0, 1 - success_prob]");
+    }
     edge.runs = r.Integer(e, "runs", field, 0);
     edge.length_m = r.Number(e, "length_m", field);
     if (edge.length_m < 0.0) r.Fail(field + "length_m", "a length >= 0");
@@ -356,6 +364,7 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
     if (edge.success_prob < 0.0 || edge.success_prob > 1.0) r.Fail("successProb", "a probability in [0, 1]");
     edge.cost = r.Number("cost");
     if (edge.cost < 0.0) r.Fail("cost", "a cost >= 0");
+    edge.collision_prob = 1.0 - edge.success_prob;  // the authors' files do not say why an edge failed
     edge.runs = 0;
     edge.length_m = (Position(rm.nodes[edge.from].pose) - Position(rm.nodes[edge.to].pose)).norm();
     edge.nominal_steps = 0;

@@ -1,5 +1,6 @@
 // Dynamic programming over the FIRM roadmap (value iteration) and the node path of its policy.
 
+#include <algorithm>
 #include <cmath>
 #include <limits>
 #include <utility>
@@ -18,13 +19,17 @@ constexpr double kValueTolerance = 1e-12;  ///< relative change of every cost-to
 /// The Bellman backup of node i under cost-to-go J; writes the minimising edge (-1: none usable).
 /// Edges that never succeed (p = 0) or lead to a node without a finite cost-to-go are not usable; ties go
 /// to the lowest edge index.
-double Backup(const FirmRoadmap& roadmap, const std::vector<double>& j, int i, double failure_cost, int* best_edge) {
+double Backup(const FirmRoadmap& roadmap, const std::vector<double>& j, int i, double failure_cost, bool continue_timeouts,
+              int* best_edge) {
   double best = std::numeric_limits<double>::infinity();
   *best_edge = -1;
   for (int e : roadmap.out_edges[i]) {
     const FirmEdge& edge = roadmap.edges[e];
-    if (edge.success_prob <= 0.0 || !std::isfinite(j[edge.to])) continue;
-    const double q = edge.cost + edge.success_prob * j[edge.to] + (1.0 - edge.success_prob) * failure_cost;
+    // The probability of arriving at edge.to: success, and under kContinue a timeout as well.
+    const double arrive =
+        continue_timeouts ? std::clamp(1.0 - edge.collision_prob, 0.0, 1.0) : edge.success_prob;
+    if (arrive <= 0.0 || !std::isfinite(j[edge.to])) continue;
+    const double q = edge.cost + arrive * j[edge.to] + (1.0 - arrive) * failure_cost;
     if (q < best) {
       best = q;
       *best_edge = e;
@@ -38,7 +43,16 @@ double Backup(const FirmRoadmap& roadmap, const std::vector<double>& j, int i, d
 // Jacobi value iteration from J = +inf (0 at the goal). The Bellman operator is monotone and the first
 // backup lowers J, so the iterates decrease monotonically to the fixed point; nodes that cannot
 // reach the goal keep J = +inf and next_edge = -1.
-FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_cost) {
+int EdgeStepLimit(int nominal_steps, const FirmParams& params) {
+  return static_cast<int>(std::ceil(params.edge_step_factor * nominal_steps)) + params.stabilizer_step_limit;
+}
+
+FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, const FirmParams& params) {
+  return SolveFirmPolicy(roadmap, goal, params.failure_cost,
+                         params.stabilizer_timeout == FirmParams::TimeoutPolicy::kContinue);
+}
+
+FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_cost, bool continue_timeouts) {
   const int n = static_cast<int>(roadmap.nodes.size());
   M3P_CHECK(goal >= 0 && goal < n, "FIRM policy goal is not a node of the roadmap");
   M3P_CHECK(roadmap.out_edges.size() == roadmap.nodes.size(), "FIRM roadmap is not indexed (call Index())");
@@ -52,7 +66,7 @@ FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_
     bool changed = false;
     for (int i = 0; i < n; ++i) {
       if (i == goal) continue;
-      next[i] = Backup(roadmap, j, i, failure_cost, &unused);
+      next[i] = Backup(roadmap, j, i, failure_cost, continue_timeouts, &unused);
       if (next[i] != j[i] && !(std::abs(next[i] - j[i]) <= kValueTolerance * (1.0 + std::abs(next[i])))) changed = true;
     }
     j.swap(next);
@@ -61,7 +75,7 @@ FirmPolicy SolveFirmPolicy(const FirmRoadmap& roadmap, int goal, double failure_
   }
   policy.next_edge.assign(n, -1);
   for (int i = 0; i < n; ++i)
-    if (i != goal) Backup(roadmap, j, i, failure_cost, &policy.next_edge[i]);
+    if (i != goal) Backup(roadmap, j, i, failure_cost, continue_timeouts, &policy.next_edge[i]);
   policy.cost_to_go = std::move(j);
   return policy;
 }

@@ -185,13 +185,12 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
   const NodeStabilizer stabilizer(models, target, params);
   const Mat3 factor = CovarianceFactor(source.stationary_cov);
   const int nominal_steps = static_cast<int>(controller.size());
-  const int step_limit =
-      static_cast<int>(std::ceil(params.edge_step_factor * nominal_steps)) + params.stabilizer_step_limit;
+  const int step_limit = EdgeStepLimit(nominal_steps, params);
   const int runs = std::max(0, params.monte_carlo_runs);
 
   std::vector<LandmarkObservation> z;
   double cost_sum = 0.0;
-  int successes = 0;
+  int successes = 0, collisions = 0;
   for (int r = 0; r < runs; ++r) {
     Rng rng(seed, StreamPurpose::kMonteCarlo, {edge_key, static_cast<std::uint64_t>(r)});
     Pose truth = source.pose;
@@ -214,7 +213,10 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
       distance += (Position(next) - Position(truth)).norm();
       truth = next;
       ++steps;
-      if (!models.IsFree(truth)) break;
+      if (!models.IsFree(truth)) {
+        ++collisions;
+        break;
+      }
       models.sensor->ObserveNoisy(truth, rng, &z);
       EkfPredict(motion, u, &estimate);
       UpdateWithObservations(*models.sensor, z, params.measurement, &estimate);
@@ -231,6 +233,7 @@ void EvaluateEdgeMonteCarlo(const Models& models, const FirmRoadmap& roadmap, co
   edge->runs = runs;
   edge->cost = runs > 0 ? cost_sum / runs : 0.0;
   edge->success_prob = runs > 0 ? static_cast<double>(successes) / runs : 0.0;
+  edge->collision_prob = runs > 0 ? static_cast<double>(collisions) / runs : 0.0;
   edge->length_m = (Position(target.pose) - Position(source.pose)).norm();
   edge->nominal_steps = nominal_steps;
 }

@@ -15,6 +15,7 @@
 
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/models.hpp"
 #include "m3p/planning/path_processing.hpp"
 #include "m3p/planning/path_tracking.hpp"
@@ -33,14 +34,26 @@ struct PlanningContext {
   const Executor* executor = nullptr;
   std::uint64_t seed = 0;
   int replan_index = 0;
+  /// Targets already reached without any mode leaving, as (mode label, node), sorted; they are not
+  /// chosen again for that mode (Nbm3pParams::skip_visited_targets). May be null.
+  const std::vector<std::pair<int, int>>* visited_targets = nullptr;
+  /// Widens the search when the last choice found nothing informative: candidates for up to this
+  /// many targets per mode (0: Nbm3pParams::targets_per_mode).
+  int targets_per_mode = 0;
 };
 
 struct PolicyChoice {
-  int best = -1;               ///< index into the candidates, -1 if none
-  std::vector<double> scores;  ///< per candidate
+  int best = -1;                    ///< index into the candidates, -1 if none
+  std::vector<double> scores;       ///< per candidate: what the selection ranked by
+  std::vector<double> information;  ///< per candidate: sum_i w_i (information under hypothesis i)
+  std::vector<double> risk;         ///< per candidate: weight of the hypotheses whose own robot collides
   /// gain[j * modes + i] = Delta I_ij for candidate j under hypothesis i (empty if not evaluated)
   std::vector<RolloutResult> rollouts;
   int modes = 0;
+  /// The chosen candidate is expected to tell modes apart (information > 0) within the risk bound.
+  /// False with best >= 0: the paper's rule picked a policy that gains nothing, or no candidate is
+  /// informative within the bound (kChanceConstrained then returns best = -1).
+  bool informative = false;
 };
 
 class MultiModalPlanner {
@@ -55,6 +68,30 @@ class MultiModalPlanner {
                                     const PlanningContext& ctx) const = 0;
 };
 
+/// Where the targets come from.
+enum class TargetRule {
+  kUniquenessGraph,  ///< Algorithm 4: the node with the lightest edges into the other neighbourhoods
+  kDistinguishing,   ///< the node that tells apart the most mode weight (distinguishing_targets.hpp)
+};
+
+/// How Algorithm 5 picks the policy.
+enum class PolicySelection {
+  /// Algorithm 5 (typo fixed): score_j = sum_i w_i Delta I_ij with the collision charge inside
+  /// Delta I_ij; the highest score wins (ties: the lowest candidate index).
+  kPaper,
+  /// Information first, collisions as a constraint: risk_j = sum_i w_i [hypothesis i's own robot
+  /// collides under policy j]; among the candidates with risk_j <= max_collision_risk, the most
+  /// informative one (ties: lower risk, shorter policy, lower index). None informative: best = -1.
+  kChanceConstrained,
+};
+
+/// The information a rollout counts (Algorithm 6's n_0 - n_T, or finer).
+enum class InformationMeasure {
+  kModeCount,             ///< n_0 - n_T (the paper)
+  kWeightEntropy,         ///< H(w_0) - H(w_T), the drop of the weights' entropy [nats]
+  kModeCountThenEntropy,  ///< n_0 - n_T, ties broken by the entropy drop
+};
+
 struct Nbm3pParams {
   TargetSelectionParams targets;
   RrtStarParams rrt;
@@ -64,6 +101,19 @@ struct Nbm3pParams {
   /// controls), or "auto": track when the post-processor is "ceres", turn-and-drive otherwise.
   std::string controls = "auto";
   PathTrackingParams tracking;
+  TargetRule target_rule = TargetRule::kDistinguishing;
+  DistinguishParams distinguish;
+  PolicySelection selection = PolicySelection::kChanceConstrained;
+  InformationMeasure information = InformationMeasure::kModeCountThenEntropy;
+  double max_collision_risk = 0.05;  ///< kChanceConstrained: the largest admissible risk_j
+  int targets_per_mode = 1;          ///< candidates per mode: its best targets (next-best of the ranking)
+  bool skip_visited_targets = true;  ///< do not send a mode to a target it reached without progress
+  /// Candidates are planned for at most this many modes (0: all): the heaviest ones, skipping a mode
+  /// within candidate_spacing_m and candidate_spacing_rad of one already chosen (its policy would be
+  /// nearly the same). Every mode is still a hypothesis of every rollout.
+  int max_candidate_modes = 16;
+  double candidate_spacing_m = 0.5;
+  double candidate_spacing_rad = 0.35;
 };
 
 /// The names Nbm3pParams::controls accepts.
@@ -80,9 +130,21 @@ std::string ResolveControlsKind(const std::string& controls, const PathPostProce
 /// tracking controls the nominal (noise-free) trajectory is checked state by state and motion by
 /// motion with the RRT* validity rule; if any check fails the candidate falls back to turn-and-drive
 /// controls on the post-processor's coarse path (CandidatePolicy::tracking_fallback).
-/// Returns false when RRT* finds no exact solution. Pure; safe to call concurrently.
+/// Returns false when RRT* finds no exact solution. Pure; safe to call concurrently. `target_rank` > 0
+/// (a mode's next-best targets) gives the RRT* a stream of its own: (seed, kCandidate, replan, label, rank).
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
-                   const Nbm3pParams& params, CandidatePolicy* out);
+                   const Nbm3pParams& params, CandidatePolicy* out, int target_rank = 0);
+
+/// The modes candidates are planned from (Nbm3pParams::max_candidate_modes), ascending.
+std::vector<std::size_t> CandidateSourceModes(const GaussianMixture& belief, const Nbm3pParams& params);
+
+/// The target nodes of every mode, best first (up to `count`), by the rule of the parameters,
+/// skipping the visited targets of the context.
+std::vector<std::vector<int>> RankTargets(const GaussianMixture& belief, const PlanningContext& ctx,
+                                          const Nbm3pParams& params, int count);
+
+/// The information of one rollout under `measure` (the collision charge is not information).
+double RolloutInformation(const RolloutResult& r, InformationMeasure measure);
 
 /// The candidate x mode rollout matrix (Algorithm 6 for every pair), in parallel over pairs.
 std::vector<RolloutResult> RolloutMatrix(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
@@ -97,8 +159,7 @@ class Nbm3pPlanner final : public MultiModalPlanner {
   std::vector<int> SelectTargets(const GaussianMixture& belief, const PlanningContext& ctx) const override;
   std::vector<CandidatePolicy> GenerateCandidates(const GaussianMixture& belief, const std::vector<int>& targets,
                                                   const PlanningContext& ctx) const override;
-  /// Algorithm 5 (typo fixed): score_j = sum_i w_i Delta I_ij; the highest score wins (ties: the
-  /// lowest candidate index).
+  /// Algorithm 5 with the selection rule of the parameters (PolicySelection).
   PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                             const PlanningContext& ctx) const override;
 

@@ -4,12 +4,32 @@
 // A rollout is a pure function of (belief, policy, hypothesised true mode, models): the hypothesised
 // robot starts at mu_i and follows the most-likely (noise-free) trajectory x_{k+1} = f(x_k, u_k, 0);
 // every mode's EKF and weight are propagated with u_k and the hypothesis' most-likely observation
-// z_{k+1} = h(x_{k+1}, 0), exactly as the real belief would be (GaussianMixture::Predict/Update). If
-// the hypothesised robot or any surviving mode collides at step k, the gain is charged c_fail / k
-// and the rollout stops. The gain is n_0 - n_T, the reduction in the number of modes (the paper
-// prints n_T - n_0, which would reward keeping modes; its text defines the gain as the reduction).
-// The rollout also stops once a single mode is left (nothing more can be gained), or after
-// max_steps when set.
+// z_{k+1} = h(x_{k+1}, 0), exactly as the real belief would be (GaussianMixture::Predict/Update).
+// The gain is n_0 - n_T, the reduction in the number of modes (the paper prints n_T - n_0, which would
+// reward keeping modes; its text defines the gain as the reduction). The rollout stops once a single
+// mode is left (nothing more can be gained), or after max_steps when set.
+//
+// Collisions (CollisionModel):
+//   - kPaper: if the hypothesised robot or any surviving mode collides at step k, the gain is charged
+//     c_fail / k and the rollout stops (Algorithm 6 as printed).
+//   - kAvoidable: a penalty only for collisions the receding horizon could not avoid. Execution
+//     (Algorithm 3) looks `lookahead_steps` ahead along the policy for every surviving mode and
+//     replans before any of them collides, from the `unprotected_steps`-th step after a replan on. So
+//     when a surviving mode collides at step k the rollout stops and counts only what was learnt by
+//     step k - lookahead_steps (execution replans there); the collision is charged c_fail / k, and
+//     counts as the policy's risk (`risk_collision`), only when the hypothesised robot itself
+//     collides before the look-ahead could see it (k <= unprotected_steps + lookahead_steps - 1 ...
+//     conservatively k <= unprotected_steps).
+//   - kHypothesis: only the hypothesised robot's collision is a collision (charged c_fail / k, the
+//     rollout stops, `robot_collided`). A *other* mode whose mean the policy drives into an obstacle
+//     is removed, as the real belief removes it (GaussianMixture::RemoveImpossible): if the robot is
+//     at mode i and does not hit anything, the modes that would have hit something are impossible.
+//     This is the constraint information of the paper's Proposition 1 ("if it cannot be applied, then
+//     we immediately know that the robot is not at mode i*"), counted as gain, and the risk of the
+//     policy is the weight of the hypotheses whose own robot collides (see Nbm3pPlanner).
+//
+// Besides the mode count the rollout reports the entropy of the weights before and after (nats), a
+// finer information measure: it moves when the observations favour some modes without removing any.
 
 #include <cstddef>
 #include <vector>
@@ -19,18 +39,40 @@
 
 namespace m3p {
 
+enum class CollisionModel {
+  kPaper,       ///< any mode in collision: -c_fail / k, stop (Algorithm 6 as printed)
+  kAvoidable,   ///< stop where the receding horizon would replan; charge only unavoidable collisions
+  kHypothesis,  ///< only the hypothesised robot collides; other modes driven into obstacles are removed
+};
+
 struct RolloutParams {
   double c_fail = 1e6;
   int max_steps = 0;  ///< 0: the whole policy
+  CollisionModel collision_model = CollisionModel::kAvoidable;
+  /// kAvoidable: the execution's look-ahead (keep equal to ExecutionParams::lookahead_steps) ...
+  int lookahead_steps = 10;
+  /// ... and the steps after a replan before it runs (ExecutionParams::min_steps_between_lookahead_replans).
+  int unprotected_steps = 10;
+  /// kHypothesis: remove modes whose mean enters an obstacle, as execution does
+  /// (ExecutionParams::remove_impossible_modes); keep it equal to that setting.
+  bool remove_impossible_modes = true;
 };
 
 struct RolloutResult {
-  double gain = 0.0;        ///< Delta I_ij
-  int modes_before = 0;     ///< n_0
-  int modes_after = 0;      ///< n_T
-  int steps = 0;            ///< steps simulated
-  int collision_step = -1;  ///< k of the first collision, -1 if none
+  double gain = 0.0;            ///< Delta I_ij (mode count reduction minus the collision charge)
+  int modes_before = 0;         ///< n_0
+  int modes_after = 0;          ///< n_T
+  double entropy_before = 0.0;  ///< -sum w log w at the start [nats]
+  double entropy_after = 0.0;   ///< ... at the end
+  int steps = 0;                ///< steps simulated
+  int collision_step = -1;      ///< k of the first collision that stopped the rollout, -1 if none
+  bool robot_collided = false;  ///< the hypothesised robot itself collided
+  bool risk_collision = false;  ///< ... and the collision counts as the policy's risk (see CollisionModel)
+  int first_change_step = -1;   ///< first step at which the number of modes changed (-1: never)
 };
+
+/// -sum_i w_i log w_i of the (normalised) weights [nats].
+double WeightEntropy(const GaussianMixture& belief);
 
 RolloutResult RolloutPolicy(const GaussianMixture& belief, const std::vector<Control>& controls, std::size_t hypothesis,
                             const Models& models, const GmmParams& gmm, const RolloutParams& params);

@@ -82,8 +82,9 @@ std::vector<int> UniquenessGraph::NodesWithin(const Vec2& p, double radius) cons
   return out;
 }
 
-std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const UniquenessGraph& graph,
-                                   const TargetSelectionParams& params) {
+std::vector<std::vector<int>> RankTargetNodes(const std::vector<Pose>& mode_means, const UniquenessGraph& graph,
+                                              const TargetSelectionParams& params, int count,
+                                              const std::vector<std::vector<int>>* excluded) {
   const std::size_t m = mode_means.size();
   const std::size_t n = graph.size();
   // Neighbourhood membership: in[l][p] = node p is in N_l.
@@ -93,32 +94,50 @@ std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const Un
     hood[l] = graph.NodesWithin(mode_means[l].head<2>(), params.neighbourhood_radius_m);
     for (int p : hood[l]) in[l][p] = 1;
   }
-  std::vector<int> targets(m, -1);
+  struct Scored {
+    long w;
+    int seen;
+    double d2;
+    int node;
+  };
+  std::vector<std::vector<int>> ranked(m);
+  std::vector<Scored> scored;
   for (std::size_t i = 0; i < m; ++i) {
-    long best_w = std::numeric_limits<long>::max();
-    int best_seen = -1;
-    double best_d2 = 0.0;
+    scored.clear();
     const Vec2 mu = mode_means[i].head<2>();
+    const std::vector<int>* skip = (excluded && i < excluded->size()) ? &(*excluded)[i] : nullptr;
     for (int v : hood[i]) {
       const int seen = static_cast<int>(graph.visible(v).size());
       if (seen < params.min_visible_landmarks) continue;
       const double d2 = (graph.node(v).head<2>() - mu).squaredNorm();
       if (d2 < params.min_target_distance_m * params.min_target_distance_m) continue;
+      if (skip && std::binary_search(skip->begin(), skip->end(), v)) continue;
       long w = 0;
       for (std::size_t j = 0; j < m; ++j) {
         if (j == i) continue;
         for (const UniquenessGraph::Edge& e : graph.edges(v))
           if (in[j][e.to]) w += e.weight;
       }
-      const bool better = w < best_w || (w == best_w && (seen > best_seen || (seen == best_seen && d2 < best_d2)));
-      if (better) {
-        best_w = w;
-        best_seen = seen;
-        best_d2 = d2;
-        targets[i] = v;
-      }
+      scored.push_back({w, seen, d2, v});
     }
+    // Lightest first; ties: more landmarks seen, then closer, then the lower index (nodes are visited
+    // in ascending order, so a stable sort keeps that last rule).
+    std::stable_sort(scored.begin(), scored.end(), [](const Scored& a, const Scored& b) {
+      if (a.w != b.w) return a.w < b.w;
+      if (a.seen != b.seen) return a.seen > b.seen;
+      return a.d2 < b.d2;
+    });
+    for (std::size_t k = 0; k < scored.size() && static_cast<int>(k) < count; ++k) ranked[i].push_back(scored[k].node);
   }
+  return ranked;
+}
+
+std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const UniquenessGraph& graph,
+                                   const TargetSelectionParams& params) {
+  const std::vector<std::vector<int>> ranked = RankTargetNodes(mode_means, graph, params, 1);
+  std::vector<int> targets(ranked.size(), -1);
+  for (std::size_t i = 0; i < ranked.size(); ++i)
+    if (!ranked[i].empty()) targets[i] = ranked[i][0];
   return targets;
 }
 

@@ -68,4 +68,11 @@ struct TargetSelectionParams {
 std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const UniquenessGraph& graph,
                                    const TargetSelectionParams& params);
 
+/// Algorithm 4's ranking: for every mode, up to `count` eligible nodes of its neighbourhood, best
+/// first (the order above), skipping the nodes in excluded[i] (sorted; `excluded` may be null or
+/// shorter than the means). RankTargetNodes(..., 1, nullptr)[i] is SelectTargetNodes(...)[i].
+std::vector<std::vector<int>> RankTargetNodes(const std::vector<Pose>& mode_means, const UniquenessGraph& graph,
+                                              const TargetSelectionParams& params, int count,
+                                              const std::vector<std::vector<int>>* excluded = nullptr);
+
 }  // namespace m3p

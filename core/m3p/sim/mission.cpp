@@ -13,7 +13,7 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
-enum class Leg { kGoal, kLost, kCollision, kStepLimit, kUnreachable, kGoalFunnelMissed };
+enum class Leg { kGoal, kLost, kCollision, kStepLimit, kUnreachable, kGoalFunnelMissed, kEdgeFailed, kNotLocalized };
 
 // Forwards the recovery's callbacks and records the true path.
 class RecoveryTap final : public EpisodeObserver {
@@ -63,20 +63,27 @@ class FirmExecutor {
       const Pose& to = roadmap.nodes[edge.to].pose;
       const EdgeController controller(models_, from, EdgeNominalControls(models_, from, to), firm_);
       const NodeStabilizer stabilizer(models_, roadmap.nodes[edge.to], firm_);
+      // The edge's step limit is the one its Monte Carlo statistics were taken with, and a timeout
+      // means what dynamic programming priced it as (FirmParams::stabilizer_timeout).
+      const int step_limit = EdgeStepLimit(static_cast<int>(controller.size()), firm_);
       std::size_t k = 0;
-      int stabilizing = 0;
+      int steps = 0;
       bool in_funnel = false;
       for (;;) {
         Control u;
         if (k < controller.size()) {
           u = controller.Compute(k++, g->mean);
         } else {
-          // FIRM's node stabilizer; if it cannot bring the belief into the funnel in time, the
-          // policy goes on from the node anyway (its next edge controller starts there).
           in_funnel = stabilizer.InFunnel(*g);
-          if (in_funnel || stabilizing++ >= firm_.stabilizer_step_limit) break;
+          if (in_funnel) break;
+          if (steps >= step_limit) {
+            ++rec_->stabilizer_timeouts;
+            if (firm_.stabilizer_timeout == FirmParams::TimeoutPolicy::kFail) return Leg::kEdgeFailed;
+            break;  // kContinue: the policy goes on from the node (its next edge starts there)
+          }
           u = stabilizer.Compute(g->mean);
         }
+        ++steps;
         const Leg leg = Step(u, g, &z);
         if (leg != Leg::kGoal) return leg;
       }
@@ -146,6 +153,10 @@ const char* LegName(Leg leg) {
       return "unreachable";
     case Leg::kGoalFunnelMissed:
       return "goal_funnel_missed";
+    case Leg::kEdgeFailed:
+      return "edge_failed";
+    case Leg::kNotLocalized:
+      return "not_localized";
   }
   return "?";
 }
@@ -199,7 +210,7 @@ FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig&
   // (only their own edges are simulated), until the policy reaches the goal.
   const int start = static_cast<int>(poses.size()) - 2, goal = start + 1;
   std::size_t next = poses.size() - 2;
-  while (SolveFirmPolicy(roadmap, goal, firm.failure_cost).next_edge[start] < 0 && next < sequence.size()) {
+  while (SolveFirmPolicy(roadmap, goal, firm).next_edge[start] < 0 && next < sequence.size()) {
     for (int k = 0; k < firm.node_batch && next < sequence.size(); ++k, ++next)
       AddFirmNode(&roadmap, world.models(), MakeFirmNode(world.models(), sequence[next], firm), firm, seed, executor);
   }
@@ -242,7 +253,7 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
   for (const FirmNode& n : roadmap.nodes) rec.roadmap_unobservable_nodes += n.observable ? 0 : 1;
 
   Clock::time_point t0 = Clock::now();
-  FirmPolicy policy = SolveFirmPolicy(roadmap, goal_node, firm.failure_cost);
+  FirmPolicy policy = SolveFirmPolicy(roadmap, goal_node, firm);
   double solve_s = Seconds(t0, Clock::now());
   rec.policy_solve_s = solve_s;
   rec.initial_policy_nodes = PolicyPath(roadmap, policy, start_node);
@@ -263,7 +274,9 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
     RecoveryTap tap(observer, &rec.true_path);
     GaussianMixture belief;
     const int recovery_start = robot.step;
-    rec.recovery = Recover(world, config, seed, executor, &tap, &robot, params.max_steps - robot.step, &belief);
+    // The recovery's own step limit applies inside the mission too (and the mission's, whichever is first).
+    const int recovery_steps = std::min(config.execution.max_steps, params.max_steps - robot.step);
+    rec.recovery = Recover(world, config, seed, executor, &tap, &robot, recovery_steps, &belief);
     double replans_s = 0.0;
     for (const ReplanRecord& r : rec.recovery.replans) replans_s += r.compute_s;
     rec.timeline.push_back({"lost", recovery_start, recovery_start, rec.recovery.belief_generation_s});
@@ -273,14 +286,17 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
     if (rec.recovery.collided) {
       leg = Leg::kCollision;
     } else if (!rec.recovery.localized) {
+      // The mission ends where the recovery did, and says why: the mission's own step limit, or the
+      // recovery's ending ("step_limit" of the recovery, "unsolvable", "compute_budget", ...).
       rec.termination = robot.step >= params.max_steps ? "step_limit" : "not_localized";
+      leg = Leg::kNotLocalized;  // no FIRM leg follows
     } else {
       // Back to a single Gaussian, joined to the roadmap; a new FIRM policy takes over.
       g = belief[belief.MostLikely()].g;
       t0 = Clock::now();
       const int node = AddBeliefNode(&roadmap, models, g, firm, seed, executor);
       const Clock::time_point t1 = Clock::now();
-      policy = SolveFirmPolicy(roadmap, goal_node, firm.failure_cost);
+      policy = SolveFirmPolicy(roadmap, goal_node, firm);
       const Clock::time_point t2 = Clock::now();
       rec.rejoin_s = Seconds(t0, t1);
       rec.policy_solve_s += Seconds(t1, t2);
@@ -293,6 +309,7 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
     }
   }
   if (rec.termination.empty()) rec.termination = LegName(leg);
+  // The detector fired again after the recovery (the first FIRM leg's kLost started the recovery).
   if (leg == Leg::kLost) rec.termination = "lost_again";
   rec.collided = leg == Leg::kCollision || rec.recovery.collided;
   rec.reached_goal = leg == Leg::kGoal && rec.termination == "goal";

@@ -33,8 +33,10 @@ struct MissionRecord {
   int threads = 1;
   bool reached_goal = false;
   bool collided = false;
-  std::string termination;  ///< "goal", "goal_funnel_missed", "collision", "step_limit", "not_localized",
-                            ///< "unreachable", "lost_again"
+  /// "goal", "goal_funnel_missed", "collision", "step_limit" (the mission's), "not_localized" (the
+  /// recovery ended without localizing: recovery.termination says why, e.g. "unsolvable"),
+  /// "unreachable", "lost_again" (lost after a recovery), "edge_failed" (FirmParams::TimeoutPolicy::kFail)
+  std::string termination;
   int steps = 0;
   double distance_m = 0.0;  ///< path length of the true robot (the kidnapping's jump excluded)
   int kidnapped_at_step = -1;
@@ -47,6 +49,7 @@ struct MissionRecord {
   double policy_solve_s = 0.0;         ///< dynamic programming, all solves
   double rejoin_s = 0.0;               ///< adding the localized belief to the roadmap (Monte Carlo edges)
   std::vector<MissionPhase> timeline;
+  int stabilizer_timeouts = 0;    ///< FIRM edges whose belief missed the target funnel by the step limit
   bool recovered = false;         ///< NBM3P localized the robot
   bool recovery_correct = false;  ///< ... to the true pose
   RecoveryRecord recovery;

@@ -10,6 +10,7 @@
 #include "m3p/belief/lost_detector.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/planning/ceres_smoother.hpp"
+#include "m3p/planning/exploration.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
@@ -20,9 +21,20 @@ struct ExecutionParams {
   int max_steps = 6000;                          ///< step limit of a recovery (dt each)
   int lookahead_steps = 10;                      ///< foresee mode collisions this many steps ahead ...
   int min_steps_between_lookahead_replans = 10;  ///< ... but replan for them at most this often
-  bool remove_impossible_modes = true;           ///< drop modes whose mean is inside an obstacle
-  double correct_position_m = 0.5;               ///< "correct": surviving mode this close to the truth ...
-  double correct_heading_rad = 0.3;              ///< ... in position and heading
+  /// The look-ahead ignores the modes whose collision the chosen policy's risk already accounts for
+  /// (the hypotheses whose own robot collides in its rollouts, at most max_collision_risk of the
+  /// weight): the policy is meant to tell them apart by the constraint. false: every mode (the paper).
+  bool lookahead_skips_accepted_modes = true;
+  bool remove_impossible_modes = true;  ///< drop modes whose mean is inside an obstacle
+  double correct_position_m = 0.5;      ///< "correct": surviving mode this close to the truth ...
+  double correct_heading_rad = 0.3;     ///< ... in position and heading
+  /// When the planner finds no informative candidate within its risk bound, plan again once with this
+  /// many targets per mode (the next-best targets) before exploring or giving up (0: no second try).
+  int fallback_targets_per_mode = 3;
+  // Compute budget of one recovery (0: none). Reaching it ends the recovery ("compute_budget").
+  int max_replans = 400;          ///< planning decisions (NBM3P replans and exploratory motions)
+  double max_planning_s = 0.0;    ///< planning compute [s]; wall-clock, so a run that hits it is not
+                                  ///< a function of its seed alone
 };
 
 /// The full mission (sim/mission.hpp): FIRM from the start, the kidnapping, the recovery, FIRM again.
@@ -43,6 +55,7 @@ struct PlannerConfig {
   RoadmapNodeParams roadmap;
   UniquenessGraphParams uniqueness;
   Nbm3pParams nbm3p;
+  ExplorationParams exploration;
   ExecutionParams execution;
   LostDetectorParams lost_detector;
   FirmParams firm;        ///< the Gaussian planner of the full mission

@@ -16,8 +16,10 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["threads"] = r.threads;
   j["localized"] = r.localized;
   j["correct"] = r.correct;
+  j["wrong_localization"] = r.wrong_localization;
   j["collided"] = r.collided;
   j["termination"] = r.termination;
+  j["unsolvable_reason"] = r.unsolvable_reason;
   j["steps"] = r.steps;
   j["distance_m"] = r.distance_m;
   j["belief_generation_s"] = r.belief_generation_s;
@@ -48,6 +50,7 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
     }
     replans.push_back({{"step", p.step},
                        {"reason", p.reason},
+                       {"kind", p.kind},
                        {"modes_before", p.modes_before},
                        {"mode_labels", p.mode_labels},
                        {"targets", p.targets},
@@ -58,6 +61,11 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
                        {"chosen_steps", p.chosen_steps},
                        {"best_score", p.best_score},
                        {"scores", p.scores},
+                       {"risks", p.risks},
+                       {"chosen_risk", p.chosen_risk},
+                       {"chosen_information", p.chosen_information},
+                       {"informative", p.informative},
+                       {"targets_per_mode", p.targets_per_mode},
                        {"targets_s", p.targets_s},
                        {"candidates_s", p.candidates_s},
                        {"rollouts_s", p.rollouts_s},
@@ -80,6 +88,11 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["final_error_m"] = r.final_error_m;
   j["final_error_rad"] = r.final_error_rad;
   j["uniqueness_graph"] = {{"nodes", r.uniqueness_nodes}, {"edges", r.uniqueness_edges}};
+  j["exploration"] = {{"motions", r.exploration_motions}, {"steps", r.exploration_steps}};
+  j["accepted_risk"] = r.accepted_risk;
+  j["required_risk"] = r.required_risk;
+  j["true_mode_lost_step"] = r.true_mode_lost_step;
+  j["true_mode_lost_cause"] = r.true_mode_lost_cause;
   return j;
 }
 
@@ -108,6 +121,7 @@ std::string MissionRecordToJson(const MissionRecord& m, int indent) {
   j["roadmap"] = {
       {"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}, {"unobservable_nodes", m.roadmap_unobservable_nodes}};
   j["policy_solve_s"] = m.policy_solve_s;
+  j["stabilizer_timeouts"] = m.stabilizer_timeouts;
   j["rejoin_s"] = m.rejoin_s;
   nlohmann::json timeline = nlohmann::json::array();
   for (const MissionPhase& p : m.timeline)

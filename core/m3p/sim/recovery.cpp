@@ -1,9 +1,18 @@
 #include "m3p/sim/recovery.hpp"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
+#include <limits>
+#include <utility>
+
+#include <Eigen/Cholesky>
 
 #include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
+#include "m3p/planning/controls.hpp"
+#include "m3p/planning/distinguishing_targets.hpp"
+#include "m3p/planning/exploration.hpp"
 
 namespace m3p {
 
@@ -12,11 +21,13 @@ namespace {
 using Clock = std::chrono::steady_clock;
 double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
-// Does any mode, propagated noise-free along controls[k, k + horizon), collide?
+// Does any mode (but those in `skip`, sorted labels), propagated noise-free along controls[k, k + horizon),
+// collide?
 bool LookaheadCollision(const GaussianMixture& belief, const std::vector<Control>& controls, std::size_t k, int horizon,
-                        const Models& models) {
+                        const Models& models, const std::vector<int>* skip) {
   const std::size_t end = std::min(controls.size(), k + static_cast<std::size_t>(horizon));
   for (const Mode& m : belief.modes()) {
+    if (skip && std::binary_search(skip->begin(), skip->end(), m.label)) continue;
     Pose x = m.g.mean;
     for (std::size_t s = k; s < end; ++s) {
       x = models.motion->Propagate(x, controls[s]);
@@ -77,6 +88,49 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
   return Recover(world, config, seed, executor, observer, &robot, config.execution.max_steps);
 }
 
+namespace {
+
+// Is the true pose covered by some mode: within the correctness tolerances of its mean, or inside its
+// chi-square(3) 0.999 ellipsoid? (Evaluation only.)
+constexpr double kChi2Dof3Q999 = 16.27;
+bool Covers(const Mode& m, const Pose& truth, const ExecutionParams& ep) {
+  Pose d = truth - m.g.mean;
+  d[2] = WrapAngle(d[2]);
+  if (d.head<2>().norm() <= ep.correct_position_m && std::abs(d[2]) <= ep.correct_heading_rad) return true;
+  return d.dot(m.g.cov.ldlt().solve(d)) <= kChi2Dof3Q999;
+}
+// Label of the covering mode closest to the truth in Mahalanobis distance, -1 if none.
+int CoveringLabel(const GaussianMixture& belief, const Pose& truth, const ExecutionParams& ep) {
+  int label = -1;
+  double best = std::numeric_limits<double>::infinity();
+  for (const Mode& m : belief.modes()) {
+    if (!Covers(m, truth, ep)) continue;
+    Pose d = truth - m.g.mean;
+    d[2] = WrapAngle(d[2]);
+    const double q = d.dot(m.g.cov.ldlt().solve(d));
+    if (q < best) {
+      best = q;
+      label = m.label;
+    }
+  }
+  return label;
+}
+bool HasLabel(const GaussianMixture& belief, int label) {
+  for (const Mode& m : belief.modes())
+    if (m.label == label) return true;
+  return false;
+}
+
+// The observed IDs as a sorted list (an exploratory motion is re-decided when they change).
+std::vector<int> ObservedIds(const std::vector<LandmarkObservation>& z) {
+  std::vector<int> ids;
+  for (const LandmarkObservation& o : z) ids.push_back(o.id);
+  std::sort(ids.begin(), ids.end());
+  return ids;
+}
+
+}  // namespace
+
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief) {
@@ -84,6 +138,10 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   const Scenario& sc = world.scenario();
   const Models models = world.models();
   const double dt = world.motion().params().dt_s;
+  const ExecutionParams& ep = config.execution;
+  const ExplorationParams& xp = config.exploration;
+  const bool paper_selection =
+      config.planner == "nbm3p" && config.nbm3p.selection == PolicySelection::kPaper;
 
   RecoveryRecord rec;
   rec.scenario = sc.name;
@@ -121,6 +179,11 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   for (const Mode& m : belief.modes()) rec.initial_mode_means.push_back(m.g.mean);
   rec.mode_history.push_back(static_cast<int>(belief.size()));
   if (observer) observer->OnInitialBelief(belief, truth);
+  int true_label = CoveringLabel(belief, truth, ep);
+  if (true_label < 0) {
+    rec.true_mode_lost_step = 0;
+    rec.true_mode_lost_cause = "initial_belief";
+  }
 
   PlanningContext ctx;
   ctx.models = models;
@@ -129,16 +192,33 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   ctx.post_processor = post.get();
   ctx.executor = &executor;
   ctx.seed = seed;
+  std::vector<std::pair<int, int>> visited;  // (label, node): targets reached without progress
+  ctx.visited_targets = &visited;
 
-  const ExecutionParams& ep = config.execution;
+  // While the belief is too large to plan for, its updates are iterated EKF updates, as in
+  // Algorithm 1: most of its modes are still lattice samples far outside the EKF's linear range.
+  GmmParams large_gmm = config.gmm;
+  large_gmm.measurement.iterations = std::max(1, config.initial_belief.iekf_iterations);
+
   std::vector<LandmarkObservation> z;
   CandidatePolicy policy;
   bool have_policy = false;
+  bool exploring = false;           // the policy in hand is an exploratory motion
+  std::vector<int> accepted;        // labels whose foreseen collision the policy accepted (sorted)
+  std::vector<int> observed_ids;    // IDs seen when the exploratory motion was chosen
+  int policy_modes = 0;             // modes when the policy was chosen
   std::size_t k = 0;
   std::string reason = "initial";
   int step = 0;
   int last_replan_step = 0;
   double planning_s = rec.belief_generation_s;
+  double survive = 1.0;  // prod (1 - accepted risk)
+  int uninformative_motions = 0;  // exploratory motions in a row expected to learn nothing
+
+  auto end_unsolvable = [&](const char* why) {
+    rec.termination = "unsolvable";
+    rec.unsolvable_reason = why;
+  };
 
   for (;;) {
     if (belief.empty()) {
@@ -154,24 +234,90 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       break;
     }
     if (!have_policy) {
+      if ((ep.max_replans > 0 && static_cast<int>(rec.replans.size()) >= ep.max_replans) ||
+          (ep.max_planning_s > 0.0 && planning_s >= ep.max_planning_s)) {
+        rec.termination = "compute_budget";
+        break;
+      }
       ReplanRecord r;
       r.step = step;
       r.reason = reason;
       r.modes_before = static_cast<int>(belief.size());
+      for (const Mode& m : belief.modes()) r.mode_labels.push_back(m.label);
       ctx.replan_index = static_cast<int>(rec.replans.size());
       t0 = Clock::now();
-      const std::vector<int> targets = planner->SelectTargets(belief, ctx);
-      const Clock::time_point t1 = Clock::now();
-      std::vector<CandidatePolicy> candidates = planner->GenerateCandidates(belief, targets, ctx);
-      const Clock::time_point t2 = Clock::now();
-      const PolicyChoice choice = planner->ChoosePolicy(belief, candidates, ctx);
-      const Clock::time_point t3 = Clock::now();
-      r.targets_s = Seconds(t0, t1);
-      r.candidates_s = Seconds(t1, t2);
-      r.rollouts_s = Seconds(t2, t3);
-      r.compute_s = Seconds(t0, t3);
+      std::vector<int> targets;
+      std::vector<CandidatePolicy> candidates;
+      PolicyChoice choice;
+      bool explore = static_cast<int>(belief.size()) > xp.max_planning_modes && config.planner != "random";
+      if (!explore) {
+        ctx.targets_per_mode = 0;
+        targets = planner->SelectTargets(belief, ctx);
+        const Clock::time_point t1 = Clock::now();
+        candidates = planner->GenerateCandidates(belief, targets, ctx);
+        const Clock::time_point t2 = Clock::now();
+        choice = planner->ChoosePolicy(belief, candidates, ctx);
+        r.targets_s = Seconds(t0, t1);
+        r.candidates_s = Seconds(t1, t2);
+        r.rollouts_s = Seconds(t2, Clock::now());
+        r.targets_per_mode = std::max(1, config.nbm3p.targets_per_mode);
+        // Nothing informative within the risk bound: the next-best targets, once.
+        if (!choice.informative && !paper_selection && ep.fallback_targets_per_mode > r.targets_per_mode) {
+          ctx.targets_per_mode = ep.fallback_targets_per_mode;
+          const Clock::time_point t3 = Clock::now();
+          candidates = planner->GenerateCandidates(belief, targets, ctx);
+          const Clock::time_point t4 = Clock::now();
+          choice = planner->ChoosePolicy(belief, candidates, ctx);
+          r.candidates_s += Seconds(t3, t4);
+          r.rollouts_s += Seconds(t4, Clock::now());
+          r.targets_per_mode = ep.fallback_targets_per_mode;
+        }
+        explore = !choice.informative && !paper_selection;
+        if (explore && NoModeCanBeSingledOut(belief, world.graph(), models, config.nbm3p.distinguish)) {
+          r.kind = "none";
+          r.compute_s = Seconds(t0, Clock::now());
+          planning_s += r.compute_s;
+          rec.replans.push_back(r);
+          end_unsolvable("indistinguishable");
+          break;
+        }
+      }
+      if (explore) {
+        // Information first: an exploratory motion chosen on the belief itself.
+        const Clock::time_point t1 = Clock::now();
+        const ExplorationChoice xc = ChooseExplorationMotion(belief, models, xp, config.gmm.measurement, executor);
+        r.rollouts_s += Seconds(t1, Clock::now());
+        r.kind = "exploration";
+        candidates.clear();
+        choice = PolicyChoice{};
+        choice.modes = static_cast<int>(belief.size());
+        rec.required_risk = xc.min_informative_risk;
+        const bool within = xc.best >= 0 && rec.exploration_motions < xp.max_motions;
+        const bool usable = within && xc.motions[xc.best].information > 0.0;
+        // A large belief may also move without information (the next choice sees new places), a few
+        // times in a row; a small one that NBM3P could not help has nothing left to try.
+        const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes;
+        if (usable || (large && within && uninformative_motions < xp.max_uninformative_motions)) {
+          uninformative_motions = usable ? 0 : uninformative_motions + 1;
+          const ExplorationMotion& mo = xc.motions[xc.best];
+          CandidatePolicy c;
+          c.source_mode = static_cast<int>(belief.MostLikely());
+          c.source_label = -1;
+          c.start = belief[c.source_mode].g.mean;
+          c.controls = mo.controls;
+          c.waypoints = NominalTrajectory(world.motion(), c.start, c.controls);
+          c.target = c.waypoints.back();
+          c.path_length_m = mo.drive_m;
+          candidates.push_back(std::move(c));
+          choice.best = 0;
+          choice.scores = {mo.information};
+          choice.information = {mo.information};
+          choice.risk = {mo.risk};
+          choice.informative = mo.information > 0.0;
+        }
+      }
+      r.compute_s = Seconds(t0, Clock::now());
       planning_s += r.compute_s;
-      for (const Mode& m : belief.modes()) r.mode_labels.push_back(m.label);
       r.targets = targets;
       for (const CandidatePolicy& c : candidates) {
         r.candidate_labels.push_back(c.source_label);
@@ -189,19 +335,44 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       r.candidates = static_cast<int>(candidates.size());
       r.chosen = choice.best;
       r.scores = choice.scores;
+      r.risks = choice.risk;
+      r.informative = choice.informative;
       if (choice.best >= 0) {
         r.chosen_source_label = candidates[choice.best].source_label;
         r.chosen_steps = static_cast<int>(candidates[choice.best].controls.size());
         r.best_score = choice.scores.empty() ? 0.0 : choice.scores[choice.best];
+        r.chosen_risk = choice.risk.empty() ? 0.0 : choice.risk[choice.best];
+        r.chosen_information = choice.information.empty() ? 0.0 : choice.information[choice.best];
+      } else {
+        r.kind = explore ? "none" : r.kind;
       }
       if (observer) observer->OnReplan(belief, targets, candidates, choice, r);
       rec.replans.push_back(r);
       if (choice.best < 0) {
-        rec.termination = "no_candidates";
+        if (explore) {
+          end_unsolvable("no_admissible_motion");
+        } else {
+          rec.termination = "no_candidates";
+        }
         break;
+      }
+      // The hypotheses whose collision this choice accepted (its risk): the look-ahead lets them be.
+      accepted.clear();
+      if (!explore && !choice.rollouts.empty()) {
+        const std::size_t m = belief.size();
+        for (std::size_t i = 0; i < m; ++i)
+          if (choice.rollouts[choice.best * m + i].risk_collision) accepted.push_back(belief[i].label);
+        std::sort(accepted.begin(), accepted.end());
+      }
+      survive *= 1.0 - r.chosen_risk;
+      exploring = explore;
+      if (exploring) {
+        ++rec.exploration_motions;
+        observed_ids = ObservedIds(z);
       }
       policy = std::move(candidates[choice.best]);
       have_policy = true;
+      policy_modes = static_cast<int>(belief.size());
       k = 0;
       last_replan_step = step;
     }
@@ -214,6 +385,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     rec.distance_m += (Position(truth) - Position(before_step)).norm();
     ++step;
     ++robot->step;
+    if (exploring) ++rec.exploration_steps;
     if (!models.IsFree(truth)) {
       rec.collided = true;
       rec.termination = "collision";
@@ -222,21 +394,69 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     }
     world.sensor().ObserveNoisy(truth, rng, &z);
     const std::size_t before = belief.size();
+    const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes;
+    // Evaluation only: the fit of the mode that covers the truth, before the update.
+    MeasurementFit true_fit;
+    if (true_label >= 0 && rec.true_mode_lost_step < 0) {
+      for (const Mode& m : belief.modes()) {
+        if (m.label != true_label) continue;
+        Gaussian g = m.g;
+        EkfPredict(world.motion(), u, &g);
+        true_fit = UpdateWithObservations(world.sensor(), z, config.gmm.measurement, &g, /*update_state=*/false);
+      }
+    }
     belief.Predict(world.motion(), u, executor);
-    belief.Update(world.sensor(), z, config.gmm, dt, executor);
-    if (ep.remove_impossible_modes) belief.RemoveImpossible(world.map());
+    belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
+    const bool true_survived_update = true_label < 0 || HasLabel(belief, true_label);
+    if (ep.remove_impossible_modes) belief.RemoveImpossibleWith(world.map(), sc.robot_radius_m, config.gmm);
     rec.mode_history.push_back(static_cast<int>(belief.size()));
     if (observer) observer->OnStep(robot->step, truth, belief);
+    if (rec.true_mode_lost_step < 0) {
+      const int now = CoveringLabel(belief, truth, ep);
+      if (now < 0) {
+        rec.true_mode_lost_step = step;
+        if (!true_survived_update) {
+          rec.true_mode_lost_cause = (true_fit.n_unexpected + true_fit.n_missed) > 0 ? "pruned_unexplained" : "pruned";
+        } else if (!HasLabel(belief, true_label)) {
+          rec.true_mode_lost_cause = "impossible";
+        } else {
+          rec.true_mode_lost_cause = "diverged";
+        }
+      }
+      true_label = now;
+    }
 
-    // Algorithm 3, line 7: replan on a change in the number of modes or a foreseen violation.
+    // Algorithm 3, line 7: replan on a change in the number of modes or a foreseen violation. An
+    // exploratory motion of a large belief goes on through mode changes (samples leave at almost every
+    // step) and is chosen again when what the robot sees changes.
+    if (exploring) {
+      if (k >= policy.controls.size()) {
+        have_policy = false;
+        reason = "policy_done";
+      } else if (ObservedIds(z) != observed_ids) {
+        have_policy = false;
+        reason = "observation_changed";
+      } else if (static_cast<int>(belief.size()) <= xp.max_planning_modes && policy_modes > xp.max_planning_modes) {
+        have_policy = false;
+        reason = "modes_changed";
+      } else if (policy_modes <= xp.max_planning_modes && belief.size() != before) {
+        have_policy = false;
+        reason = "modes_changed";
+      }
+      continue;
+    }
     if (belief.size() != before) {
       have_policy = false;
       reason = "modes_changed";
     } else if (k >= policy.controls.size()) {
       have_policy = false;
       reason = "policy_done";
+      if (policy.source_label >= 0 && policy.target_node >= 0 && static_cast<int>(belief.size()) == policy_modes)
+        visited.insert(std::upper_bound(visited.begin(), visited.end(), std::make_pair(policy.source_label, policy.target_node)),
+                       {policy.source_label, policy.target_node});
     } else if (step - last_replan_step >= ep.min_steps_between_lookahead_replans &&
-               LookaheadCollision(belief, policy.controls, k, ep.lookahead_steps, models)) {
+               LookaheadCollision(belief, policy.controls, k, ep.lookahead_steps, models,
+                                  ep.lookahead_skips_accepted_modes ? &accepted : nullptr)) {
       have_policy = false;
       reason = "lookahead_collision";
     }
@@ -246,6 +466,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   rec.planning_compute_s = planning_s;
   rec.localized = belief.size() == 1;
   rec.final_true_pose = truth;
+  rec.accepted_risk = 1.0 - survive;
   if (!belief.empty()) {
     rec.final_estimate = belief[belief.MostLikely()].g.mean;
     rec.final_error_m = (Position(rec.final_estimate) - Position(truth)).norm();
@@ -253,6 +474,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   }
   rec.correct = rec.localized && !rec.collided && rec.final_error_m <= ep.correct_position_m &&
                 rec.final_error_rad <= ep.correct_heading_rad;
+  rec.wrong_localization = rec.localized && !rec.collided && !rec.correct;
   rec.wall_s = Seconds(t_episode, Clock::now());
   if (final_belief) *final_belief = std::move(belief);
   return rec;

@@ -25,7 +25,10 @@ namespace m3p {
 
 struct ReplanRecord {
   int step = 0;        ///< executed steps before this replan
-  std::string reason;  ///< "initial", "modes_changed", "lookahead_collision", "policy_done"
+  std::string reason;  ///< "initial", "modes_changed", "lookahead_collision", "policy_done", "observation_changed"
+  /// "nbm3p" (Algorithms 4-6), "exploration" (an exploratory motion, planning/exploration.hpp), or
+  /// "none" (nothing admissible: the recovery ends here)
+  std::string kind = "nbm3p";
   int modes_before = 0;
   std::vector<int> mode_labels;       ///< labels of the modes alive at this replan
   std::vector<int> targets;           ///< target node per mode (-1: none eligible)
@@ -36,6 +39,11 @@ struct ReplanRecord {
   int chosen_steps = 0;          ///< length of the chosen policy
   double best_score = 0.0;
   std::vector<double> scores;
+  std::vector<double> risks;       ///< per candidate: weight of the hypotheses whose own robot collides
+  double chosen_risk = 0.0;        ///< risk of the chosen policy (or exploratory motion)
+  double chosen_information = 0.0; ///< its expected information (modes, or nats for exploration)
+  bool informative = false;        ///< the choice is expected to tell modes apart
+  int targets_per_mode = 1;        ///< targets per mode the candidates were planned for
   double targets_s = 0.0;
   double candidates_s = 0.0;
   double rollouts_s = 0.0;
@@ -54,10 +62,18 @@ struct RecoveryRecord {
   std::string planner;
   std::uint64_t seed = 0;
   int threads = 1;
-  bool localized = false;   ///< one mode left
-  bool correct = false;     ///< ... and within the tolerances of the true pose
-  bool collided = false;    ///< the true robot hit an obstacle
-  std::string termination;  ///< "localized", "step_limit", "collision", "no_candidates", "empty_belief"
+  bool localized = false;           ///< one mode left
+  bool correct = false;             ///< ... and within the tolerances of the true pose
+  bool wrong_localization = false;  ///< one mode left, far from the truth: a failure, the worst one
+  bool collided = false;            ///< the true robot hit an obstacle
+  /// "localized" (one mode left, whether right or wrong: see correct / wrong_localization),
+  /// "step_limit", "collision", "no_candidates", "empty_belief", "unsolvable" (see unsolvable_reason),
+  /// "compute_budget"
+  std::string termination;
+  /// Why the recovery was judged unsolvable: "indistinguishable" (every mode has a twin that no roadmap
+  /// node tells apart) or "no_admissible_motion" (no candidate and no exploratory motion within the
+  /// collision-risk bound is expected to tell the modes apart).
+  std::string unsolvable_reason;
   int steps = 0;
   double distance_m = 0.0;  ///< path length of the true robot
   double belief_generation_s = 0.0;
@@ -84,6 +100,24 @@ struct RecoveryRecord {
   double final_error_rad = 0.0;
   int uniqueness_nodes = 0;
   int uniqueness_edges = 0;
+  // Information first (planning/exploration.hpp).
+  int exploration_motions = 0;  ///< exploratory motions chosen
+  int exploration_steps = 0;    ///< steps executed in them
+  /// 1 - prod_k (1 - r_k) over the risks r_k of every executed choice: the chance, as the planner saw
+  /// it, that one of the collisions it accepted would have been the robot's.
+  double accepted_risk = 0.0;
+  /// When the recovery ended "unsolvable" (no_admissible_motion): the smallest collision risk an
+  /// informative exploratory motion would have had (> 1: none was informative at any risk).
+  double required_risk = 0.0;
+  // The truth as the simulation knows it (evaluation only; the planner never sees it).
+  /// First step after which no mode is consistent with the true pose (the truth within the
+  /// correctness tolerances of the mean, or inside its chi-square 0.999 ellipsoid); -1: never.
+  int true_mode_lost_step = -1;
+  /// How it was lost: "initial_belief" (Algorithm 1 has no mode there), "pruned_unexplained" (the
+  /// weight update removed it at a step where it could not explain a measurement: an unexpected
+  /// observation or a certain landmark missed), "pruned" (removed otherwise), "impossible" (its mean
+  /// entered an obstacle), "diverged" (it survives, but no longer covers the truth).
+  std::string true_mode_lost_cause;
 };
 
 /// Receives the episode as it unfolds (for drawing, logging). All callbacks are optional.

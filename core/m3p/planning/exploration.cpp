@@ -1,0 +1,178 @@
+#include "m3p/planning/exploration.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <utility>
+
+#include "m3p/common/rng.hpp"
+
+namespace m3p {
+
+std::vector<Control> PrimitiveControls(double turn_rad, double drive_m, const UnicycleParams& p) {
+  std::vector<Control> out;
+  const double turn = WrapAngle(turn_rad);
+  if (std::abs(turn) > 1e-9) {
+    const int n = static_cast<int>(std::ceil(std::abs(turn) / (p.omega_max_radps * p.dt_s) - 1e-9));
+    for (int k = 0; k < n; ++k) out.emplace_back(0.0, turn / (n * p.dt_s));
+  }
+  if (drive_m > 1e-9) {
+    const int n = static_cast<int>(std::ceil(drive_m / (p.v_max_mps * p.dt_s) - 1e-9));
+    for (int k = 0; k < n; ++k) out.emplace_back(drive_m / (n * p.dt_s), 0.0);
+  }
+  return out;
+}
+
+namespace {
+
+// What one mode does under one primitive.
+struct ModeOutcome {
+  bool collides = false;
+  std::uint64_t signature = 0;
+};
+
+// Folds the IDs the mode is certain to see (the filter's own test: PredictVisible with the mode's
+// margins; a "maybe" landmark tells nothing either way) into the signature.
+std::uint64_t HashIds(std::uint64_t h, const std::vector<PredictedLandmark>& predicted, std::vector<int>* ids) {
+  ids->clear();
+  for (const PredictedLandmark& p : predicted)
+    if (p.visibility == Visibility::kYes) ids->push_back(p.id);
+  std::sort(ids->begin(), ids->end());
+  h = Mix64(h ^ 0x5157u);  // a checkpoint separator, so that {a}{} and {}{a} differ
+  for (int id : *ids) h = Mix64(h ^ static_cast<std::uint64_t>(id + 1));
+  return h;
+}
+
+}  // namespace
+
+ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const Models& models,
+                                          const ExplorationParams& params, const MeasurementUpdateParams& mp,
+                                          const Executor& ex) {
+  ExplorationChoice choice;
+  const UnicycleParams& up = models.motion->params();
+  for (double d : params.drives_m)
+    for (double t : params.turns_rad) {
+      ExplorationMotion m;
+      m.turn_rad = t;
+      m.drive_m = d;
+      m.controls = PrimitiveControls(t, d, up);
+      choice.motions.push_back(std::move(m));
+    }
+  const std::size_t np = choice.motions.size();
+  const std::size_t nm = belief.size();
+  if (np == 0 || nm == 0) return choice;
+
+  // outcome[i * np + p]: mode i under primitive p.
+  std::vector<ModeOutcome> outcome(nm * np);
+  const double radius = models.robot_radius_m + params.clearance_m;
+  ex.ForEach(nm, params.parallel_grain, [&](std::size_t i) {
+    thread_local std::vector<PredictedLandmark> visible;
+    thread_local std::vector<int> ids;
+    const Mat3& cov = belief[i].g.cov;
+    const double margin_m =
+        std::clamp(mp.margin_sigmas * std::sqrt(std::max(0.0, MaxPositionVariance(cov))), mp.margin_min_m, mp.margin_max_m);
+    const double margin_rad = std::max(mp.margin_min_rad, mp.margin_sigmas * std::sqrt(std::max(0.0, cov(2, 2))));
+    for (std::size_t p = 0; p < np; ++p) {
+      const ExplorationMotion& motion = choice.motions[p];
+      const int turn_steps = static_cast<int>(motion.controls.size()) -
+                             static_cast<int>(std::ceil(motion.drive_m / (up.v_max_mps * up.dt_s) - 1e-9));
+      const int drive_steps = static_cast<int>(motion.controls.size()) - turn_steps;
+      // Checkpoint steps (1-based control counts) along the drive, ascending.
+      std::vector<int> checks;
+      for (double f : params.checkpoints)
+        checks.push_back(turn_steps + std::clamp(static_cast<int>(std::lround(f * drive_steps)), 0, drive_steps));
+      if (checks.empty() || checks.back() != static_cast<int>(motion.controls.size()))
+        checks.push_back(static_cast<int>(motion.controls.size()));
+      std::sort(checks.begin(), checks.end());
+      ModeOutcome& out = outcome[i * np + p];
+      Pose x = belief[i].g.mean;
+      std::uint64_t h = 0;
+      std::size_t next_check = 0;
+      while (next_check < checks.size() && checks[next_check] == 0) {
+        models.sensor->PredictVisible(x, margin_m, margin_rad, &visible);
+        h = HashIds(h, visible, &ids);
+        ++next_check;
+      }
+      for (std::size_t k = 0; k < motion.controls.size() && !out.collides; ++k) {
+        x = models.motion->Propagate(x, motion.controls[k]);
+        if (!models.map->IsDiskFree(Position(x), radius)) {
+          out.collides = true;
+          break;
+        }
+        while (next_check < checks.size() && checks[next_check] == static_cast<int>(k + 1)) {
+          models.sensor->PredictVisible(x, margin_m, margin_rad, &visible);
+          h = HashIds(h, visible, &ids);
+          ++next_check;
+        }
+      }
+      out.signature = h;
+    }
+  });
+
+  // Reductions in mode order.
+  double total = 0.0;
+  for (const Mode& m : belief.modes()) total += m.weight;
+  std::vector<std::pair<std::uint64_t, double>> groups;
+  for (std::size_t p = 0; p < np; ++p) {
+    ExplorationMotion& motion = choice.motions[p];
+    groups.clear();
+    double risk = 0.0;
+    for (std::size_t i = 0; i < nm; ++i) {
+      const ModeOutcome& o = outcome[i * np + p];
+      const double w = belief[i].weight / total;
+      if (o.collides) {
+        risk += w;
+      } else {
+        groups.emplace_back(o.signature, w);
+      }
+    }
+    motion.risk = risk;
+    double survive = 1.0 - risk;
+    double info = 0.0;
+    if (survive > 0.0 && !groups.empty()) {
+      std::sort(groups.begin(), groups.end());
+      for (std::size_t a = 0; a < groups.size();) {
+        double mass = 0.0;
+        std::size_t b = a;
+        for (; b < groups.size() && groups[b].first == groups[a].first; ++b) mass += groups[b].second;
+        const double q = mass / survive;
+        if (q > 0.0) info -= q * std::log(q);
+        a = b;
+      }
+    }
+    motion.information = std::max(0.0, info);
+  }
+
+  // The choice (see the header): the most informative admissible primitive, preferring (within
+  // info_tolerance of the best) the smaller turn, then the longer drive; none informative: straight on,
+  // as far as admissible, else the smallest turn that allows a drive.
+  auto turn_of = [&](std::size_t p) { return std::abs(WrapAngle(choice.motions[p].turn_rad)); };
+  for (const ExplorationMotion& m : choice.motions)
+    if (m.information > 1e-9) choice.min_informative_risk = std::min(choice.min_informative_risk, m.risk);
+  double best_info = 0.0;
+  for (std::size_t p = 0; p < np; ++p) {
+    const ExplorationMotion& m = choice.motions[p];
+    if (m.risk > params.max_collision_risk) continue;
+    choice.admissible = true;
+    best_info = std::max(best_info, m.information);
+  }
+  constexpr double kTie = 1e-9;
+  int best = -1;
+  const bool informative = best_info > kTie;
+  for (std::size_t p = 0; p < np; ++p) {
+    const ExplorationMotion& m = choice.motions[p];
+    if (m.risk > params.max_collision_risk) continue;
+    if (informative && m.information < (1.0 - params.info_tolerance) * best_info - kTie) continue;
+    if (best < 0) {
+      best = static_cast<int>(p);
+      continue;
+    }
+    const ExplorationMotion& b = choice.motions[best];
+    const double tp = turn_of(p), tb = turn_of(best);
+    if (tp < tb - kTie || (std::abs(tp - tb) <= kTie && m.drive_m > b.drive_m + kTie)) best = static_cast<int>(p);
+  }
+  choice.best = best;
+  return choice;
+}
+
+}  // namespace m3p

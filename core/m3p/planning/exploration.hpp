@@ -1,0 +1,94 @@
+#pragma once
+// Information first: the exploratory motion of a belief that NBM3P cannot plan for yet.
+//
+// Algorithm 1 at a kidnap pose that sees no landmark (or only one) leaves thousands of equally likely
+// sample modes: the data do not single out a few hypotheses, and NBM3P's targets, candidates and
+// rollouts (one per mode, modes^2 rollouts) are neither meaningful nor affordable. Not in the paper:
+// while the belief holds more than `max_planning_modes` modes, the robot makes short exploratory
+// motions chosen on the belief itself, and NBM3P takes over once the observations have cut the belief
+// down to a few modes.
+//
+// An exploratory motion is a body-frame primitive: turn in place by `turn` (at omega_max), then drive
+// straight `drive_m` (at v_max). Every mode (weight w_i, mean mu_i) is moved noise-free along the
+// primitive:
+//   - risk = sum of w_i over the modes whose robot disk collides on the way: if the robot were there,
+//     it would hit an obstacle (the robot has no bump sensor; a collision ends the episode);
+//   - information = the entropy (nats) of the observation signatures of the other modes, where a
+//     mode's signature is the sequence of the ID multisets it is *certain* to see (the filter's own
+//     test, LandmarkSensor::PredictVisible with the mode's margins: a "maybe" landmark is held neither
+//     for nor against a mode) at the `checkpoints` along the drive. Observations are deterministic
+//     given the mode, so this entropy is (a lower bound on) the mutual information between the mode
+//     and what the robot will sense: the expected reduction of the belief's entropy over its modes
+//     the motion brings, given that it does not collide.
+// The choice: among the primitives whose risk is at most `max_collision_risk`, those within
+// `info_tolerance` (relative) of the most informative one, and of them the smallest turn, then the
+// longest drive: the robot goes on in the direction it already moves in unless another is clearly
+// more informative (going back and forth between equally good choices would learn nothing). When no
+// admissible primitive is informative, the same rule picks straight on as far as admissible (it
+// moves the modes apart and the next choice sees new places). When no primitive at all is within
+// the bound, `admissible` is false and the caller ends the episode honestly.
+//
+// Pure and deterministic; parallel over modes through the executor (each mode writes its own slot,
+// reductions in mode order).
+
+#include <vector>
+
+#include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/common/executor.hpp"
+#include "m3p/planning/models.hpp"
+
+namespace m3p {
+
+struct ExplorationParams {
+  /// NBM3P plans for beliefs of at most this many modes; larger beliefs explore first.
+  int max_planning_modes = 64;
+  /// Turn angles of the primitives [rad], in the order ties are broken.
+  std::vector<double> turns_rad = {0.0,          0.7853981634,  -0.7853981634, 1.5707963268, -1.5707963268,
+                                   2.3561944902, -2.3561944902, 3.1415926536};
+  /// Drive lengths of the primitives [m], in the order ties are broken.
+  std::vector<double> drives_m = {0.25, 0.5, 1.0};
+  /// Largest admissible weight of the modes a primitive would make collide.
+  double max_collision_risk = 0.05;
+  /// Extra clearance [m] added to the robot radius when a mode's path is checked (the modes' means
+  /// are estimates).
+  double clearance_m = 0.0;
+  /// Signature checkpoints along the drive, as fractions of its length (the end is always one).
+  std::vector<double> checkpoints = {0.5, 1.0};
+  /// Primitives within this fraction of the most informative one count as equally informative.
+  double info_tolerance = 0.1;
+  /// Most exploratory motions of one recovery before it gives up (termination "unsolvable") ...
+  int max_motions = 400;
+  /// ... or this many in a row that are not expected to tell modes apart.
+  int max_uninformative_motions = 10;
+  std::size_t parallel_grain = 64;  ///< modes per task
+};
+
+/// One evaluated primitive.
+struct ExplorationMotion {
+  double turn_rad = 0.0;
+  double drive_m = 0.0;
+  double risk = 0.0;         ///< weight of the modes that would collide
+  double information = 0.0;  ///< entropy of the surviving modes' signatures [nats]
+  std::vector<Control> controls;
+};
+
+struct ExplorationChoice {
+  bool admissible = false;  ///< some primitive is within the risk bound
+  /// The smallest risk of an informative primitive (any risk; 1 + when none is informative): what the
+  /// robot would have to accept to learn something with one primitive.
+  double min_informative_risk = 2.0;
+  int best = -1;            ///< index into `motions`
+  std::vector<ExplorationMotion> motions;
+};
+
+/// The controls of a primitive: turn in place by turn_rad at <= omega_max, then drive drive_m at <=
+/// v_max, each over a whole number of periods.
+std::vector<Control> PrimitiveControls(double turn_rad, double drive_m, const UnicycleParams& params);
+
+/// Evaluates every primitive of `params` on `belief` and chooses one (see the header comment).
+/// `measurement`: the filter's association parameters (the visibility margins of its predictions).
+ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const Models& models,
+                                          const ExplorationParams& params, const MeasurementUpdateParams& measurement,
+                                          const Executor& ex = Serial());
+
+}  // namespace m3p
