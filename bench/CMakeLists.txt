@@ -50,7 +50,3 @@ if(M3P_BUILD_BENCHMARKS)
   endif()
 endif()
 
-# Recoveries from many kidnap poses with parameter overrides (interim, until the study command).
-add_executable(m3p_recovery_sweep recovery_sweep.cpp)
-target_link_libraries(m3p_recovery_sweep PRIVATE m3p_core m3p_parallel CLI11::CLI11)
-set_target_properties(m3p_recovery_sweep PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})

@@ -1,60 +1,235 @@
+// Recovering from a kidnapping anywhere (profiles/ALGORITHMS.md, "Recovering from a kidnapping
+// anywhere"): the belief rules never leave a confident wrong mode, a blind kidnap explores or ends
+// honestly, a two-mode belief on which every candidate of the paper's rules scores 0 still localizes,
+// and recoveries from random kidnap poses end either correct or honestly unsolvable, never wrong.
+
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <iostream>
 
 #include "m3p/belief/initial_belief.hpp"
+#include "m3p/parallel/tbb_executor.hpp"
+#include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/exploration.hpp"
-#include "m3p/sim/kidnap_poses.hpp"
+#include "m3p/sim/episode.hpp"
+#include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
 
 namespace {
+
 using namespace m3p;
 using test::SixCorridor;
 
-TEST(Scratch, DISABLED_Primitives) {
-  const PlannerConfig config;
-  const char* env = std::getenv("POSE");
-  Pose truth(25, 28.5, 3.14);
-  if (env) std::sscanf(env, "%lf,%lf,%lf", &truth[0], &truth[1], &truth[2]);
-  const std::uint64_t seed = 1;
-  const RecoveryWorld world(SixCorridor(), config, seed);
-  const SenseFn sense = [&](int it, std::vector<LandmarkObservation>* z) {
-    Rng rng(seed, StreamPurpose::kInitialSensing, {static_cast<std::uint64_t>(it)});
-    world.sensor().ObserveNoisy(truth, rng, z);
-  };
-  const InitialBeliefResult r = GenerateInitialBelief(world.map(), SixCorridor().robot_radius_m, world.sensor(),
-                                                      world.motion(), config.gmm, config.initial_belief, seed, sense);
-  std::printf("modes %zu survivors %zu iterations %d\n", r.belief.size(), r.prefilter_survivors, r.iterations);
-  ExplorationParams ep;
-  ep.drives_m = {0.25, 0.5, 1.0, 2.0, 3.0};
-  const ExplorationChoice c = ChooseExplorationMotion(r.belief, world.models(), ep, config.gmm.measurement);
-  for (std::size_t p = 0; p < c.motions.size(); ++p)
-    std::printf("%2zu turn %6.1f drive %4.2f risk %.4f info %.4f%s\n", p, RadToDeg(c.motions[p].turn_rad),
-                c.motions[p].drive_m, c.motions[p].risk, c.motions[p].information, int(p) == c.best ? " *" : "");
+Polygon Rect(double x0, double y0, double x1, double y1) {
+  return Polygon{"rect", {Vec2(x0, y0), Vec2(x1, y0), Vec2(x1, y1), Vec2(x0, y1)}};
 }
 
-TEST(Scratch, DISABLED_KidnapCensus) {
-  const PlannerConfig config;
-  const std::uint64_t seed = 1;
-  const RecoveryWorld world(SixCorridor(), config, seed);
-  const int n = std::getenv("N") ? std::atoi(std::getenv("N")) : 100;
-  std::vector<int> hist(10, 0);
-  for (int k = 0; k < n; ++k) {
-    const Pose truth = RandomKidnapPose(world.map(), SixCorridor().robot_radius_m, 7, k);
-    std::vector<int> vis;
-    world.sensor().VisibleLandmarks(truth, &vis);
-    const SenseFn sense = [&](int it, std::vector<LandmarkObservation>* z) {
-      Rng rng(seed, StreamPurpose::kInitialSensing, {static_cast<std::uint64_t>(it)});
-      world.sensor().ObserveNoisy(truth, rng, z);
-    };
-    const InitialBeliefResult r = GenerateInitialBelief(world.map(), SixCorridor().robot_radius_m, world.sensor(),
-                                                        world.motion(), config.gmm, config.initial_belief, seed, sense);
-    hist[std::min<std::size_t>(vis.size(), 9)]++;
-    std::printf("%3d (%6.2f %6.2f %6.2f) sees %zu modes %zu\n", k, truth[0], truth[1], truth[2], vis.size(),
-                r.belief.size());
+Scenario KidnappedAt(const Pose& pose) {
+  Scenario s = SixCorridor();
+  s.kidnap = pose;
+  return s;
+}
+
+PlannerConfig Preset(const std::string& name, const std::vector<std::pair<std::string, std::string>>& set = {}) {
+  return MakePlannerConfig(name, set, "robust_recovery_test");
+}
+
+InitialBeliefResult AlgorithmOne(const RecoveryWorld& world, const PlannerConfig& config, const Pose& truth,
+                                 std::uint64_t seed) {
+  const SenseFn sense = [&](int it, std::vector<LandmarkObservation>* z) {
+    Rng rng(seed, StreamPurpose::kInitialSensing, {0, static_cast<std::uint64_t>(it)});
+    world.sensor().ObserveNoisy(truth, rng, z);
+  };
+  return GenerateInitialBelief(world.map(), world.scenario().robot_radius_m, world.sensor(), world.motion(), config.gmm,
+                               config.initial_belief, seed, sense);
+}
+
+void Print(const std::string& what, const RecoveryRecord& r) {
+  std::cout << what << " seed " << r.seed << ": " << r.termination
+            << (r.unsolvable_reason.empty() ? "" : ":" + r.unsolvable_reason) << (r.correct ? " correct" : "")
+            << (r.wrong_localization ? " WRONG" : "") << ", " << r.initial_modes << " initial modes, " << r.steps
+            << " steps, " << r.replans.size() << " decisions, required risk " << r.required_risk << ", planning "
+            << r.planning_compute_s << " s\n";
+}
+
+// The east end of the top hall sees no landmark. The paper's prune leaves one of thousands of equally
+// likely blind samples, 30 m from the truth: a confident wrong localization. The negligible-mass rule
+// keeps them all, and the recovery then either explores or says that it cannot learn anything within
+// its collision-risk bound; it never reports a wrong pose as localized.
+TEST(RobustRecovery, BlindKidnapIsNeverConfidentlyWrong) {
+  const Pose east(25.0, 28.5, 3.14);
+  const Scenario scenario = KidnappedAt(east);
+  std::vector<int> vis;
+  {
+    const PlannerConfig config;
+    const RecoveryWorld world(scenario, config, 1);
+    world.sensor().VisibleLandmarks(east, &vis);
+    ASSERT_TRUE(vis.empty()) << "the pose must see no landmark";
+    const InitialBeliefResult honest = AlgorithmOne(world, config, east, 1);
+    EXPECT_GT(honest.belief.size(), 1000u);  // the data single nothing out
+    double wmax = 0.0;
+    for (const Mode& m : honest.belief.modes()) wmax = std::max(wmax, m.weight);
+    EXPECT_LT(wmax, 0.01);
   }
-  for (int i = 0; i < 10; ++i) std::printf("sees %d: %d\n", i, hist[i]);
+  {
+    const PlannerConfig paper = Preset("nbm3p_paper");
+    const RecoveryWorld world(scenario, paper, 1);
+    const InitialBeliefResult wrong = AlgorithmOne(world, paper, east, 1);
+    ASSERT_EQ(wrong.belief.size(), 1u);
+    EXPECT_GT((Position(wrong.belief[0].g.mean) - Position(east)).norm(), 5.0);
+    const RecoveryRecord r = RunRecovery(scenario, paper, 1, Serial());
+    EXPECT_TRUE(r.localized);
+    EXPECT_TRUE(r.wrong_localization);  // the record calls it what it is
+    EXPECT_FALSE(r.correct);
+  }
+  const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, 1, Serial());
+  Print("blind (default)", r);
+  EXPECT_FALSE(r.wrong_localization);
+  EXPECT_FALSE(r.collided);
+  EXPECT_EQ(r.termination, "unsolvable");
+  EXPECT_EQ(r.unsolvable_reason, "no_admissible_motion");
+  EXPECT_GT(r.required_risk, PlannerConfig{}.exploration.max_collision_risk);  // it says what it would take
+  EXPECT_GT(r.initial_modes, 1000);
+}
+
+// With a collision-risk bound that admits exploration (30%), the east-hall kidnap explores first and
+// localizes to the truth; whatever happens, never to a wrong pose.
+TEST(RobustRecovery, EastHallLocalizesByExploringFirst) {
+  const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
+  const PlannerConfig config =
+      Preset("nbm3p", {{"exploration.max_collision_risk", "0.3"}, {"nbm3p.max_collision_risk", "0.3"}});
+  int correct = 0;
+  for (std::uint64_t seed : {2u, 4u}) {
+    const RecoveryRecord r = RunRecovery(scenario, config, seed, Serial());
+    Print("east hall (risk 0.3)", r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_GT(r.exploration_motions, 0) << seed;
+    correct += r.correct;
+  }
+  EXPECT_GE(correct, 1);
+}
+
+// The paper's pose, seed 22, as issue 8 found it: two twin modes (the true corridor and its image under
+// the world's half turn) on which every candidate of the paper's rules scores 0, so Algorithm 5 takes
+// the lowest index every time and the robot shuttles. The same belief under m3p's rules localizes.
+TEST(RobustRecovery, TwinModesWithZeroScoresMakeProgress) {
+  const Pose truth(14.5, 37.0, 1.5708);
+  const Pose twin(15.5, 1.0, 1.5708 - kPi);
+  Mat3 cov = Mat3::Zero();
+  cov.diagonal() << 0.02 * 0.02, 0.02 * 0.02, 0.005 * 0.005;  // as after localizing in a corridor
+  std::vector<Mode> modes(2);
+  modes[0].g = Gaussian{truth, cov};
+  modes[1].g = Gaussian{twin, cov};
+  modes[0].weight = modes[1].weight = 0.5;
+  modes[0].label = 0;
+  modes[1].label = 1;
+  const GaussianMixture belief(modes);
+  const std::uint64_t seed = 22;
+  const Scenario scenario = KidnappedAt(truth);
+
+  // The paper's rules: every candidate scores 0 (the livelock's precondition).
+  const PlannerConfig paper = Preset("nbm3p_paper");
+  const RecoveryWorld paper_world(scenario, paper, seed);
+  {
+    const std::unique_ptr<MultiModalPlanner> planner = MakeMultiModalPlanner(paper);
+    const std::unique_ptr<PathPostProcessor> post =
+        MakePathPostProcessor(paper.path_post_processor, paper_world.map(), paper.ceres);
+    PlanningContext ctx;
+    ctx.models = paper_world.models();
+    ctx.graph = &paper_world.graph();
+    ctx.gmm = &paper.gmm;
+    ctx.post_processor = post.get();
+    ctx.executor = &Serial();
+    ctx.seed = seed;
+    const std::vector<int> targets = planner->SelectTargets(belief, ctx);
+    const std::vector<CandidatePolicy> candidates = planner->GenerateCandidates(belief, targets, ctx);
+    const PolicyChoice choice = planner->ChoosePolicy(belief, candidates, ctx);
+    ASSERT_FALSE(candidates.empty());
+    for (double s : choice.scores) ASSERT_EQ(s, 0.0) << "a candidate of the paper's rules is informative here";
+    EXPECT_FALSE(choice.informative);
+  }
+  // m3p's rules: the twins are told apart (the unique landmarks L1 at the centre), and the robot gets there.
+  const PlannerConfig config;
+  const RecoveryWorld world(scenario, config, seed);
+  EXPECT_FALSE(Indistinguishable(belief[0].g, belief[1].g, world.graph(), world.models(), config.nbm3p.distinguish));
+  RobotState robot{truth, 0};
+  const RecoveryRecord r = Recover(world, config, seed, Serial(), nullptr, &robot, 3000, nullptr, &belief);
+  Print("twins (default)", r);
+  EXPECT_TRUE(r.correct);
+  EXPECT_FALSE(r.collided);
+  ASSERT_FALSE(r.replans.empty());
+  EXPECT_TRUE(r.replans[0].informative);
+}
+
+// Twins that no place tells apart: the recovery ends at once with "unsolvable" (indistinguishable)
+// instead of running to its step limit. Two identical rooms side by side, each with the same landmarks.
+TEST(RobustRecovery, IndistinguishableTwinsEndUnsolvable) {
+  Scenario s;
+  s.name = "twin_rooms";
+  s.source = "robust_recovery_test";
+  s.world.bounds = Bounds{0, 20.2, 0, 8};
+  s.world.obstacles.push_back(Rect(9.9, 0, 10.3, 8));
+  s.robot_radius_m = 0.3;
+  for (double x0 : {0.0, 10.3}) {  // the robot at (3, 3) sees three of them: one hypothesis per room
+    s.landmarks.push_back({1, Vec2(x0 + 2.5, 2.0)});
+    s.landmarks.push_back({2, Vec2(x0 + 4.0, 3.5)});
+    s.landmarks.push_back({3, Vec2(x0 + 2.5, 4.5)});
+    s.landmarks.push_back({4, Vec2(x0 + 7.0, 6.0)});
+  }
+  const Pose truth(3, 3, 0.3);
+  s.kidnap = truth;
+  PlannerConfig config;
+  config.roadmap.count = 120;
+  const RecoveryWorld world(s, config, 3);
+  const RecoveryRecord r = RunRecovery(world, config, 3, Serial());
+  Print("identical rooms", r);
+  EXPECT_FALSE(r.wrong_localization);
+  EXPECT_EQ(r.termination, "unsolvable");
+  EXPECT_EQ(r.unsolvable_reason, "indistinguishable");
+  EXPECT_EQ(r.initial_modes, 2);
+  EXPECT_LT(r.steps, 100);
+}
+
+// The top hall at (10, 29, 0) sees one landmark: every pose on a circle around each of its look-alikes
+// explains it (176 modes), and every motion that could show a second landmark drives most of those
+// hypotheses into a wall. The recovery says so at once (and what risk it would take) instead of spending
+// minutes of planning; it never localizes wrongly.
+TEST(RobustRecovery, TopHallSingleLandmarkEndsHonestlyAndFast) {
+  const Scenario scenario = KidnappedAt(Pose(10.0, 29.0, 0.0));
+  for (std::uint64_t seed : {1u, 2u, 3u}) {
+    const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, seed, Serial());
+    Print("top hall (default)", r);
+    EXPECT_FALSE(r.wrong_localization);
+    EXPECT_FALSE(r.collided);
+    EXPECT_TRUE(r.correct || r.termination == "unsolvable") << r.termination;
+    if (r.termination == "unsolvable") {
+      EXPECT_GT(r.required_risk, 0.5);
+    }
+    EXPECT_LT(r.replans.size(), 20u);
+  }
+}
+
+// Recoveries from 20 random kidnap poses (collision free, uniform heading, from the seeds' kidnap
+// streams; blind poses included): every one ends correct or honestly unsolvable; none is wrong, none
+// collides.
+TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
+  const TbbExecutor ex(2);
+  const PlannerConfig config;
+  int correct = 0, unsolvable = 0;
+  for (std::uint64_t seed = 1; seed <= 20; ++seed) {
+    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
+    Print("random kidnap", r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_FALSE(r.collided) << seed;
+    EXPECT_TRUE(r.correct || r.termination == "unsolvable") << seed << ": " << r.termination;
+    correct += r.correct;
+    unsolvable += r.termination == "unsolvable";
+  }
+  std::cout << "random kidnap poses: " << correct << " correct, " << unsolvable << " unsolvable of 20\n";
+  EXPECT_GE(correct, 14);
 }
 
 }  // namespace

@@ -50,6 +50,50 @@ bool Matches(const std::vector<LandmarkObservation>& a, const std::vector<Landma
   return true;
 }
 
+// The graph nodes the robot can drive to from `from`: a breadth-first search over a grid of
+// `cell_m` cells whose centres keep the robot disk free (4-connected), from the cell of `from`.
+std::vector<char> ReachableNodes(const UniquenessGraph& graph, const Models& models, const Pose& from, double cell_m) {
+  const Bounds& b = models.map->bounds();
+  const int nx = std::max(1, static_cast<int>(std::ceil((b.x_max - b.x_min) / cell_m)));
+  const int ny = std::max(1, static_cast<int>(std::ceil((b.y_max - b.y_min) / cell_m)));
+  auto cell_of = [&](const Vec2& p, int* ix, int* iy) {
+    *ix = std::clamp(static_cast<int>((p.x() - b.x_min) / cell_m), 0, nx - 1);
+    *iy = std::clamp(static_cast<int>((p.y() - b.y_min) / cell_m), 0, ny - 1);
+  };
+  std::vector<signed char> state(static_cast<std::size_t>(nx) * ny, -1);  // -1 unknown, 0 blocked, 1 reached
+  auto free_cell = [&](int ix, int iy) {
+    signed char& st = state[static_cast<std::size_t>(iy) * nx + ix];
+    if (st < 0) {
+      const Vec2 c(b.x_min + (ix + 0.5) * cell_m, b.y_min + (iy + 0.5) * cell_m);
+      st = models.map->IsDiskFree(c, models.robot_radius_m) ? 2 : 0;  // 2: free, not yet reached
+    }
+    return st == 2;
+  };
+  int sx = 0, sy = 0;
+  cell_of(Position(from), &sx, &sy);
+  std::vector<std::pair<int, int>> queue;
+  free_cell(sx, sy);
+  state[static_cast<std::size_t>(sy) * nx + sx] = 1;  // the robot is there, whatever the cell centre says
+  queue.emplace_back(sx, sy);
+  for (std::size_t q = 0; q < queue.size(); ++q) {
+    const auto [x, y] = queue[q];
+    const int dx[4] = {1, -1, 0, 0}, dy[4] = {0, 0, 1, -1};
+    for (int d = 0; d < 4; ++d) {
+      const int xx = x + dx[d], yy = y + dy[d];
+      if (xx < 0 || yy < 0 || xx >= nx || yy >= ny || !free_cell(xx, yy)) continue;
+      state[static_cast<std::size_t>(yy) * nx + xx] = 1;
+      queue.emplace_back(xx, yy);
+    }
+  }
+  std::vector<char> reach(graph.size(), 0);
+  for (std::size_t v = 0; v < graph.size(); ++v) {
+    int ix = 0, iy = 0;
+    cell_of(Position(graph.node(static_cast<int>(v))), &ix, &iy);
+    reach[v] = state[static_cast<std::size_t>(iy) * nx + ix] == 1;
+  }
+  return reach;
+}
+
 }  // namespace
 
 bool ViewsDiffer(const LandmarkSensor& sensor, const Pose& a, const Pose& b, const DistinguishParams& params,
@@ -127,19 +171,25 @@ bool Indistinguishable(const Gaussian& a, const Gaussian& b, const UniquenessGra
                        const DistinguishParams& params) {
   const double sigma_p = std::sqrt(std::max({0.0, MaxPositionVariance(a.cov), MaxPositionVariance(b.cov)}));
   const double sigma_th = std::sqrt(std::max({0.0, a.cov(2, 2), b.cov(2, 2)}));
+  int compared = 0;
   for (int dir = 0; dir < 2; ++dir) {
     const Pose& from = dir == 0 ? a.mean : b.mean;
     const Pose& to = dir == 0 ? b.mean : a.mean;
+    // Only the places the robot could drive to from the mode tell anything.
+    const std::vector<char> reachable = ReachableNodes(graph, models, from, params.reachability_cell_m);
     for (std::size_t v = 0; v < graph.size(); ++v) {
+      if (!reachable[v]) continue;
       const Pose& node = graph.node(static_cast<int>(v));
       const Pose twin = TransportPose(from, to, node);
       const double rho = (Position(node) - Position(from)).norm();
       const double error_m = 3.0 * (sigma_p + rho * sigma_th);
+      if (error_m > params.max_replay_error_m) continue;
+      ++compared;
       if (!models.map->IsDiskFree(Position(twin), std::max(0.0, models.robot_radius_m - error_m))) return false;
       if (ViewsDiffer(*models.sensor, node, twin, params, error_m, 3.0 * sigma_th + error_m)) return false;
     }
   }
-  return true;
+  return compared > 0;
 }
 
 bool NoModeCanBeSingledOut(const GaussianMixture& belief, const UniquenessGraph& graph, const Models& models,

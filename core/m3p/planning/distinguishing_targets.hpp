@@ -21,8 +21,9 @@
 // radius before the others, then the larger weight, then the closer node, then the lower index. Nodes
 // that distinguish nothing are not returned.
 //
-// Indistinguishable(i, j): no node of the graph distinguishes them, and none makes one of them
-// collide where the other is free: the roadmap holds no place where the robot could tell them apart,
+// Indistinguishable(i, j): no node of the graph that the robot could drive to from the mode
+// distinguishes them, and none makes one of them collide where the other is free: the roadmap holds
+// no place where the robot could tell them apart,
 // so if the truth is one of the two the belief never becomes unimodal (a symmetry of the world, like
 // two identical rooms without a unique landmark). The recovery uses it to end early with
 // "unsolvable".
@@ -43,6 +44,13 @@ struct DistinguishParams {
   /// Rank, for each mode, the nodes nearest to it, as many as keep the view comparisons of one ranking
   /// (modes x nodes x (modes - 1)) within this budget (all nodes for a few modes).
   int max_view_comparisons = 30000;
+  /// Indistinguishable(): a node whose replay error (3 (sigma_p + rho sigma_theta)) exceeds this is too
+  /// far from the modes to be compared (its twin's place is not known well enough) and is skipped; with
+  /// no comparable node at all, the pair is not called indistinguishable.
+  double max_replay_error_m = 0.5;
+  /// Indistinguishable(): only nodes the robot can drive to from the mode count (a breadth-first search
+  /// over cells of this size whose centres keep the robot disk free).
+  double reachability_cell_m = 0.25;
 };
 
 /// v_j = to (+) (from (-) v): pose v, seen from `from`, replayed from `to`.
@@ -63,7 +71,8 @@ std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& b
 /// No node of the graph tells modes a and b apart (see the header comment). The modes are estimates, so
 /// a node at distance rho is replayed with an error of up to 3 (sigma_p + rho sigma_theta) (the larger of
 /// the two modes' position and heading standard deviations); the tolerances and the free-space test
-/// allow for it, so that an exact twin is not told apart by estimation error alone.
+/// allow for it, so that an exact twin is not told apart by estimation error alone, and nodes where it
+/// exceeds max_replay_error_m are not compared.
 bool Indistinguishable(const Gaussian& a, const Gaussian& b, const UniquenessGraph& graph, const Models& models,
                        const DistinguishParams& params);
 

@@ -54,12 +54,17 @@ struct ExplorationParams {
   double clearance_m = 0.0;
   /// Signature checkpoints along the drive, as fractions of its length (the end is always one).
   std::vector<double> checkpoints = {0.5, 1.0};
+  /// While exploring, a mode whose robot disk (radius shrunk by this margin) collides is removed: the robot
+  /// is still free, so it is not where the motion would have hit something (the lattice is dense enough
+  /// that a free truth keeps free samples around it; see true_mode_lost in the records). The risk of a
+  /// primitive is the weight of exactly these modes, so what a motion risks is what it teaches.
+  double constraint_margin_m = 0.0;
   /// Primitives within this fraction of the most informative one count as equally informative.
   double info_tolerance = 0.1;
   /// Most exploratory motions of one recovery before it gives up (termination "unsolvable") ...
   int max_motions = 400;
   /// ... or this many in a row that are not expected to tell modes apart.
-  int max_uninformative_motions = 10;
+  int max_uninformative_motions = 0;
   std::size_t parallel_grain = 64;  ///< modes per task
 };
 

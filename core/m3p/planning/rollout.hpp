@@ -49,13 +49,10 @@ struct RolloutParams {
   double c_fail = 1e6;
   int max_steps = 0;  ///< 0: the whole policy
   CollisionModel collision_model = CollisionModel::kAvoidable;
-  /// kAvoidable: the execution's look-ahead (keep equal to ExecutionParams::lookahead_steps) ...
-  int lookahead_steps = 10;
-  /// ... and the steps after a replan before it runs (ExecutionParams::min_steps_between_lookahead_replans).
-  int unprotected_steps = 10;
-  /// kHypothesis: remove modes whose mean enters an obstacle, as execution does
-  /// (ExecutionParams::remove_impossible_modes); keep it equal to that setting.
-  bool remove_impossible_modes = true;
+  // What the rollouts know of execution; MakeMultiModalPlanner copies them from ExecutionParams.
+  int lookahead_steps = 10;            ///< kAvoidable: the execution's look-ahead ...
+  int unprotected_steps = 10;          ///< ... and the steps after a replan before it runs
+  bool remove_impossible_modes = true;  ///< kHypothesis: remove impossible modes (GmmParams::impossible_rule)
 };
 
 struct RolloutResult {

@@ -115,6 +115,29 @@ ParamInfo Choice(std::string name, std::vector<std::string> choices, std::string
   return p;
 }
 
+// A choice bound to an enum field: `names` lists (text, value) in the documented order.
+template <typename E>
+ParamInfo EnumChoice(std::string name, std::vector<std::pair<std::string, E>> names, std::string doc,
+                     E& (*field)(PlannerConfig&)) {
+  ParamInfo p = Base(std::move(name), ParamKind::kChoice, "", 0, 0, std::move(doc));
+  for (const auto& [text, value] : names) p.choices.push_back(text);
+  p.get = [field, names](const PlannerConfig& c) {
+    const E v = field(const_cast<PlannerConfig&>(c));
+    for (const auto& [text, value] : names)
+      if (value == v) return text;
+    return std::string("?");
+  };
+  p.set = [field, names](PlannerConfig* c, const std::string& text) {
+    for (const auto& [t, value] : names)
+      if (t == text) {
+        field(*c) = value;
+        return true;
+      }
+    return false;
+  };
+  return p;
+}
+
 using C = PlannerConfig;
 
 std::vector<ParamInfo> MakeParams() {
@@ -164,6 +187,25 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.gmm.merge_angle_rad; }));
   v.push_back(Size("gmm.parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel",
                    [](C& c) -> std::size_t& { return c.gmm.parallel_grain; }));
+  v.push_back(EnumChoice<PruneRule>(
+      "gmm.prune_rule", {{"negligible", PruneRule::kNegligible}, {"paper", PruneRule::kPaper}},
+      "negligible: remove light modes only while their total stays within the mass budget (never equally "
+      "likely ones); paper: every mode below delta_w",
+      [](C& c) -> PruneRule& { return c.gmm.prune_rule; }));
+  v.push_back(Real("gmm.prune_relative", "", 0, 1, "negligible: a removed mode is also lighter than this x the heaviest",
+                   [](C& c) -> double& { return c.gmm.prune_relative; }));
+  v.push_back(Real("gmm.prune_mass_budget", "", 0, 1, "negligible: the removed modes together weigh at most this",
+                   [](C& c) -> double& { return c.gmm.prune_mass_budget; }));
+  v.push_back(EnumChoice<ImpossibleRule>(
+      "gmm.impossible_rule",
+      {{"robot_disk", ImpossibleRule::kRobotDisk}, {"mean_in_obstacle", ImpossibleRule::kMeanInObstacle}},
+      "a mode is impossible when the robot disk at its mean (shrunk by its uncertainty) collides, or only when the "
+      "mean is inside an obstacle",
+      [](C& c) -> ImpossibleRule& { return c.gmm.impossible_rule; }));
+  v.push_back(Real("gmm.impossible_margin_sigmas", "", 0, 100, "robot_disk: shrink the disk by this many sigma_p ...",
+                   [](C& c) -> double& { return c.gmm.impossible_margin_sigmas; }));
+  v.push_back(Real("gmm.impossible_min_margin_m", "m", 0, 10, "... and at least this much",
+                   [](C& c) -> double& { return c.gmm.impossible_min_margin_m; }));
   // --- Measurement update and data association ---
   v.push_back(Real("measurement.gate_mahalanobis_sq", "", 0, 1e9, "association gate on D^2 (chi2 2 dof 0.9999)",
                    [](C& c) -> double& { return c.gmm.measurement.gate_mahalanobis_sq; }));
@@ -236,6 +278,51 @@ std::vector<ParamInfo> MakeParams() {
                   [](C& c) -> int& { return c.nbm3p.rrt.attempts; }));
   v.push_back(Bool("nbm3p.align_final_heading", "turn to the target node's heading at the end of a policy",
                    [](C& c) -> bool& { return c.nbm3p.align_final_heading; }));
+  // --- Targets, candidates and the choice (Algorithms 4 and 5; robustness rules) ---
+  v.push_back(EnumChoice<TargetRule>(
+      "nbm3p.target_rule",
+      {{"distinguishing", TargetRule::kDistinguishing}, {"uniqueness_graph", TargetRule::kUniquenessGraph}},
+      "distinguishing: the node that tells the most mode weight apart (planning/distinguishing_targets.hpp); "
+      "uniqueness_graph: Algorithm 4",
+      [](C& c) -> TargetRule& { return c.nbm3p.target_rule; }));
+  v.push_back(Real("distinguish.range_tolerance_m", "m", 0, 100, "same-ID landmarks closer in range look alike ...",
+                   [](C& c) -> double& { return c.nbm3p.distinguish.range_tolerance_m; }));
+  v.push_back(Real("distinguish.bearing_tolerance_rad", "rad", 0, kPi, "... and in bearing",
+                   [](C& c) -> double& { return c.nbm3p.distinguish.bearing_tolerance_rad; }));
+  v.push_back(Int("distinguish.max_view_comparisons", "", 1, 1000000000,
+                  "view comparisons per target ranking (nodes ranked per mode shrink with the mode count)",
+                  [](C& c) -> int& { return c.nbm3p.distinguish.max_view_comparisons; }));
+  v.push_back(Real("distinguish.max_replay_error_m", "m", 0, 1e6,
+                   "indistinguishable test: skip nodes whose replay error exceeds this",
+                   [](C& c) -> double& { return c.nbm3p.distinguish.max_replay_error_m; }));
+  v.push_back(EnumChoice<PolicySelection>(
+      "nbm3p.selection",
+      {{"chance_constrained", PolicySelection::kChanceConstrained}, {"paper", PolicySelection::kPaper}},
+      "chance_constrained: the most informative policy whose collision risk is within max_collision_risk; paper: "
+      "Algorithm 5, sum of w x (gain - c_fail / k)",
+      [](C& c) -> PolicySelection& { return c.nbm3p.selection; }));
+  v.push_back(EnumChoice<InformationMeasure>(
+      "nbm3p.information",
+      {{"modes_then_entropy", InformationMeasure::kModeCountThenEntropy},
+       {"modes", InformationMeasure::kModeCount},
+       {"entropy", InformationMeasure::kWeightEntropy}},
+      "what a rollout counts: modes removed (ties broken by the drop of the weights' entropy), modes only, or the "
+      "entropy drop",
+      [](C& c) -> InformationMeasure& { return c.nbm3p.information; }));
+  v.push_back(Real("nbm3p.max_collision_risk", "", 0, 1,
+                   "chance_constrained: largest weight of hypotheses whose own robot may collide",
+                   [](C& c) -> double& { return c.nbm3p.max_collision_risk; }));
+  v.push_back(Int("nbm3p.targets_per_mode", "targets", 1, 1000, "candidates per mode: its best targets",
+                  [](C& c) -> int& { return c.nbm3p.targets_per_mode; }));
+  v.push_back(Bool("nbm3p.skip_visited_targets", "do not send a mode again to a target it reached without progress",
+                   [](C& c) -> bool& { return c.nbm3p.skip_visited_targets; }));
+  v.push_back(Int("nbm3p.max_candidate_modes", "modes", 0, 1000000,
+                  "plan candidates from at most this many (heaviest, spread-out) modes (0: all)",
+                  [](C& c) -> int& { return c.nbm3p.max_candidate_modes; }));
+  v.push_back(Real("nbm3p.candidate_spacing_m", "m", 0, 1e6, "candidate source modes at least this far apart ...",
+                   [](C& c) -> double& { return c.nbm3p.candidate_spacing_m; }));
+  v.push_back(Real("nbm3p.candidate_spacing_rad", "rad", 0, kPi, "... or this far apart in heading",
+                   [](C& c) -> double& { return c.nbm3p.candidate_spacing_rad; }));
   // --- Controls from a path (planning/controls.hpp, planning/path_tracking.hpp) ---
   v.push_back(Choice("controls", ControlsKindNames(),
                      "turn_and_drive, track (continuous controls), or auto: track when post_process is ceres",
@@ -259,6 +346,35 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.nbm3p.rollout.c_fail; }));
   v.push_back(Int("rollout.max_steps", "steps", 0, 10000000, "rollout horizon (0: the whole policy)",
                   [](C& c) -> int& { return c.nbm3p.rollout.max_steps; }));
+  v.push_back(EnumChoice<CollisionModel>(
+      "rollout.collision_model",
+      {{"avoidable", CollisionModel::kAvoidable},
+       {"paper", CollisionModel::kPaper},
+       {"hypothesis", CollisionModel::kHypothesis}},
+      "avoidable: stop where the receding horizon replans, charge only collisions it could not avoid; paper: any "
+      "mode collides -> -c_fail / k; hypothesis: only the hypothesised robot collides, other modes driven into "
+      "obstacles are removed",
+      [](C& c) -> CollisionModel& { return c.nbm3p.rollout.collision_model; }));
+  // --- Information first (planning/exploration.hpp) ---
+  v.push_back(Int("exploration.max_planning_modes", "modes", 1, 1000000000,
+                  "NBM3P plans for beliefs of at most this many modes; larger ones explore first",
+                  [](C& c) -> int& { return c.exploration.max_planning_modes; }));
+  v.push_back(Real("exploration.max_collision_risk", "", 0, 1,
+                   "largest weight of modes an exploratory motion may drive into an obstacle",
+                   [](C& c) -> double& { return c.exploration.max_collision_risk; }));
+  v.push_back(Real("exploration.clearance_m", "m", 0, 10, "extra clearance when a mode's exploratory path is checked",
+                   [](C& c) -> double& { return c.exploration.clearance_m; }));
+  v.push_back(Real("exploration.constraint_margin_m", "m", 0, 10,
+                   "while exploring, remove modes whose robot disk, shrunk by this, collides",
+                   [](C& c) -> double& { return c.exploration.constraint_margin_m; }));
+  v.push_back(Real("exploration.info_tolerance", "", 0, 1,
+                   "primitives within this fraction of the most informative count as equally informative",
+                   [](C& c) -> double& { return c.exploration.info_tolerance; }));
+  v.push_back(Int("exploration.max_motions", "motions", 0, 1000000, "exploratory motions per recovery at most",
+                  [](C& c) -> int& { return c.exploration.max_motions; }));
+  v.push_back(Int("exploration.max_uninformative_motions", "motions", 0, 1000000,
+                  "... and at most this many in a row that are expected to learn nothing",
+                  [](C& c) -> int& { return c.exploration.max_uninformative_motions; }));
   // --- Receding horizon (Algorithm 3) ---
   v.push_back(Int("execution.max_steps", "steps", 1, 100000000, "step limit of a recovery",
                   [](C& c) -> int& { return c.execution.max_steps; }));
@@ -267,8 +383,26 @@ std::vector<ParamInfo> MakeParams() {
   v.push_back(Int("execution.min_steps_between_lookahead_replans", "steps", 0, 100000,
                   "replan for a foreseen collision at most this often",
                   [](C& c) -> int& { return c.execution.min_steps_between_lookahead_replans; }));
-  v.push_back(Bool("execution.remove_impossible_modes", "drop modes whose mean is inside an obstacle",
+  v.push_back(Bool("execution.remove_impossible_modes", "drop impossible modes (gmm.impossible_rule)",
                    [](C& c) -> bool& { return c.execution.remove_impossible_modes; }));
+  v.push_back(Bool("execution.lookahead_skips_accepted_modes",
+                   "the look-ahead lets be the modes whose collision the chosen policy's risk accepted",
+                   [](C& c) -> bool& { return c.execution.lookahead_skips_accepted_modes; }));
+  v.push_back(Int("execution.replan_every_change_up_to_modes", "modes", 0, 1000000000,
+                  "replan on every change of the mode count up to this many modes (the paper: always) ...",
+                  [](C& c) -> int& { return c.execution.replan_every_change_up_to_modes; }));
+  v.push_back(Real("execution.replan_drop_fraction", "", 0, 1,
+                   "... above it, once the count fell below this fraction of the count at the last replan",
+                   [](C& c) -> double& { return c.execution.replan_drop_fraction; }));
+  v.push_back(Int("execution.fallback_targets_per_mode", "targets", 0, 1000,
+                  "nothing informative within the risk bound: plan again once with this many targets per mode",
+                  [](C& c) -> int& { return c.execution.fallback_targets_per_mode; }));
+  v.push_back(Int("execution.max_replans", "", 0, 100000000,
+                  "compute budget: planning decisions per recovery (0: none); then compute_budget",
+                  [](C& c) -> int& { return c.execution.max_replans; }));
+  v.push_back(Real("execution.max_planning_s", "s", 0, 1e9,
+                   "compute budget: planning compute per recovery (0: none; wall-clock, not seed-determined)",
+                   [](C& c) -> double& { return c.execution.max_planning_s; }));
   v.push_back(Real("execution.correct_position_m", "m", 0, 1e6, "correct = surviving mode this close to the truth",
                    [](C& c) -> double& { return c.execution.correct_position_m; }));
   v.push_back(Real("execution.correct_heading_rad", "rad", 0, kPi, "... and within this heading error",
@@ -297,6 +431,12 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.firm.failure_cost; }));
   v.push_back(Int("firm.stabilizer_step_limit", "steps", 0, 1000000, "steps allowed in a node stabilizer",
                   [](C& c) -> int& { return c.firm.stabilizer_step_limit; }));
+  v.push_back(EnumChoice<FirmParams::TimeoutPolicy>(
+      "firm.stabilizer_timeout",
+      {{"continue", FirmParams::TimeoutPolicy::kContinue}, {"fail", FirmParams::TimeoutPolicy::kFail}},
+      "an edge whose belief misses the funnel by its step limit: the policy goes on from the node (and DP prices "
+      "it so), or the mission ends edge_failed (DP's terminal failure)",
+      [](C& c) -> FirmParams::TimeoutPolicy& { return c.firm.stabilizer_timeout; }));
   v.push_back(Int("mission.max_steps", "steps", 1, 100000000, "the whole mission's step limit",
                   [](C& c) -> int& { return c.mission.max_steps; }));
   v.push_back(Int("mission.default_kidnap_step", "steps", 0, 100000000,
@@ -316,6 +456,23 @@ std::vector<PlannerPreset> MakePresets() {
       {"nbm3p_ceres",
        "NBM3P with every candidate path refined by Ceres and followed with continuous (tracking) controls",
        {{"post_process", "ceres"}}},
+      {"nbm3p_paper",
+       "NBM3P with the paper's rules as printed (documented fixes only): Algorithm 1's and 2's delta_w prune, "
+       "Algorithm 4's targets, Algorithm 5's score with Algorithm 6's c_fail / k, every mode under the "
+       "look-ahead, no exploration, no fallbacks, no budget",
+       {{"gmm.prune_rule", "paper"},
+        {"gmm.impossible_rule", "mean_in_obstacle"},
+        {"nbm3p.target_rule", "uniqueness_graph"},
+        {"nbm3p.selection", "paper"},
+        {"nbm3p.information", "modes"},
+        {"rollout.collision_model", "paper"},
+        {"nbm3p.skip_visited_targets", "false"},
+        {"nbm3p.max_candidate_modes", "0"},
+        {"exploration.max_planning_modes", "1000000000"},
+        {"execution.lookahead_skips_accepted_modes", "false"},
+        {"execution.fallback_targets_per_mode", "0"},
+        {"execution.replan_every_change_up_to_modes", "1000000000"},
+        {"execution.max_replans", "0"}}},
   };
 }
 

@@ -28,6 +28,12 @@ struct ExecutionParams {
   bool remove_impossible_modes = true;  ///< drop modes whose mean is inside an obstacle
   double correct_position_m = 0.5;      ///< "correct": surviving mode this close to the truth ...
   double correct_heading_rad = 0.3;     ///< ... in position and heading
+  /// Algorithm 3 replans whenever the number of modes changes. A belief of more than this many modes
+  /// replans on a change only once its count has fallen below replan_drop_fraction x the count at the
+  /// last replan (a policy chosen because it removes 40 of 60 modes is not re-planned after each one).
+  /// A huge value: every change (the paper).
+  int replan_every_change_up_to_modes = 16;
+  double replan_drop_fraction = 0.75;
   /// When the planner finds no informative candidate within its risk bound, plan again once with this
   /// many targets per mode (the next-best targets) before exploring or giving up (0: no second try).
   int fallback_targets_per_mode = 3;

@@ -40,8 +40,14 @@ bool LookaheadCollision(const GaussianMixture& belief, const std::vector<Control
 }  // namespace
 
 std::unique_ptr<MultiModalPlanner> MakeMultiModalPlanner(const PlannerConfig& config) {
-  if (config.planner == "nbm3p") return std::make_unique<Nbm3pPlanner>(config.nbm3p);
-  if (config.planner == "random") return std::make_unique<RandomPolicyPlanner>(config.nbm3p);
+  // The rollouts model the execution that follows them: one source for the look-ahead and the
+  // impossible-mode rule (ExecutionParams), not two settings to keep equal.
+  Nbm3pParams p = config.nbm3p;
+  p.rollout.lookahead_steps = config.execution.lookahead_steps;
+  p.rollout.unprotected_steps = config.execution.min_steps_between_lookahead_replans;
+  p.rollout.remove_impossible_modes = config.execution.remove_impossible_modes;
+  if (config.planner == "nbm3p") return std::make_unique<Nbm3pPlanner>(p);
+  if (config.planner == "random") return std::make_unique<RandomPolicyPlanner>(p);
   throw InputError("planner configuration", "planner", "expected nbm3p or random, got '" + config.planner + "'");
 }
 
@@ -133,7 +139,7 @@ std::vector<int> ObservedIds(const std::vector<LandmarkObservation>& z) {
 
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
-                       GaussianMixture* final_belief) {
+                       GaussianMixture* final_belief, const GaussianMixture* start_belief) {
   const Clock::time_point t_episode = Clock::now();
   const Scenario& sc = world.scenario();
   const Models models = world.models();
@@ -168,8 +174,13 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     world.sensor().ObserveNoisy(truth, rng, z);
   };
   Clock::time_point t0 = Clock::now();
-  InitialBeliefResult initial = GenerateInitialBelief(world.map(), sc.robot_radius_m, world.sensor(), world.motion(),
-                                                      config.gmm, config.initial_belief, seed, sense, executor);
+  InitialBeliefResult initial;
+  if (start_belief) {
+    initial.belief = *start_belief;
+  } else {
+    initial = GenerateInitialBelief(world.map(), sc.robot_radius_m, world.sensor(), world.motion(), config.gmm,
+                                    config.initial_belief, seed, sense, executor);
+  }
   rec.belief_generation_s = Seconds(t0, Clock::now());
   rec.initial_samples = initial.samples;
   rec.initial_prefilter_survivors = initial.prefilter_survivors;
@@ -408,7 +419,13 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     belief.Predict(world.motion(), u, executor);
     belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
     const bool true_survived_update = true_label < 0 || HasLabel(belief, true_label);
-    if (ep.remove_impossible_modes) belief.RemoveImpossibleWith(world.map(), sc.robot_radius_m, config.gmm);
+    if (ep.remove_impossible_modes) {
+      if (exploring) {
+        belief.RemoveColliding(world.map(), sc.robot_radius_m + xp.clearance_m, 0.0, xp.constraint_margin_m);
+      } else {
+        belief.RemoveImpossibleWith(world.map(), sc.robot_radius_m, config.gmm);
+      }
+    }
     rec.mode_history.push_back(static_cast<int>(belief.size()));
     if (observer) observer->OnStep(robot->step, truth, belief);
     if (rec.true_mode_lost_step < 0) {
@@ -445,7 +462,9 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       }
       continue;
     }
-    if (belief.size() != before) {
+    const bool few = static_cast<int>(belief.size()) <= ep.replan_every_change_up_to_modes;
+    if (belief.size() != before &&
+        (few || static_cast<double>(belief.size()) < ep.replan_drop_fraction * policy_modes)) {
       have_policy = false;
       reason = "modes_changed";
     } else if (k >= policy.controls.size()) {

@@ -162,11 +162,13 @@ struct RobotState {
 };
 
 /// Runs Algorithm 1 at robot->truth, then the receding-horizon loop until one mode is left, the
-/// true robot collides, or `max_steps` more steps have run. Advances *robot; the belief at the end
-/// is left in *final_belief when given. The record's steps and mode history count from this call.
+/// true robot collides, or `max_steps` more steps have run (or the recovery ends early: "unsolvable",
+/// "compute_budget"). Advances *robot; the belief at the end is left in *final_belief when given. The
+/// record's steps and mode history count from this call. `start_belief` (tests, studies of a given
+/// belief): start from this belief instead of running Algorithm 1.
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
-                       GaussianMixture* final_belief = nullptr);
+                       GaussianMixture* final_belief = nullptr, const GaussianMixture* start_belief = nullptr);
 
 /// Runs one recovery from the scenario's kidnap pose.
 RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,

@@ -1,0 +1,20 @@
+# Recovering from anywhere (profiles/ALGORITHMS.md, "Recovering from a kidnapping anywhere"): NBM3P as
+# m3p configures it, the paper's rules as printed, the random policy with m3p's rules, and NBM3P with a
+# higher collision-risk bound, kidnapped anywhere in six_corridor's free space (blind poses included)
+# on the same seeds. `correct` is the success: a wrong localization is a failure (wrong_localization).
+name: robust
+description: random kidnap poses in six_corridor; nbm3p, the paper's rules, random, and a risk-taking nbm3p
+scenarios: [six_corridor]
+missions: [recover]
+kidnaps: [random]
+planners:
+  - nbm3p
+  - nbm3p_paper
+  - random
+  - {name: nbm3p_risk30, preset: nbm3p, set: {exploration.max_collision_risk: 0.3, nbm3p.max_collision_risk: 0.3}}
+seeds: {first: 1, count: 50}
+threads: 1
+limits:
+  recovery_steps: 6000
+  trial_timeout_s: 300
+pictures: false
