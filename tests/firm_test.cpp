@@ -287,6 +287,34 @@ TEST(FirmPolicy, ExpectedCostsUnusableEdgesAndTies) {
   EXPECT_EQ(p.next_edge[4], 3);
 }
 
+// A stabilizer timeout means the same to dynamic programming as to execution (FirmParams::
+// stabilizer_timeout). The direct edge 0 -> 1 (cost 1) reaches the funnel half the time; of the other
+// half, 0.4 timed out near the goal and 0.1 collided. kFail: every failure is terminal, 1 + 0.5 x 200 =
+// 101 > the safe detour's 5. kContinue: a timeout arrives at the node and the policy goes on from there,
+// so only the collisions are terminal: 1 + 0.9 x 0 + 0.1 x 200 = 21; still the detour. With a failure
+// cost of 20: kFail prices the edge 11 (detour 5 wins), kContinue 3 (the edge wins).
+TEST(FirmPolicy, TimeoutsArePricedAsExecutionTreatsThem) {
+  FirmEdge direct = Edge(0, 1, 1.0, 0.5);
+  direct.collision_prob = 0.1;
+  const FirmRoadmap rm = HandMadeGraph({direct, Edge(0, 2, 2.0, 1.0), Edge(2, 1, 3.0, 1.0)}, 3);
+  FirmParams fail;
+  fail.stabilizer_timeout = FirmParams::TimeoutPolicy::kFail;
+  FirmParams go_on;
+  go_on.stabilizer_timeout = FirmParams::TimeoutPolicy::kContinue;
+  fail.failure_cost = go_on.failure_cost = 200.0;
+  EXPECT_DOUBLE_EQ(SolveFirmPolicy(rm, 1, fail).cost_to_go[0], 5.0);
+  EXPECT_DOUBLE_EQ(SolveFirmPolicy(rm, 1, go_on).cost_to_go[0], 5.0);
+  fail.failure_cost = go_on.failure_cost = 20.0;
+  const FirmPolicy f = SolveFirmPolicy(rm, 1, fail);
+  const FirmPolicy c = SolveFirmPolicy(rm, 1, go_on);
+  EXPECT_DOUBLE_EQ(f.cost_to_go[0], 5.0);
+  EXPECT_EQ(f.next_edge[0], 1);
+  EXPECT_DOUBLE_EQ(c.cost_to_go[0], 1.0 + 0.1 * 20.0);
+  EXPECT_EQ(c.next_edge[0], 0);
+  // The execution step limit of an edge is the one its Monte Carlo statistics were taken with.
+  EXPECT_EQ(EdgeStepLimit(40, FirmParams{}), 80 + FirmParams{}.stabilizer_step_limit);
+}
+
 TEST(FirmPolicy, PolicyPathStopsOnACycle) {
   const FirmRoadmap rm = HandMadeGraph({Edge(0, 2, 1.0, 1.0), Edge(2, 0, 1.0, 1.0), Edge(2, 1, 1.0, 1.0)}, 3);
   FirmPolicy cyclic;
@@ -341,6 +369,8 @@ TEST(FirmRoadmapSixCorridor, ConnectsStartToGoal) {
     EXPECT_EQ(e.runs, 5);
     EXPECT_GE(e.success_prob, 0.0);
     EXPECT_LE(e.success_prob, 1.0);
+    EXPECT_GE(e.collision_prob, 0.0);
+    EXPECT_LE(e.success_prob + e.collision_prob, 1.0 + 1e-12);
     EXPECT_GT(e.cost, 0.0);
     EXPECT_GT(e.nominal_steps, 0);
     EXPECT_GE(rm.FindEdge(e.to, e.from), 0) << "every edge has its reverse";

@@ -45,6 +45,7 @@ MeasurementFit Fit(double nis, int matched, int unexpected = 0, int missed = 0) 
 TEST(LostDetectorTest, SlidingWindowStatistic) {
   LostDetectorParams p;
   p.window = 5;
+  p.false_alarm_probability = 1e-4;  // the numbers below are for this bound
   LostDetector det(p);
   for (int i = 0; i < 4; ++i) EXPECT_FALSE(det.Add(Fit(100.0, 1)));  // huge, but the window is not full
   EXPECT_FALSE(det.Lost());

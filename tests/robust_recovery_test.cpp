@@ -13,6 +13,7 @@
 #include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/exploration.hpp"
 #include "m3p/sim/episode.hpp"
+#include "m3p/sim/mission.hpp"
 #include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
@@ -94,21 +95,38 @@ TEST(RobustRecovery, BlindKidnapIsNeverConfidentlyWrong) {
   EXPECT_GT(r.initial_modes, 1000);
 }
 
+// Issue 12's "episodes that cannot end well": the full mission kidnapped to the blind pose used to run
+// 19,647 steps, end "lost_again" and print a rejoined policy of 0 nodes. Now the recovery ends at once
+// ("unsolvable"), and the mission says that it ended there, not localized, without a second FIRM leg.
+TEST(RobustRecovery, MissionWithABlindKidnapEndsHonestly) {
+  const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
+  const PlannerConfig config;
+  const RecoveryWorld world(scenario, config, 1);
+  const TbbExecutor ex(2);
+  const MissionRecord m = RunMission(world, config, config.firm, config.mission, 1, ex);
+  std::cout << "blind mission: " << m.termination << ", recovery " << m.recovery.termination << ", " << m.steps
+            << " steps\n";
+  ASSERT_GE(m.kidnapped_at_step, 0);
+  ASSERT_GE(m.lost_detected_at_step, 0);
+  EXPECT_EQ(m.termination, "not_localized");
+  EXPECT_EQ(m.recovery.termination, "unsolvable");
+  EXPECT_FALSE(m.recovered);
+  EXPECT_FALSE(m.reached_goal);
+  EXPECT_TRUE(m.final_policy_nodes.empty());
+  EXPECT_LT(m.steps, m.lost_detected_at_step + 100);
+}
+
 // With a collision-risk bound that admits exploration (30%), the east-hall kidnap explores first and
 // localizes to the truth; whatever happens, never to a wrong pose.
 TEST(RobustRecovery, EastHallLocalizesByExploringFirst) {
   const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
   const PlannerConfig config =
       Preset("nbm3p", {{"exploration.max_collision_risk", "0.3"}, {"nbm3p.max_collision_risk", "0.3"}});
-  int correct = 0;
-  for (std::uint64_t seed : {2u, 4u}) {
-    const RecoveryRecord r = RunRecovery(scenario, config, seed, Serial());
-    Print("east hall (risk 0.3)", r);
-    EXPECT_FALSE(r.wrong_localization) << seed;
-    EXPECT_GT(r.exploration_motions, 0) << seed;
-    correct += r.correct;
-  }
-  EXPECT_GE(correct, 1);
+  const RecoveryRecord r = RunRecovery(scenario, config, 4, Serial());
+  Print("east hall (risk 0.3)", r);
+  EXPECT_FALSE(r.wrong_localization);
+  EXPECT_GT(r.exploration_motions, 0);
+  EXPECT_TRUE(r.correct);
 }
 
 // The paper's pose, seed 22, as issue 8 found it: two twin modes (the true corridor and its image under

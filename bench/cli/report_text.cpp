@@ -136,9 +136,10 @@ std::string MissionSummary(const MissionRecord& m, const Scenario& scenario) {
     out << rec.substr(rec.find('\n') + 1);
     out << "--- end of recovery ---\n";
     if (m.recovered) {
-      out << Format("Rejoined the roadmap in %.3f s (Monte Carlo edges of the new node); new policy: %zu nodes to G%s\n",
-                    m.rejoin_s, m.final_policy_nodes.size(),
-                    m.recovery_correct ? "" : " (from a WRONG localization: the robot is not where it believes)");
+      out << Format(
+          "Rejoined the roadmap in %.3f s (Monte Carlo edges of the new node); new policy: %zu nodes to G%s\n",
+          m.rejoin_s, m.final_policy_nodes.size(),
+          m.recovery_correct ? "" : " (from a WRONG localization: the robot is not where it believes)");
     } else {
       out << Format("The recovery ended without localizing the robot (%s%s%s); the mission ends here\n",
                     m.recovery.termination.c_str(), m.recovery.unsolvable_reason.empty() ? "" : ": ",

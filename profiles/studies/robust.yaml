@@ -16,5 +16,5 @@ seeds: {first: 1, count: 50}
 threads: 1
 limits:
   recovery_steps: 6000
-  trial_timeout_s: 300
+  trial_timeout_s: 120            # the paper's rules spend minutes on single-landmark poses: a timeout row
 pictures: false

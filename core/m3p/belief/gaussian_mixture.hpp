@@ -48,8 +48,8 @@ enum class ImpossibleRule {
 struct GmmParams {
   double delta_w = 0.01;  ///< modes below this normalised weight may be removed (the paper's delta_w)
   PruneRule prune_rule = PruneRule::kNegligible;
-  double prune_relative = 0.01;     ///< kNegligible: ... and lighter than this fraction of the heaviest mode
-  double prune_mass_budget = 0.01;  ///< kNegligible: the removed modes together weigh at most this
+  double prune_relative = 0.01;           ///< kNegligible: ... and lighter than this fraction of the heaviest mode
+  double prune_mass_budget = 0.01;        ///< kNegligible: the removed modes together weigh at most this
   double gamma_rate = 1e-4;               ///< c of gamma = exp(-c alpha beta) in Algorithm 2
   double merge_distance_m = 0.05;         ///< merge modes closer than this ...
   double merge_angle_rad = 0.0523598776;  ///< ... and within this heading difference (3 degrees)

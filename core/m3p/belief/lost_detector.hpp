@@ -7,7 +7,12 @@
 // measurement. Over a sliding window of `window` steps the sum is tested against the chi-square
 // quantile 1 - false_alarm_probability with the window's degrees of freedom; the robot is lost when
 // the window is full and the statistic exceeds the bound. A consistent filter raises a false alarm
-// with probability about false_alarm_probability per full window.
+// with probability about false_alarm_probability per full window, and the test runs at every step:
+// a 2,000-step mission makes about 2,000 tests. At 1e-4 that was a false alarm in about one mission
+// in six (the paper's mission, seeds 1-26: 4 ended "lost_again" after a correct recovery, on a
+// 4.5-sigma range outlier at a landmark's first sighting or a window NIS of 14.35); at 1e-7 none did,
+// and every kidnapping was still detected at the step it happened (an unexplained measurement
+// contributes 13.82, a kidnapping several at once).
 
 #include <deque>
 
@@ -17,7 +22,7 @@ namespace m3p {
 
 struct LostDetectorParams {
   int window = 5;                           ///< steps
-  double false_alarm_probability = 1e-4;    ///< per window test
+  double false_alarm_probability = 1e-7;    ///< per window test (one test per step; see above)
   double unmatched_mahalanobis_sq = 13.82;  ///< contribution of one unexplained measurement
 };
 

@@ -84,7 +84,7 @@ struct FirmNode {
 
 struct FirmEdge {
   int from = 0, to = 0;
-  double cost = 0.0;          ///< expected cost from Monte Carlo (successful and failed runs)
+  double cost = 0.0;            ///< expected cost from Monte Carlo (successful and failed runs)
   double success_prob = 0.0;    ///< fraction of runs that reached the target funnel
   double collision_prob = 0.0;  ///< fraction of runs that collided (the rest of the failures timed out)
   int runs = 0;

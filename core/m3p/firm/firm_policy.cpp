@@ -19,15 +19,14 @@ constexpr double kValueTolerance = 1e-12;  ///< relative change of every cost-to
 /// The Bellman backup of node i under cost-to-go J; writes the minimising edge (-1: none usable).
 /// Edges that never succeed (p = 0) or lead to a node without a finite cost-to-go are not usable; ties go
 /// to the lowest edge index.
-double Backup(const FirmRoadmap& roadmap, const std::vector<double>& j, int i, double failure_cost, bool continue_timeouts,
-              int* best_edge) {
+double Backup(const FirmRoadmap& roadmap, const std::vector<double>& j, int i, double failure_cost,
+              bool continue_timeouts, int* best_edge) {
   double best = std::numeric_limits<double>::infinity();
   *best_edge = -1;
   for (int e : roadmap.out_edges[i]) {
     const FirmEdge& edge = roadmap.edges[e];
     // The probability of arriving at edge.to: success, and under kContinue a timeout as well.
-    const double arrive =
-        continue_timeouts ? std::clamp(1.0 - edge.collision_prob, 0.0, 1.0) : edge.success_prob;
+    const double arrive = continue_timeouts ? std::clamp(1.0 - edge.collision_prob, 0.0, 1.0) : edge.success_prob;
     if (arrive <= 0.0 || !std::isfinite(j[edge.to])) continue;
     const double q = edge.cost + arrive * j[edge.to] + (1.0 - arrive) * failure_cost;
     if (q < best) {

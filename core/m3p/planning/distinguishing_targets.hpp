@@ -12,8 +12,8 @@
 // v distinguishes j from i when v_j is free and what the robot sees at v and at v_j differs: another
 // ID multiset, or a landmark of the same ID at a range or bearing that differs by more than the
 // tolerances (landmarks within the range tolerance of the range limit are compared leniently: an
-// estimated pose may or may not see them). (When v_j is not free, mode j could not make the motion; that is information too, but
-// only at the risk of a collision, which the rollouts price; it does not count here.)
+// estimated pose may or may not see them). (When v_j is not free, mode j could not make the motion; that is information
+// too, but only at the risk of a collision, which the rollouts price; it does not count here.)
 //
 // RankDistinguishingTargets scores each eligible node v (seeing >= min_visible_landmarks, at least
 // min_target_distance_m from mu_i, among the nodes nearest to mu_i that max_view_comparisons allows) with the

@@ -69,8 +69,8 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
     thread_local std::vector<PredictedLandmark> visible;
     thread_local std::vector<int> ids;
     const Mat3& cov = belief[i].g.cov;
-    const double margin_m =
-        std::clamp(mp.margin_sigmas * std::sqrt(std::max(0.0, MaxPositionVariance(cov))), mp.margin_min_m, mp.margin_max_m);
+    const double margin_m = std::clamp(mp.margin_sigmas * std::sqrt(std::max(0.0, MaxPositionVariance(cov))),
+                                       mp.margin_min_m, mp.margin_max_m);
     const double margin_rad = std::max(mp.margin_min_rad, mp.margin_sigmas * std::sqrt(std::max(0.0, cov(2, 2))));
     for (std::size_t p = 0; p < np; ++p) {
       const ExplorationMotion& motion = choice.motions[p];

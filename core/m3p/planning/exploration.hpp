@@ -43,8 +43,8 @@ struct ExplorationParams {
   /// NBM3P plans for beliefs of at most this many modes; larger beliefs explore first.
   int max_planning_modes = 64;
   /// Turn angles of the primitives [rad], in the order ties are broken.
-  std::vector<double> turns_rad = {0.0,          0.7853981634,  -0.7853981634, 1.5707963268, -1.5707963268,
-                                   2.3561944902, -2.3561944902, 3.1415926536};
+  std::vector<double> turns_rad = {0.0,           0.7853981634, -0.7853981634, 1.5707963268,
+                                   -1.5707963268, 2.3561944902, -2.3561944902, 3.1415926536};
   /// Drive lengths of the primitives [m], in the order ties are broken.
   std::vector<double> drives_m = {0.25, 0.5, 1.0};
   /// Largest admissible weight of the modes a primitive would make collide.
@@ -82,7 +82,7 @@ struct ExplorationChoice {
   /// The smallest risk of an informative primitive (any risk; 1 + when none is informative): what the
   /// robot would have to accept to learn something with one primitive.
   double min_informative_risk = 2.0;
-  int best = -1;            ///< index into `motions`
+  int best = -1;  ///< index into `motions`
   std::vector<ExplorationMotion> motions;
 };
 

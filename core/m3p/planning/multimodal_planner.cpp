@@ -49,9 +49,9 @@ bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_n
   const Pose goal = ctx.graph->node(target_node);
   const std::uint64_t replan = static_cast<std::uint64_t>(ctx.replan_index);
   const std::uint64_t label = static_cast<std::uint64_t>(m.label);
-  const std::uint64_t key =
-      target_rank == 0 ? StreamKey(ctx.seed, StreamPurpose::kCandidate, {replan, label})
-                       : StreamKey(ctx.seed, StreamPurpose::kCandidate, {replan, label, static_cast<std::uint64_t>(target_rank)});
+  const std::uint64_t key = target_rank == 0 ? StreamKey(ctx.seed, StreamPurpose::kCandidate, {replan, label})
+                                             : StreamKey(ctx.seed, StreamPurpose::kCandidate,
+                                                         {replan, label, static_cast<std::uint64_t>(target_rank)});
   const PlannedPath path = PlanRrtStar(*ctx.models.map, ctx.models.robot_radius_m, start, goal, params.rrt, key);
   if (!path.solved) return false;
   const PlanValidity validity = MakePlanValidity(*ctx.models.map, ctx.models.robot_radius_m, start, params.rrt);

@@ -50,8 +50,8 @@ struct RolloutParams {
   int max_steps = 0;  ///< 0: the whole policy
   CollisionModel collision_model = CollisionModel::kAvoidable;
   // What the rollouts know of execution; MakeMultiModalPlanner copies them from ExecutionParams.
-  int lookahead_steps = 10;            ///< kAvoidable: the execution's look-ahead ...
-  int unprotected_steps = 10;          ///< ... and the steps after a replan before it runs
+  int lookahead_steps = 10;             ///< kAvoidable: the execution's look-ahead ...
+  int unprotected_steps = 10;           ///< ... and the steps after a replan before it runs
   bool remove_impossible_modes = true;  ///< kHypothesis: remove impossible modes (GmmParams::impossible_rule)
 };
 

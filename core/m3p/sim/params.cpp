@@ -192,7 +192,8 @@ std::vector<ParamInfo> MakeParams() {
       "negligible: remove light modes only while their total stays within the mass budget (never equally "
       "likely ones); paper: every mode below delta_w",
       [](C& c) -> PruneRule& { return c.gmm.prune_rule; }));
-  v.push_back(Real("gmm.prune_relative", "", 0, 1, "negligible: a removed mode is also lighter than this x the heaviest",
+  v.push_back(Real("gmm.prune_relative", "", 0, 1,
+                   "negligible: a removed mode is also lighter than this x the heaviest",
                    [](C& c) -> double& { return c.gmm.prune_relative; }));
   v.push_back(Real("gmm.prune_mass_budget", "", 0, 1, "negligible: the removed modes together weigh at most this",
                    [](C& c) -> double& { return c.gmm.prune_mass_budget; }));

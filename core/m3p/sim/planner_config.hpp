@@ -38,9 +38,9 @@ struct ExecutionParams {
   /// many targets per mode (the next-best targets) before exploring or giving up (0: no second try).
   int fallback_targets_per_mode = 3;
   // Compute budget of one recovery (0: none). Reaching it ends the recovery ("compute_budget").
-  int max_replans = 400;          ///< planning decisions (NBM3P replans and exploratory motions)
-  double max_planning_s = 0.0;    ///< planning compute [s]; wall-clock, so a run that hits it is not
-                                  ///< a function of its seed alone
+  int max_replans = 400;        ///< planning decisions (NBM3P replans and exploratory motions)
+  double max_planning_s = 0.0;  ///< planning compute [s]; wall-clock, so a run that hits it is not
+                                ///< a function of its seed alone
 };
 
 /// The full mission (sim/mission.hpp): FIRM from the start, the kidnapping, the recovery, FIRM again.

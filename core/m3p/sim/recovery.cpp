@@ -146,8 +146,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   const double dt = world.motion().params().dt_s;
   const ExecutionParams& ep = config.execution;
   const ExplorationParams& xp = config.exploration;
-  const bool paper_selection =
-      config.planner == "nbm3p" && config.nbm3p.selection == PolicySelection::kPaper;
+  const bool paper_selection = config.planner == "nbm3p" && config.nbm3p.selection == PolicySelection::kPaper;
 
   RecoveryRecord rec;
   rec.scenario = sc.name;
@@ -214,16 +213,16 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   std::vector<LandmarkObservation> z;
   CandidatePolicy policy;
   bool have_policy = false;
-  bool exploring = false;           // the policy in hand is an exploratory motion
-  std::vector<int> accepted;        // labels whose foreseen collision the policy accepted (sorted)
-  std::vector<int> observed_ids;    // IDs seen when the exploratory motion was chosen
-  int policy_modes = 0;             // modes when the policy was chosen
+  bool exploring = false;         // the policy in hand is an exploratory motion
+  std::vector<int> accepted;      // labels whose foreseen collision the policy accepted (sorted)
+  std::vector<int> observed_ids;  // IDs seen when the exploratory motion was chosen
+  int policy_modes = 0;           // modes when the policy was chosen
   std::size_t k = 0;
   std::string reason = "initial";
   int step = 0;
   int last_replan_step = 0;
   double planning_s = rec.belief_generation_s;
-  double survive = 1.0;  // prod (1 - accepted risk)
+  double survive = 1.0;           // prod (1 - accepted risk)
   int uninformative_motions = 0;  // exploratory motions in a row expected to learn nothing
 
   auto end_unsolvable = [&](const char* why) {
@@ -260,7 +259,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       std::vector<int> targets;
       std::vector<CandidatePolicy> candidates;
       PolicyChoice choice;
-      bool explore = static_cast<int>(belief.size()) > xp.max_planning_modes && config.planner != "random";
+      bool explore = static_cast<int>(belief.size()) > xp.max_planning_modes;
       if (!explore) {
         ctx.targets_per_mode = 0;
         targets = planner->SelectTargets(belief, ctx);
@@ -471,8 +470,9 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       have_policy = false;
       reason = "policy_done";
       if (policy.source_label >= 0 && policy.target_node >= 0 && static_cast<int>(belief.size()) == policy_modes)
-        visited.insert(std::upper_bound(visited.begin(), visited.end(), std::make_pair(policy.source_label, policy.target_node)),
-                       {policy.source_label, policy.target_node});
+        visited.insert(
+            std::upper_bound(visited.begin(), visited.end(), std::make_pair(policy.source_label, policy.target_node)),
+            {policy.source_label, policy.target_node});
     } else if (step - last_replan_step >= ep.min_steps_between_lookahead_replans &&
                LookaheadCollision(belief, policy.controls, k, ep.lookahead_steps, models,
                                   ep.lookahead_skips_accepted_modes ? &accepted : nullptr)) {

@@ -39,11 +39,11 @@ struct ReplanRecord {
   int chosen_steps = 0;          ///< length of the chosen policy
   double best_score = 0.0;
   std::vector<double> scores;
-  std::vector<double> risks;       ///< per candidate: weight of the hypotheses whose own robot collides
-  double chosen_risk = 0.0;        ///< risk of the chosen policy (or exploratory motion)
-  double chosen_information = 0.0; ///< its expected information (modes, or nats for exploration)
-  bool informative = false;        ///< the choice is expected to tell modes apart
-  int targets_per_mode = 1;        ///< targets per mode the candidates were planned for
+  std::vector<double> risks;        ///< per candidate: weight of the hypotheses whose own robot collides
+  double chosen_risk = 0.0;         ///< risk of the chosen policy (or exploratory motion)
+  double chosen_information = 0.0;  ///< its expected information (modes, or nats for exploration)
+  bool informative = false;         ///< the choice is expected to tell modes apart
+  int targets_per_mode = 1;         ///< targets per mode the candidates were planned for
   double targets_s = 0.0;
   double candidates_s = 0.0;
   double rollouts_s = 0.0;
