@@ -3,10 +3,10 @@
 # higher collision-risk bound, kidnapped anywhere in six_corridor's free space (blind poses included)
 # on the same seeds. `correct` is the success: a wrong localization is a failure (wrong_localization).
 name: robust
-description: random kidnap poses in six_corridor; nbm3p, the paper's rules, random, and a risk-taking nbm3p
+description: random and paper kidnap poses in six_corridor; nbm3p, the paper's rules, random, and a risk-taking nbm3p
 scenarios: [six_corridor]
 missions: [recover]
-kidnaps: [random]
+kidnaps: [random, paper]
 planners:
   - nbm3p
   - nbm3p_paper
