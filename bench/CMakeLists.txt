@@ -49,3 +49,4 @@ if(M3P_BUILD_BENCHMARKS)
     set_target_properties(m3p_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
   endif()
 endif()
+
