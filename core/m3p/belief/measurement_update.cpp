@@ -2,49 +2,50 @@
 
 #include <Eigen/Dense>
 #include <algorithm>
+#include <boost/container/small_vector.hpp>
 #include <cmath>
 
 namespace m3p {
 
+VisibilityMargins MarginsFor(const Mat3& cov, const MeasurementUpdateParams& params) {
+  const double sigma_p = std::sqrt(std::max(0.0, MaxPositionVariance(cov)));
+  const double sigma_th = std::sqrt(std::max(0.0, cov(2, 2)));
+  VisibilityMargins m;
+  m.position_m = std::clamp(params.margin_sigmas * sigma_p, params.margin_min_m, params.margin_max_m);
+  m.heading_rad = std::max(params.margin_min_rad, params.margin_sigmas * sigma_th);
+  return m;
+}
+
 void AssociateById(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                    const std::vector<PredictedLandmark>& predicted, const Gaussian& g, double gate_mahalanobis_sq,
                    std::vector<Association>* out) {
-  out->clear();
-  struct Pair {
-    double cost;
-    int obs, pred;
-  };
-  thread_local std::vector<Pair> pairs;
-  pairs.clear();
-  bool duplicates = false;
-  for (std::size_t o = 0; o < z.size(); ++o) {
-    int same_id = 0;
-    for (std::size_t p = 0; p < predicted.size(); ++p) {
-      if (predicted[p].id != z[o].id) continue;
-      ++same_id;
-      const Vec2 zz(z[o].range_m, z[o].bearing_rad);
-      const double c = InnovationMahalanobisSq(sensor, sensor.landmarks()[predicted[p].landmark].position, zz, g);
-      if (c <= gate_mahalanobis_sq) pairs.push_back({c, static_cast<int>(o), static_cast<int>(p)});
+  AssociateByIdWith(
+      z, predicted, gate_mahalanobis_sq,
+      [&](int o, int landmark) {
+        return InnovationMahalanobisSq(sensor, sensor.landmarks()[landmark].position,
+                                       Vec2(z[o].range_m, z[o].bearing_rad), g);
+      },
+      out);
+}
+
+void CountAssociations(const std::vector<PredictedLandmark>& predicted, const std::vector<Association>& assoc,
+                       int n_observed, MeasurementFit* fit) {
+  fit->n_observed = n_observed;
+  fit->n_matched = static_cast<int>(assoc.size());
+  int certain = 0, certain_matched = 0, maybe_matched = 0;
+  for (const PredictedLandmark& p : predicted) {
+    const bool matched =
+        std::any_of(assoc.begin(), assoc.end(), [&](const Association& a) { return a.landmark == p.landmark; });
+    if (p.visibility == Visibility::kYes) {
+      ++certain;
+      certain_matched += matched;
+    } else {
+      maybe_matched += matched;
     }
-    duplicates |= same_id > 1;
   }
-  if (duplicates || pairs.size() > 1) {
-    std::sort(pairs.begin(), pairs.end(), [](const Pair& a, const Pair& b) {
-      if (a.cost != b.cost) return a.cost < b.cost;
-      if (a.obs != b.obs) return a.obs < b.obs;
-      return a.pred < b.pred;
-    });
-  }
-  thread_local std::vector<char> obs_used, pred_used;
-  obs_used.assign(z.size(), 0);
-  pred_used.assign(predicted.size(), 0);
-  for (const Pair& pr : pairs) {
-    if (obs_used[pr.obs] || pred_used[pr.pred]) continue;
-    obs_used[pr.obs] = pred_used[pr.pred] = 1;
-    out->push_back({pr.obs, predicted[pr.pred].landmark});
-  }
-  // Update in observation order so the result does not depend on the cost ranking's ties.
-  std::sort(out->begin(), out->end(), [](const Association& a, const Association& b) { return a.obs < b.obs; });
+  fit->n_predicted = certain + maybe_matched;
+  fit->n_unexpected = fit->n_observed - fit->n_matched;
+  fit->n_missed = certain - certain_matched;
 }
 
 namespace {
@@ -103,32 +104,12 @@ double IteratedBatchUpdate(const LandmarkSensor& sensor, const std::vector<Landm
 MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                       const MeasurementUpdateParams& params, Gaussian* g, bool update_state) {
   MeasurementFit fit;
-  const double sigma_p = std::sqrt(std::max(0.0, MaxPositionVariance(g->cov)));
-  const double sigma_th = std::sqrt(std::max(0.0, g->cov(2, 2)));
-  const double margin_m = std::clamp(params.margin_sigmas * sigma_p, params.margin_min_m, params.margin_max_m);
-  const double margin_rad = std::max(params.margin_min_rad, params.margin_sigmas * sigma_th);
-
+  const VisibilityMargins margins = MarginsFor(g->cov, params);
   thread_local std::vector<PredictedLandmark> predicted;
   thread_local std::vector<Association> assoc;
-  sensor.PredictVisible(g->mean, margin_m, margin_rad, &predicted);
+  sensor.PredictVisible(g->mean, margins.position_m, margins.heading_rad, &predicted);
   AssociateById(sensor, z, predicted, *g, params.gate_mahalanobis_sq, &assoc);
-
-  fit.n_observed = static_cast<int>(z.size());
-  fit.n_matched = static_cast<int>(assoc.size());
-  int certain = 0, certain_matched = 0, maybe_matched = 0;
-  for (const PredictedLandmark& p : predicted) {
-    const bool matched =
-        std::any_of(assoc.begin(), assoc.end(), [&](const Association& a) { return a.landmark == p.landmark; });
-    if (p.visibility == Visibility::kYes) {
-      ++certain;
-      certain_matched += matched;
-    } else {
-      maybe_matched += matched;
-    }
-  }
-  fit.n_predicted = certain + maybe_matched;
-  fit.n_unexpected = fit.n_observed - fit.n_matched;
-  fit.n_missed = certain - certain_matched;
+  CountAssociations(predicted, assoc, static_cast<int>(z.size()), &fit);
 
   if (params.iterations <= 1) {
     // Sequential updates (on a copy when the state is to be left alone): the summed NIS is the
@@ -149,8 +130,64 @@ MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::v
       fit.matched_nis += IteratedBatchUpdate(sensor, z, assoc.data() + b, count, params.iterations, target);
     }
   }
-  fit.mahalanobis_sq = fit.matched_nis + params.unmatched_mahalanobis_sq * (fit.n_unexpected + fit.n_missed);
+  fit.mahalanobis_sq = ChargedMahalanobisSq(fit, params);
   return fit;
+}
+
+ParticleLikelihood::ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params,
+                                       const ParticleKernel& kernel)
+    : sensor_(&sensor),
+      params_(params),
+      var_m_(kernel.sigma_m * kernel.sigma_m),
+      var_rad_(kernel.sigma_rad * kernel.sigma_rad) {
+  Mat3 kernel_cov = Mat3::Zero();
+  kernel_cov.diagonal() << var_m_, var_m_, var_rad_;
+  margins_ = MarginsFor(kernel_cov, params_);
+}
+
+MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const {
+  MeasurementFit fit;
+  thread_local std::vector<PredictedLandmark> predicted;
+  thread_local std::vector<Association> assoc;
+  sensor_->PredictVisible(x, margins_.position_m, margins_.heading_rad, &predicted);
+  if (predicted.empty()) {
+    // Nothing expected: every observation is unexplained (what CountAssociations gives for no
+    // predictions, without the association pass).
+    fit.n_observed = fit.n_unexpected = static_cast<int>(z.size());
+    fit.mahalanobis_sq = ChargedMahalanobisSq(fit, params_);
+    return fit;
+  }
+  const SensorParams& sp = sensor_->params();
+  const std::vector<Landmark>& landmarks = sensor_->landmarks();
+  AssociateByIdWith(
+      z, predicted, params_.gate_mahalanobis_sq,
+      [&](int o, int landmark) {
+        const Vec2 d = landmarks[landmark].position - Position(x);
+        const double r2 = d.squaredNorm();
+        const double r = std::sqrt(r2);
+        const double sr = sp.eta_range * r + sp.sigma_range_m;
+        const double sb = sp.eta_bearing * r + sp.sigma_bearing_rad;
+        // The pair's S = R + H K H^T, diagonal for the diagonal kernel (see the header).
+        const double s_range = sr * sr + var_m_;
+        const double e_range = z[o].range_m - r;
+        const double range_term = e_range * e_range / s_range;
+        // Beyond the gate on range alone: the pair cannot be associated, whatever its bearing.
+        if (range_term > params_.gate_mahalanobis_sq) return range_term;
+        const double s_bearing = sb * sb + var_m_ / r2 + var_rad_;
+        const double e_bearing = WrapAngle(z[o].bearing_rad - WrapAngle(std::atan2(d.y(), d.x()) - x[2]));
+        return range_term + e_bearing * e_bearing / s_bearing;
+      },
+      &assoc);
+  CountAssociations(predicted, assoc, static_cast<int>(z.size()), &fit);
+  // The pairs' NIS, each with its own S, summed (see the header for why not jointly).
+  for (const Association& a : assoc) fit.matched_nis += a.cost;
+  fit.mahalanobis_sq = ChargedMahalanobisSq(fit, params_);
+  return fit;
+}
+
+MeasurementFit FitParticle(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                           const MeasurementUpdateParams& params, const Pose& x, const ParticleKernel& kernel) {
+  return ParticleLikelihood(sensor, params, kernel).Fit(z, x);
 }
 
 }  // namespace m3p

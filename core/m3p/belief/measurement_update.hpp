@@ -1,5 +1,7 @@
 #pragma once
-// Data association and the measurement update of one Gaussian (one EKF, one GMM mode).
+// Data association and the measurement update of one Gaussian (one EKF, one GMM mode), and the
+// same rules for one particle (FitParticle): both beliefs predict, associate, count and charge
+// through the functions below, so the mixture and the particle filter cannot drift apart.
 //
 // Data association is by ID. The mode predicts which landmarks it should see (with margins that
 // grow with its covariance, see LandmarkSensor::PredictVisible); each observation may pair with a
@@ -17,6 +19,8 @@
 // gate-like value keeps a mode that explains fewer measurements from outscoring one that explains
 // them all (without it, a mode that predicts nothing would never lose weight).
 
+#include <algorithm>
+#include <boost/container/small_vector.hpp>
 #include <vector>
 
 #include "m3p/belief/gaussian.hpp"
@@ -48,15 +52,125 @@ struct MeasurementFit {
 struct Association {
   int obs = 0;
   int landmark = 0;
+  double cost = 0.0;  ///< the pair's Mahalanobis distance squared at the prior (the ranking key)
 };
 
-/// Associates z with the landmarks predicted for g (see the header comment).
+/// The visibility margins of a hypothesis with pose covariance `cov`: `margin_sigmas` standard
+/// deviations (largest eigenvalue of the position block; heading), clamped to the parameters' bounds.
+/// A particle is a hypothesis with zero (or kernel) covariance and gets the smallest margins.
+struct VisibilityMargins {
+  double position_m = 0.0;
+  double heading_rad = 0.0;
+};
+VisibilityMargins MarginsFor(const Mat3& cov, const MeasurementUpdateParams& params);
+
+/// The association rule of the header comment over predictions already made, generic in the pair
+/// cost: `pair_cost(observation_index, landmark_index)` returns the pair's Mahalanobis distance
+/// squared at the prior of the hypothesis. Every belief (EKF modes, particles) associates through
+/// this one function.
+template <typename PairCost>
+void AssociateByIdWith(const std::vector<LandmarkObservation>& z, const std::vector<PredictedLandmark>& predicted,
+                       double gate_mahalanobis_sq, PairCost&& pair_cost, std::vector<Association>* out);
+
+/// Associates z with the landmarks predicted for the EKF hypothesis g (pair cost: the innovation's
+/// Mahalanobis distance with S = H P H^T + R).
 void AssociateById(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                    const std::vector<PredictedLandmark>& predicted, const Gaussian& g, double gate_mahalanobis_sq,
                    std::vector<Association>* out);
 
+/// The counting rule of eq. 3's charges: fills n_observed, n_matched, n_predicted (certain
+/// predictions plus associated 'maybe' ones), n_unexpected and n_missed from the predictions and the
+/// associations. matched_nis and mahalanobis_sq are left alone.
+void CountAssociations(const std::vector<PredictedLandmark>& predicted, const std::vector<Association>& assoc,
+                       int n_observed, MeasurementFit* fit);
+
+/// D^2 of eq. 3 as every belief charges it: the matched NIS plus `unmatched_mahalanobis_sq` per
+/// unexplained measurement (unexpected observations and missed certain landmarks).
+inline double ChargedMahalanobisSq(const MeasurementFit& fit, const MeasurementUpdateParams& params) {
+  return fit.matched_nis + params.unmatched_mahalanobis_sq * (fit.n_unexpected + fit.n_missed);
+}
+
 /// Predicts, associates and (when `update_state`) updates g with z. Returns the fit.
 MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                       const MeasurementUpdateParams& params, Gaussian* g, bool update_state = true);
+
+/// Smoothing kernel of a particle's likelihood: the particle x stands for N(x, diag(sigma_m^2,
+/// sigma_m^2, sigma_rad^2)). Zero is the textbook point particle.
+struct ParticleKernel {
+  double sigma_m = 0.0;
+  double sigma_rad = 0.0;
+};
+
+/// The fit of eq. 3 for particles: the same rules as UpdateWithObservations for a hypothesis
+/// N(x, K) with the kernel's covariance K, without a state to update: margins from K, association
+/// by ID with the pair cost nu^T S^-1 nu at the prior, S = R + H K H^T (for the diagonal K here
+/// H K H^T = diag(sigma_m^2, sigma_m^2 / d^2 + sigma_rad^2) in closed form, with the exact nonlinear
+/// innovation nu at x), and the same charges. The matched NIS is the sum of the pairs' costs: exact
+/// for the point particle (K = 0: the landmarks' noises are independent). For a kernel it counts the
+/// kernel's error once per landmark rather than once (the joint S = H K H^T + R is not block
+/// diagonal), which sharpens the smoothed likelihood; the joint form, linearised at x, was measured
+/// to be far worse for the coarse kernels of a fresh global set (D^2 of 30-85 for a particle 0.2 m
+/// from the truth with landmarks 0.5 m away, against about 10 here), because H changes too much
+/// across the kernel for one linearisation.
+/// Built once per (sensor, rules, kernel): the margins are the same for every particle.
+class ParticleLikelihood {
+ public:
+  ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params, const ParticleKernel& kernel);
+  MeasurementFit Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const;
+  const VisibilityMargins& margins() const { return margins_; }
+
+ private:
+  const LandmarkSensor* sensor_;
+  MeasurementUpdateParams params_;
+  double var_m_, var_rad_;
+  VisibilityMargins margins_;
+};
+
+/// Convenience: ParticleLikelihood(sensor, params, kernel).Fit(z, x).
+MeasurementFit FitParticle(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                           const MeasurementUpdateParams& params, const Pose& x, const ParticleKernel& kernel);
+
+// ---- implementation of the template ----
+
+template <typename PairCost>
+void AssociateByIdWith(const std::vector<LandmarkObservation>& z, const std::vector<PredictedLandmark>& predicted,
+                       double gate_mahalanobis_sq, PairCost&& pair_cost, std::vector<Association>* out) {
+  out->clear();
+  // Stack scratch for the usual handful of landmarks (no allocation, no thread-local lookup).
+  boost::container::small_vector<Association, 16> pairs;
+  boost::container::small_vector<unsigned char, 32> pairs_of_prediction(predicted.size(), 0);
+  bool conflict = false;  // some observation or prediction is in more than one gated pair
+  for (std::size_t o = 0; o < z.size(); ++o) {
+    int pairs_of_observation = 0;
+    for (std::size_t p = 0; p < predicted.size(); ++p) {
+      if (predicted[p].id != z[o].id) continue;
+      const double c = pair_cost(static_cast<int>(o), predicted[p].landmark);
+      if (!(c <= gate_mahalanobis_sq)) continue;
+      // `landmark` holds the prediction's index until the greedy pass below.
+      pairs.push_back({static_cast<int>(o), static_cast<int>(p), c});
+      conflict |= ++pairs_of_observation > 1;
+      conflict |= ++pairs_of_prediction[p] > 1;
+    }
+  }
+  if (!conflict) {
+    // Every gated pair is the only one of its observation and of its prediction: the greedy pass
+    // would accept them all, and they are already in observation order.
+    for (const Association& pr : pairs) out->push_back({pr.obs, predicted[pr.landmark].landmark, pr.cost});
+    return;
+  }
+  std::sort(pairs.begin(), pairs.end(), [](const Association& a, const Association& b) {
+    if (a.cost != b.cost) return a.cost < b.cost;
+    if (a.obs != b.obs) return a.obs < b.obs;
+    return a.landmark < b.landmark;
+  });
+  boost::container::small_vector<char, 32> obs_used(z.size(), 0), pred_used(predicted.size(), 0);
+  for (const Association& pr : pairs) {
+    if (obs_used[pr.obs] || pred_used[pr.landmark]) continue;
+    obs_used[pr.obs] = pred_used[pr.landmark] = 1;
+    out->push_back({pr.obs, predicted[pr.landmark].landmark, pr.cost});
+  }
+  // Update in observation order so the result does not depend on the cost ranking's ties.
+  std::sort(out->begin(), out->end(), [](const Association& a, const Association& b) { return a.obs < b.obs; });
+}
 
 }  // namespace m3p

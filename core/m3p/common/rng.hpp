@@ -24,7 +24,8 @@ enum class StreamPurpose : std::uint64_t {
   kCandidate = 5,       ///< RRT* of one candidate policy (replan, mode)
   kKidnap = 6,          ///< tests and simulated kidnappings
   kMonteCarlo = 7,      ///< Monte Carlo simulations (FIRM edges, studies)
-  kBaseline = 8,        ///< baselines (random policy, particle filter)
+  kBaseline = 8,        ///< baselines (random policy)
+  kParticleFilter = 9,  ///< the particle filter: initial, motion, resampling and injected draws
 };
 
 /// SplitMix64 finaliser: a bijective 64-bit mixer.
@@ -99,6 +100,21 @@ class Rng {
     }
   }
   double Normal(double mean, double stddev) { return mean + stddev * Normal(); }
+  /// Two independent standard normal variates from one polar-method draw (both of its variates):
+  /// half the logarithms of two Normal() calls, for callers that always need a pair.
+  void NormalPair(double* a, double* b) {
+    for (;;) {
+      const double u = 2.0 * Uniform01() - 1.0;
+      const double v = 2.0 * Uniform01() - 1.0;
+      const double s = u * u + v * v;
+      if (s > 0.0 && s < 1.0) {
+        const double f = std::sqrt(-2.0 * std::log(s) / s);
+        *a = u * f;
+        *b = v * f;
+        return;
+      }
+    }
+  }
 
  private:
   static std::uint64_t Rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }

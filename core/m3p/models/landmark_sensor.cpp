@@ -1,6 +1,7 @@
 #include "m3p/models/landmark_sensor.hpp"
 
 #include <algorithm>
+#include <cassert>
 #include <cmath>
 
 #include "m3p/common/error.hpp"
@@ -12,37 +13,62 @@ LandmarkSensor::LandmarkSensor(std::vector<Landmark> landmarks, SensorParams par
     : landmarks_(std::move(landmarks)), p_(params), map_(&map), max_margin_m_(max_margin_m) {
   M3P_CHECK(p_.range_m > 0.0, "LandmarkSensor: range must be positive");
   const Bounds& b = map.bounds();
-  cell_m_ = p_.range_m + max_margin_m_;
-  x0_ = b.x_min - cell_m_;
-  y0_ = b.y_min - cell_m_;
-  nx_ = static_cast<int>(std::ceil((b.Width() + 2 * cell_m_) / cell_m_)) + 1;
-  ny_ = static_cast<int>(std::ceil((b.Height() + 2 * cell_m_) / cell_m_)) + 1;
-  cells_.assign(static_cast<std::size_t>(nx_) * ny_, {});
+  // Landmark lookup: a grid of kLookupCellM cells over the bounds grown by the largest query radius
+  // (range + max margin); each cell lists, in ascending index, every landmark within that radius of
+  // some point of the cell (centre distance <= radius + half diagonal), a superset that the query
+  // then filters by exact distance.
+  reach_m_ = p_.range_m + max_margin_m_;
+  x0_ = b.x_min - reach_m_;
+  y0_ = b.y_min - reach_m_;
+  nx_ = static_cast<int>(std::ceil((b.Width() + 2 * reach_m_) / kLookupCellM)) + 1;
+  ny_ = static_cast<int>(std::ceil((b.Height() + 2 * reach_m_) / kLookupCellM)) + 1;
+  const double list_radius = reach_m_ + 0.5 * std::sqrt(2.0) * kLookupCellM;
+  std::vector<std::vector<int>> cells(static_cast<std::size_t>(nx_) * ny_);
   occluders_.resize(landmarks_.size());
   for (std::size_t i = 0; i < landmarks_.size(); ++i) {
     const Vec2& l = landmarks_[i].position;
-    const int ix = std::clamp(static_cast<int>((l.x() - x0_) / cell_m_), 0, nx_ - 1);
-    const int iy = std::clamp(static_cast<int>((l.y() - y0_) / cell_m_), 0, ny_ - 1);
-    cells_[iy * nx_ + ix].push_back(static_cast<int>(i));
+    const int ix0 = std::max(0, static_cast<int>(std::floor((l.x() - list_radius - x0_) / kLookupCellM)));
+    const int ix1 = std::min(nx_ - 1, static_cast<int>(std::floor((l.x() + list_radius - x0_) / kLookupCellM)));
+    const int iy0 = std::max(0, static_cast<int>(std::floor((l.y() - list_radius - y0_) / kLookupCellM)));
+    const int iy1 = std::min(ny_ - 1, static_cast<int>(std::floor((l.y() + list_radius - y0_) / kLookupCellM)));
+    for (int iy = iy0; iy <= iy1; ++iy)
+      for (int ix = ix0; ix <= ix1; ++ix) {
+        const Vec2 centre(x0_ + (ix + 0.5) * kLookupCellM, y0_ + (iy + 0.5) * kLookupCellM);
+        if ((l - centre).norm() <= list_radius)
+          cells[static_cast<std::size_t>(iy) * nx_ + ix].push_back(static_cast<int>(i));
+      }
     for (int e : map.EdgesWithin(l, p_.range_m + 2.0 * max_margin_m_)) {
       const Segment& sg = map.edges()[e];
       occluders_[i].push_back({sg.a, sg.b, sg.a.cwiseMin(sg.b), sg.a.cwiseMax(sg.b)});
     }
   }
+  cell_begin_.assign(cells.size() + 1, 0);
+  for (std::size_t c = 0; c < cells.size(); ++c)
+    cell_begin_[c + 1] = cell_begin_[c] + static_cast<std::uint32_t>(cells[c].size());
+  cell_landmarks_.reserve(cell_begin_.back());
+  for (const std::vector<int>& c : cells) cell_landmarks_.insert(cell_landmarks_.end(), c.begin(), c.end());
 }
 
 template <typename Fn>
 void LandmarkSensor::ForEachNear(const Vec2& p, double radius, Fn&& fn) const {
-  // radius <= cell_m_, so the 3x3 block around p's cell holds every candidate.
-  const int cx = static_cast<int>(std::floor((p.x() - x0_) / cell_m_));
-  const int cy = static_cast<int>(std::floor((p.y() - y0_) / cell_m_));
+  // radius <= reach_m_, so p's lookup cell lists every candidate, in ascending index.
   const double r2 = radius * radius;
-  for (int iy = std::max(0, cy - 1); iy <= std::min(ny_ - 1, cy + 1); ++iy)
-    for (int ix = std::max(0, cx - 1); ix <= std::min(nx_ - 1, cx + 1); ++ix)
-      for (int i : cells_[iy * nx_ + ix]) {
-        const double d2 = (landmarks_[i].position - p).squaredNorm();
-        if (d2 <= r2) fn(i, std::sqrt(d2));
-      }
+  const double fx = std::floor((p.x() - x0_) / kLookupCellM);
+  const double fy = std::floor((p.y() - y0_) / kLookupCellM);
+  if (fx >= 0.0 && fx < nx_ && fy >= 0.0 && fy < ny_) {
+    const std::size_t c = static_cast<std::size_t>(fy) * nx_ + static_cast<std::size_t>(fx);
+    for (std::uint32_t k = cell_begin_[c]; k < cell_begin_[c + 1]; ++k) {
+      const int i = static_cast<int>(cell_landmarks_[k]);
+      const double d2 = (landmarks_[i].position - p).squaredNorm();
+      if (d2 <= r2) fn(i, std::sqrt(d2));
+    }
+    return;
+  }
+  // Far outside the bounds (a diverged estimate): every landmark is a candidate.
+  for (std::size_t i = 0; i < landmarks_.size(); ++i) {
+    const double d2 = (landmarks_[i].position - p).squaredNorm();
+    if (d2 <= r2) fn(static_cast<int>(i), std::sqrt(d2));
+  }
 }
 
 Mat23 LandmarkSensor::Jacobian(const Pose& x, const Vec2& l) {
@@ -100,7 +126,8 @@ void LandmarkSensor::VisibleLandmarks(const Pose& x, std::vector<int>* out) cons
   ForEachNear(Position(x), p_.range_m, [&](int i, double) {
     if (IsVisible(x, i)) out->push_back(i);
   });
-  std::sort(out->begin(), out->end());
+  // ForEachNear visits landmarks in ascending index: *out is sorted.
+  assert(std::is_sorted(out->begin(), out->end()));
 }
 
 void LandmarkSensor::Observe(const Pose& x, std::vector<LandmarkObservation>* out) const {
@@ -197,8 +224,10 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
     }
     out->push_back({i, landmarks_[i].id, vis});
   });
-  std::sort(out->begin(), out->end(),
-            [](const PredictedLandmark& a, const PredictedLandmark& b) { return a.landmark < b.landmark; });
+  // ForEachNear visits landmarks in ascending index: *out is sorted by landmark.
+  assert(std::is_sorted(out->begin(), out->end(), [](const PredictedLandmark& a, const PredictedLandmark& b) {
+    return a.landmark < b.landmark;
+  }));
 }
 
 }  // namespace m3p

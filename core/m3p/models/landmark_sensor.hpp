@@ -15,6 +15,7 @@
 // Thread safety: all methods are const and touch only immutable data.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "m3p/common/rng.hpp"
@@ -100,11 +101,13 @@ class LandmarkSensor {
   SensorParams p_;
   const CollisionMap* map_;
   double max_margin_m_;
-  // Spatial hash of landmarks: uniform grid with cell size = range + max margin.
-  double cell_m_ = 1.0;
+  // Landmark lookup grid (see the constructor): CSR lists of the landmarks within reach of each cell.
+  static constexpr double kLookupCellM = 0.5;
+  double reach_m_ = 1.0;
   int nx_ = 1, ny_ = 1;
   double x0_ = 0.0, y0_ = 0.0;
-  std::vector<std::vector<int>> cells_;
+  std::vector<std::uint32_t> cell_begin_;
+  std::vector<std::uint32_t> cell_landmarks_;
   // Obstacle edges that can occlude each landmark (within range + 2 x max margin of it), with their
   // bounding boxes for quick rejection.
   struct Occluder {

@@ -73,6 +73,16 @@ class UnicycleModel {
     return Vec2(nv, no);
   }
 
+  /// Another draw of w ~ N(0, Q(u)), from one polar-method pair (Rng::NormalPair): the same
+  /// distribution as SampleNoise at half the logarithms, for the particle filter's many draws.
+  Vec2 SampleNoiseFast(const Control& u, Rng& rng) const {
+    const double sv = p_.eta_v * std::abs(u[0]) + p_.sigma_v_mps;
+    const double so = p_.eta_omega * std::abs(u[1]) + p_.sigma_omega_radps;
+    double a, b;
+    rng.NormalPair(&a, &b);
+    return Vec2(sv * a, so * b);
+  }
+
   /// True when u respects the velocity limits (with a tolerance for rounding).
   bool WithinLimits(const Control& u) const {
     return std::abs(u[0]) <= p_.v_max_mps * (1 + 1e-9) && std::abs(u[1]) <= p_.omega_max_radps * (1 + 1e-9);

@@ -10,6 +10,7 @@
 #include "m3p/belief/lost_detector.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/planning/ceres_smoother.hpp"
+#include "m3p/belief/particle_filter.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
@@ -47,6 +48,7 @@ struct PlannerConfig {
   LostDetectorParams lost_detector;
   FirmParams firm;        ///< the Gaussian planner of the full mission
   MissionParams mission;  ///< the full mission's limits
+  ParticleFilterParams particle_filter;  ///< the particle-filter baseline (measurement rules: gmm.measurement)
 };
 
 }  // namespace m3p
