@@ -123,6 +123,10 @@ std::vector<ParamInfo> MakeParams() {
   v.push_back(Choice("planner", {"nbm3p", "random"},
                      "policy choice: nbm3p (Algorithms 5-6) or random (the paper's Remark 1 baseline)",
                      [](C& c) -> std::string& { return c.planner; }));
+  v.push_back(Choice("belief", {"gmm", "particles"},
+                     "the robot's belief: gmm (the mixture, Algorithms 1-2) or particles (the particle filter's "
+                     "clusters are the modes; sim/particle_recovery.hpp)",
+                     [](C& c) -> std::string& { return c.belief; }));
   v.push_back(Choice("post_process", PathPostProcessorNames(),
                      "path post-processing between RRT* and the controls (ceres: planning/ceres_smoother.hpp)",
                      [](C& c) -> std::string& { return c.path_post_processor; }));
@@ -280,6 +284,61 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.lost_detector.false_alarm_probability; }));
   v.push_back(Real("lost_detector.unmatched_mahalanobis_sq", "", 0, 1e9, "statistic per unexplained measurement",
                    [](C& c) -> double& { return c.lost_detector.unmatched_mahalanobis_sq; }));
+  // --- The particle-filter baseline (belief = particles, and the shadow filter) ---
+  v.push_back(
+      Bool("shadow_pf.enabled",
+           "run the particle filter beside the belief on the same controls and observations (record: shadow_pf)",
+           [](C& c) -> bool& { return c.shadow_pf.enabled; }));
+  v.push_back(Size("pf.initial_particles", "particles", 1, 1e8, "particles of the global initialisation (about)",
+                   [](C& c) -> std::size_t& { return c.particle_filter.initial_particles; }));
+  v.push_back(Bool("pf.lattice_initialization", "initialise on a shifted lattice (false: independent draws)",
+                   [](C& c) -> bool& { return c.particle_filter.lattice_initialization; }));
+  v.push_back(Size("pf.particles_min", "particles", 1, 1e8, "KLD-sampling's lower clamp (the particle budget)",
+                   [](C& c) -> std::size_t& { return c.particle_filter.min_particles; }));
+  v.push_back(Size("pf.particles_max", "particles", 1, 1e8, "KLD-sampling's upper clamp",
+                   [](C& c) -> std::size_t& { return c.particle_filter.max_particles; }));
+  v.push_back(Size("pf.block_size", "particles", 1, 1e8, "particles per random stream and parallel task",
+                   [](C& c) -> std::size_t& { return c.particle_filter.block_size; }));
+  v.push_back(Real("pf.resample_ess_fraction", "", 1e-9, 1, "resample when N_eff falls below this fraction of N",
+                   [](C& c) -> double& { return c.particle_filter.resample_ess_fraction; }));
+  v.push_back(Bool("pf.kld_sampling", "adapt the particle count by Fox's KLD bound",
+                   [](C& c) -> bool& { return c.particle_filter.kld_sampling; }));
+  v.push_back(Real("pf.kld_epsilon", "", 1e-6, 10, "KLD bound's epsilon (AMCL pf_err)",
+                   [](C& c) -> double& { return c.particle_filter.kld_epsilon; }));
+  v.push_back(Real("pf.kld_confidence", "", 1e-6, 1 - 1e-12, "KLD bound's 1 - delta; z = its normal quantile",
+                   [](C& c) -> double& { return c.particle_filter.kld_confidence; }));
+  v.push_back(Real("pf.bin_size_m", "m", 1e-3, 100, "KLD and cluster bins in x and y",
+                   [](C& c) -> double& { return c.particle_filter.bin_size_m; }));
+  v.push_back(Real("pf.bin_heading_rad", "rad", 1e-3, 2 * kPi, "KLD and cluster bins in heading",
+                   [](C& c) -> double& { return c.particle_filter.bin_heading_rad; }));
+  v.push_back(Bool("pf.augmented", "augmented MCL's random injection",
+                   [](C& c) -> bool& { return c.particle_filter.augmented; }));
+  v.push_back(Real("pf.alpha_slow", "", 1e-9, 1, "w_slow's smoothing rate",
+                   [](C& c) -> double& { return c.particle_filter.alpha_slow; }));
+  v.push_back(Real("pf.alpha_fast", "", 1e-9, 1, "w_fast's smoothing rate",
+                   [](C& c) -> double& { return c.particle_filter.alpha_fast; }));
+  v.push_back(Real("pf.min_injection_fraction", "", 0, 0.999999, "inject only above this fraction (0: Thrun's rule)",
+                   [](C& c) -> double& { return c.particle_filter.min_injection_fraction; }));
+  v.push_back(Real("pf.initial_kernel_m", "m", 0, 100, "likelihood kernel of a globally drawn particle (position)",
+                   [](C& c) -> double& { return c.particle_filter.initial_kernel.sigma_m; }));
+  v.push_back(Real("pf.initial_kernel_rad", "rad", 0, 2 * kPi, "... (heading)",
+                   [](C& c) -> double& { return c.particle_filter.initial_kernel.sigma_rad; }));
+  v.push_back(Real("pf.kernel_decay", "", 1e-6, 0.999999, "kernel shrink factor per resampling generation",
+                   [](C& c) -> double& { return c.particle_filter.kernel_decay; }));
+  v.push_back(Real("pf.kernel_m", "m", 0, 100, "the kernels' floor (position; 0: point particles)",
+                   [](C& c) -> double& { return c.particle_filter.kernel.sigma_m; }));
+  v.push_back(Real("pf.kernel_rad", "rad", 0, 2 * kPi, "the kernels' floor (heading)",
+                   [](C& c) -> double& { return c.particle_filter.kernel.sigma_rad; }));
+  v.push_back(Bool("pf.roughen", "jitter resampled copies by their kernel",
+                   [](C& c) -> bool& { return c.particle_filter.roughen; }));
+  v.push_back(Real("pf.roughening_scale", "", 0, 100, "jitter at the floor = this x the floor kernel",
+                   [](C& c) -> double& { return c.particle_filter.roughening_scale; }));
+  v.push_back(Real("pf.min_cluster_weight", "", 0, 0.999999, "lighter clusters are not hypotheses (modes)",
+                   [](C& c) -> double& { return c.particle_filter.min_cluster_weight; }));
+  v.push_back(Real("pf.converged_radius_m", "m", 1e-6, 1e6, "converged: every hypothesis particle this close ...",
+                   [](C& c) -> double& { return c.particle_filter.converged_radius_m; }));
+  v.push_back(Real("pf.converged_heading_rad", "rad", 1e-6, kPi, "... and within this heading of their mean",
+                   [](C& c) -> double& { return c.particle_filter.converged_heading_rad; }));
   // --- FIRM (the full mission) ---
   v.push_back(Int("firm.min_nodes", "nodes", 1, 100000, "sampled roadmap nodes at least",
                   [](C& c) -> int& { return c.firm.min_nodes; }));
@@ -313,6 +372,10 @@ std::vector<PlannerPreset> MakePresets() {
       {"random",
        "the paper's Remark 1 baseline: NBM3P's targets and candidates, the policy drawn at random",
        {{"planner", "random"}}},
+      {"pf",
+       "NBM3P on the particle filter: its clusters are the modes (issue 7's baseline belief)",
+       {{"belief", "particles"}}},
+      {"pf-random", "the random policy on the particle filter", {{"planner", "random"}, {"belief", "particles"}}},
       {"nbm3p_ceres",
        "NBM3P with every candidate path refined by Ceres and followed with continuous (tracking) controls",
        {{"post_process", "ceres"}}},

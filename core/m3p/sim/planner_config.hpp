@@ -8,9 +8,9 @@
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/belief/lost_detector.hpp"
+#include "m3p/belief/particle_filter.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/planning/ceres_smoother.hpp"
-#include "m3p/belief/particle_filter.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
@@ -33,10 +33,17 @@ struct MissionParams {
   bool kidnap = true;             ///< false: no kidnapping (a plain FIRM run)
 };
 
+/// The shadow particle filter (sim/shadow_filter.hpp): the particle filter of `particle_filter` run
+/// beside the mixture on the same controls and observations, recorded in RecoveryRecord::shadow_pf.
+struct ShadowFilterParams {
+  bool enabled = false;
+};
+
 /// Every choice of an episode that is not a fact of the world. Each field is declared once, with
 /// its name, unit, range and doc, in sim/params.hpp (the registry studies and `m3p run --set` use).
 struct PlannerConfig {
   std::string planner = "nbm3p";                 ///< "nbm3p" or "random"
+  std::string belief = "gmm";                    ///< "gmm" (the mixture) or "particles" (the particle filter)
   std::string path_post_processor = "shortcut";  ///< "none", "shortcut" or "ceres" (PathPostProcessorNames)
   CeresSmootherParams ceres;                     ///< used when path_post_processor is "ceres"
   GmmParams gmm;
@@ -46,9 +53,10 @@ struct PlannerConfig {
   Nbm3pParams nbm3p;
   ExecutionParams execution;
   LostDetectorParams lost_detector;
-  FirmParams firm;        ///< the Gaussian planner of the full mission
-  MissionParams mission;  ///< the full mission's limits
+  FirmParams firm;                       ///< the Gaussian planner of the full mission
+  MissionParams mission;                 ///< the full mission's limits
   ParticleFilterParams particle_filter;  ///< the particle-filter baseline (measurement rules: gmm.measurement)
+  ShadowFilterParams shadow_pf;
 };
 
 }  // namespace m3p

@@ -12,6 +12,7 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   nlohmann::json j;
   j["scenario"] = r.scenario;
   j["planner"] = r.planner;
+  j["belief"] = r.belief;
   j["seed"] = r.seed;
   j["threads"] = r.threads;
   j["localized"] = r.localized;
@@ -21,6 +22,8 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["steps"] = r.steps;
   j["distance_m"] = r.distance_m;
   j["belief_generation_s"] = r.belief_generation_s;
+  j["belief_update_s"] = r.belief_update_s;
+  j["belief_update_per_step_s"] = r.steps > 0 ? r.belief_update_s / r.steps : 0.0;
   j["planning_compute_s"] = r.planning_compute_s;
   j["wall_s"] = r.wall_s;
   j["initial_belief"] = {{"samples", r.initial_samples},
@@ -74,6 +77,28 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["tracking_fallbacks"] = r.tracking_fallbacks;
   j["refine_s"] = r.refine_s;
   j["mode_history"] = r.mode_history;
+  if (r.belief == "particles") j["particle_history"] = r.particle_history;
+  if (r.shadow_enabled) {
+    const ShadowFilterRecord& s = r.shadow_pf;
+    const int executed = s.updates - r.initial_iterations;
+    j["shadow_pf"] = {{"initial_particles", s.initial_particles},
+                      {"localized", s.localized},
+                      {"localized_step", s.localized_step},
+                      {"correct", s.correct},
+                      {"wrong", s.localized && !s.correct},
+                      {"converged_at_end", s.converged_at_end},
+                      {"correct_at_end", s.correct_at_end},
+                      {"final_estimate", PoseJson(s.final_estimate)},
+                      {"final_error_m", s.final_error_m},
+                      {"final_error_rad", s.final_error_rad},
+                      {"clusters_at_end", s.clusters_at_end},
+                      {"updates", s.updates},
+                      {"initial_compute_s", s.initial_compute_s},
+                      {"step_compute_s", s.step_compute_s},
+                      {"step_compute_per_step_s", executed > 0 ? s.step_compute_s / executed : 0.0},
+                      {"particle_history", s.particle_history},
+                      {"cluster_history", s.cluster_history}};
+  }
   j["kidnap_pose"] = PoseJson(r.kidnap_pose);
   j["final_true_pose"] = PoseJson(r.final_true_pose);
   j["final_estimate"] = PoseJson(r.final_estimate);

@@ -1,9 +1,12 @@
 #include "m3p/sim/recovery.hpp"
 
 #include <chrono>
+#include <optional>
 
 #include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
+#include "m3p/sim/particle_recovery.hpp"
+#include "m3p/sim/shadow_filter.hpp"
 
 namespace m3p {
 
@@ -77,9 +80,39 @@ RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& conf
   return Recover(world, config, seed, executor, observer, &robot, config.execution.max_steps);
 }
 
+namespace {
+RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                                const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                GaussianMixture* final_belief);
+}  // namespace
+
+// The belief is the mixture (below) or the particle set (particle_recovery.cpp); the shadow particle
+// filter, when enabled, sees every measurement update's data through the observer chain.
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief) {
+  if (config.belief != "gmm" && config.belief != "particles")
+    throw InputError("planner configuration", "belief", "expected gmm or particles, got '" + config.belief + "'");
+  std::optional<ShadowParticleFilter> shadow;
+  if (config.shadow_pf.enabled) {
+    shadow.emplace(world, config, seed, executor, observer);
+    observer = &*shadow;
+  }
+  RecoveryRecord rec = config.belief == "particles"
+                           ? RecoverOnParticles(world, config, seed, executor, observer, robot, max_steps, final_belief)
+                           : RecoverOnMixture(world, config, seed, executor, observer, robot, max_steps, final_belief);
+  if (shadow) {
+    rec.shadow_enabled = true;
+    rec.shadow_pf = shadow->Finish(robot->truth);
+  }
+  return rec;
+}
+
+namespace {
+
+RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                                const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                GaussianMixture* final_belief) {
   const Clock::time_point t_episode = Clock::now();
   const Scenario& sc = world.scenario();
   const Models models = world.models();
@@ -108,6 +141,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     Rng rng(seed, StreamPurpose::kInitialSensing,
             {static_cast<std::uint64_t>(robot->step), static_cast<std::uint64_t>(iteration)});
     world.sensor().ObserveNoisy(truth, rng, z);
+    if (observer) observer->OnSensorData(0, nullptr, *z);
   };
   Clock::time_point t0 = Clock::now();
   InitialBeliefResult initial = GenerateInitialBelief(world.map(), sc.robot_radius_m, world.sensor(), world.motion(),
@@ -221,10 +255,13 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       break;
     }
     world.sensor().ObserveNoisy(truth, rng, &z);
+    if (observer) observer->OnSensorData(step, &u, z);
     const std::size_t before = belief.size();
+    const Clock::time_point t_update = Clock::now();
     belief.Predict(world.motion(), u, executor);
     belief.Update(world.sensor(), z, config.gmm, dt, executor);
     if (ep.remove_impossible_modes) belief.RemoveImpossible(world.map());
+    rec.belief_update_s += Seconds(t_update, Clock::now());
     rec.mode_history.push_back(static_cast<int>(belief.size()));
     if (observer) observer->OnStep(robot->step, truth, belief);
 
@@ -257,5 +294,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   if (final_belief) *final_belief = std::move(belief);
   return rec;
 }
+
+}  // namespace
 
 }  // namespace m3p

@@ -49,9 +49,31 @@ struct ReplanRecord {
   double refine_s = 0.0;         ///< sum of the candidates' refinement times (part of candidates_s)
 };
 
+/// The shadow particle filter of a recovery (issue 7; sim/shadow_filter.hpp): the particle-filter
+/// baseline run on exactly the controls and observations the mixture received, from the same moment
+/// (the first observation of Algorithm 1), so that the two representations meet identical data.
+struct ShadowFilterRecord {
+  std::size_t initial_particles = 0;   ///< particles of its global initialisation
+  bool localized = false;              ///< it converged at some step of the episode
+  int localized_step = -1;             ///< executed steps when it first converged (0: during Algorithm 1)
+  bool correct = false;                ///< its first convergence was within the `correct` tolerances
+  bool converged_at_end = false;       ///< converged after the episode's last step ...
+  bool correct_at_end = false;         ///< ... and within the tolerances of the true pose then
+  Pose final_estimate = Pose::Zero();  ///< mean of its heaviest cluster at the end
+  double final_error_m = 0.0;
+  double final_error_rad = 0.0;
+  int clusters_at_end = 0;            ///< clusters of at least pf.min_cluster_weight at the end
+  int updates = 0;                    ///< measurement updates (Algorithm 1's observations + executed steps)
+  double initial_compute_s = 0.0;     ///< global initialisation + the updates during Algorithm 1
+  double step_compute_s = 0.0;        ///< motion + measurement updates of the executed steps
+  std::vector<int> particle_history;  ///< particle count after each update
+  std::vector<int> cluster_history;   ///< cluster count (>= pf.min_cluster_weight) after each update
+};
+
 struct RecoveryRecord {
   std::string scenario;
   std::string planner;
+  std::string belief = "gmm";  ///< "gmm" or "particles" (PlannerConfig::belief)
   std::uint64_t seed = 0;
   int threads = 1;
   bool localized = false;   ///< one mode left
@@ -59,10 +81,11 @@ struct RecoveryRecord {
   bool collided = false;    ///< the true robot hit an obstacle
   std::string termination;  ///< "localized", "step_limit", "collision", "no_candidates", "empty_belief"
   int steps = 0;
-  double distance_m = 0.0;  ///< path length of the true robot
-  double belief_generation_s = 0.0;
-  double planning_compute_s = 0.0;  ///< belief generation + every replan
-  double wall_s = 0.0;              ///< the whole episode, simulation included
+  double distance_m = 0.0;           ///< path length of the true robot
+  double belief_generation_s = 0.0;  ///< Algorithm 1 (particles: global initialisation + standing updates)
+  double belief_update_s = 0.0;      ///< the belief's motion + measurement updates of the executed steps
+  double planning_compute_s = 0.0;   ///< belief generation + every replan
+  double wall_s = 0.0;               ///< the whole episode, simulation included
   // Algorithm 1.
   std::size_t initial_samples = 0;
   std::size_t initial_prefilter_survivors = 0;
@@ -71,7 +94,8 @@ struct RecoveryRecord {
   std::vector<Pose> initial_mode_means;
   // Receding horizon.
   std::vector<ReplanRecord> replans;
-  std::vector<int> mode_history;  ///< number of modes after each step (index 0: after Algorithm 1)
+  std::vector<int> mode_history;      ///< number of modes after each step (index 0: after Algorithm 1)
+  std::vector<int> particle_history;  ///< belief "particles": particle count after each step (index 0 as above)
   // Path post-processing over every replan (sums of the ReplanRecord fields of the same names).
   int refinements = 0;
   int refinements_rejected = 0;
@@ -84,6 +108,8 @@ struct RecoveryRecord {
   double final_error_rad = 0.0;
   int uniqueness_nodes = 0;
   int uniqueness_edges = 0;
+  bool shadow_enabled = false;  ///< shadow_pf.enabled: shadow_pf below was filled
+  ShadowFilterRecord shadow_pf;
 };
 
 /// Receives the episode as it unfolds (for drawing, logging). All callbacks are optional.
@@ -95,6 +121,10 @@ class EpisodeObserver {
                         const std::vector<CandidatePolicy>& /*candidates*/, const PolicyChoice& /*choice*/,
                         const ReplanRecord& /*record*/) {}
   virtual void OnStep(int /*step*/, const Pose& /*true_pose*/, const GaussianMixture& /*belief*/) {}
+  /// The data of one measurement update, before the belief receives it: the control executed before
+  /// the observation (nullptr while the robot stands still for the initial belief) and the
+  /// observation. `step` counts the executed steps of this recovery.
+  virtual void OnSensorData(int /*step*/, const Control* /*control*/, const std::vector<LandmarkObservation>& /*z*/) {}
 };
 
 /// The planner named by config.planner ("nbm3p" or "random"); throws InputError for others.
@@ -130,6 +160,8 @@ struct RobotState {
 /// Runs Algorithm 1 at robot->truth, then the receding-horizon loop until one mode is left, the
 /// true robot collides, or `max_steps` more steps have run. Advances *robot; the belief at the end
 /// is left in *final_belief when given. The record's steps and mode history count from this call.
+/// With config.belief == "particles" the loop of sim/particle_recovery.hpp runs instead; with
+/// config.shadow_pf.enabled the shadow particle filter follows the episode's data.
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief = nullptr);

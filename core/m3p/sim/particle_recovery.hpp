@@ -1,0 +1,44 @@
+#pragma once
+// The particle-filter baseline inside a recovery (issue 7): the particle set as the robot's belief.
+//
+// PlannerConfig::belief = "particles" (presets `pf`, and `pf-random` with the random policy): the
+// belief is a ParticleFilter (belief/particle_filter.hpp) with config.particle_filter and the
+// mixture's measurement rules (config.gmm.measurement). At each replan its clusters become the modes
+// (ModesFromClusters) that the configured planner's target selection, candidate generation and
+// rollouts act on: the same MultiModalPlanner code as for the mixture, not a copy. Execution
+// updates the particles; localized = converged (ParticleFilter::Converged); Algorithm 3's replan
+// rules are the mixture loop's, with the count of clusters of at least pf.min_cluster_weight in
+// place of the number of modes.
+//
+// The initial belief: global initialisation, then the observations of the standing robot (the
+// stream Algorithm 1 uses, (seed, kInitialSensing, step, iteration)) until the cluster count has been
+// the same for initial_belief.stable_iterations observations (at most initial_belief.max_iterations),
+// the rule Algorithm 1 applies to the number of modes.
+
+#include <cstdint>
+#include <vector>
+
+#include "m3p/belief/particle_filter.hpp"
+#include "m3p/sim/recovery.hpp"
+
+namespace m3p {
+
+/// The particle filter of config for this world (its models, config.particle_filter, seed).
+ParticleFilter MakeParticleFilter(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed);
+
+/// The clusters of at least params.min_cluster_weight (the hypotheses).
+std::vector<ParticleCluster> Hypotheses(const std::vector<ParticleCluster>& clusters,
+                                        const ParticleFilterParams& params);
+
+/// The modes the planner acts on: one per hypothesis (Hypotheses), weights renormalised, mean and
+/// covariance as clustered, the covariance plus the floor kernel's (a cluster of near-identical
+/// particles is still a proper Gaussian for the rollouts' EKFs), labels = the clusters' ranks.
+GaussianMixture ModesFromClusters(const std::vector<ParticleCluster>& clusters, const ParticleFilterParams& params);
+
+/// Recover() with the particle set as the belief (see the header comment); the same arguments,
+/// record and observer calls. *final_belief receives the modes of the final clusters.
+RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                                  const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                  GaussianMixture* final_belief = nullptr);
+
+}  // namespace m3p
