@@ -13,6 +13,9 @@
 #include "m3p/planning/controls.hpp"
 #include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/exploration.hpp"
+#include <optional>
+#include "m3p/sim/particle_recovery.hpp"
+#include "m3p/sim/shadow_filter.hpp"
 
 namespace m3p {
 
@@ -135,11 +138,41 @@ std::vector<int> ObservedIds(const std::vector<LandmarkObservation>& z) {
   return ids;
 }
 
+RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                                 const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                 GaussianMixture* final_belief, const GaussianMixture* start_belief);
 }  // namespace
 
+// The belief is the mixture (below) or the particle set (particle_recovery.cpp); the shadow particle
+// filter, when enabled, sees every measurement update's data through the observer chain.
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief, const GaussianMixture* start_belief) {
+  if (config.belief != "gmm" && config.belief != "particles")
+    throw InputError("planner configuration", "belief", "expected gmm or particles, got '" + config.belief + "'");
+  if (start_belief && config.belief == "particles")
+    throw InputError("planner configuration", "belief", "a given start belief needs belief = gmm");
+  std::optional<ShadowParticleFilter> shadow;
+  if (config.shadow_pf.enabled) {
+    shadow.emplace(world, config, seed, executor, observer);
+    observer = &*shadow;
+  }
+  RecoveryRecord rec = config.belief == "particles"
+                           ? RecoverOnParticles(world, config, seed, executor, observer, robot, max_steps, final_belief)
+                           : RecoverOnMixture(world, config, seed, executor, observer, robot, max_steps, final_belief,
+                                              start_belief);
+  if (shadow) {
+    rec.shadow_enabled = true;
+    rec.shadow_pf = shadow->Finish(robot->truth);
+  }
+  return rec;
+}
+
+namespace {
+
+RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                                 const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                 GaussianMixture* final_belief, const GaussianMixture* start_belief) {
   const Clock::time_point t_episode = Clock::now();
   const Scenario& sc = world.scenario();
   const Models models = world.models();
@@ -171,6 +204,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     Rng rng(seed, StreamPurpose::kInitialSensing,
             {static_cast<std::uint64_t>(robot->step), static_cast<std::uint64_t>(iteration)});
     world.sensor().ObserveNoisy(truth, rng, z);
+    if (observer) observer->OnSensorData(0, nullptr, *z);
   };
   Clock::time_point t0 = Clock::now();
   InitialBeliefResult initial;
@@ -403,6 +437,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       break;
     }
     world.sensor().ObserveNoisy(truth, rng, &z);
+    if (observer) observer->OnSensorData(step, &u, z);
     const std::size_t before = belief.size();
     const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes;
     // Evaluation only: the fit of the mode that covers the truth, before the update.
@@ -415,6 +450,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
         true_fit = UpdateWithObservations(world.sensor(), z, config.gmm.measurement, &g, /*update_state=*/false);
       }
     }
+    const Clock::time_point t_update = Clock::now();
     belief.Predict(world.motion(), u, executor);
     belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
     const bool true_survived_update = true_label < 0 || HasLabel(belief, true_label);
@@ -425,6 +461,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
         belief.RemoveImpossibleWith(world.map(), sc.robot_radius_m, config.gmm);
       }
     }
+    rec.belief_update_s += Seconds(t_update, Clock::now());
     rec.mode_history.push_back(static_cast<int>(belief.size()));
     if (observer) observer->OnStep(robot->step, truth, belief);
     if (rec.true_mode_lost_step < 0) {
@@ -498,5 +535,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   if (final_belief) *final_belief = std::move(belief);
   return rec;
 }
+
+}  // namespace
 
 }  // namespace m3p
