@@ -3,7 +3,9 @@
 # itself through sudo when started as another user). Debian's OMPL CMake config names the Boost
 # libraries below without depending on them, so they are listed explicitly. The Slurm and munge
 # packages are for tests/slurm_test.cpp, which starts a one-node cluster of its own: no service is
-# started by this install (see policy-rc.d below).
+# started by this install (see policy-rc.d below). clang-14, its sanitizer runtimes, libFuzzer and llvm-14
+# (llvm-symbolizer for readable reports) serve the sanitizer build and the fuzz targets of .ci/run
+# (profiles/HARDENING.md).
 set -euo pipefail
 
 packages=(
@@ -16,6 +18,8 @@ packages=(
   python3 python3-matplotlib python3-numpy python3-scipy
   ompl-demos chromium
   slurmctld slurmd slurm-client munge
+  clang-14 libclang-rt-14-dev libfuzzer-14-dev llvm-14
+)
 )
 
 missing=()

@@ -41,6 +41,11 @@ target_link_libraries(m3p PRIVATE m3p_study m3p_core m3p_parallel m3p_render CLI
 set_target_properties(m3p PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 if(M3P_BUILD_BENCHMARKS)
+  # The soak benchmark: many recoveries in one process, watching the resident memory (profiles/HARDENING.md).
+  add_executable(m3p_soak soak/recovery_soak.cpp)
+  target_link_libraries(m3p_soak PRIVATE m3p_core m3p_parallel CLI11::CLI11)
+  set_target_properties(m3p_soak PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+
   file(GLOB M3P_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/micro/*.cpp)
   if(M3P_BENCH_SOURCES)
     add_executable(m3p_bench ${M3P_BENCH_SOURCES})

@@ -2,10 +2,19 @@
 include(GoogleTest)
 
 # m3p_add_test(name source...): builds `name` from the sources, linked to m3p_core, m3p_parallel and gtest_main.
+# Under the sanitizers, LeakSanitizer reads the suppressions of the one known leak outside m3p (fontconfig's,
+# under --render; .ci/lsan-suppressions.txt) and UBSan prints stacks.
+set(M3P_TEST_ENVIRONMENT)
+if(M3P_SANITIZE)
+  set(M3P_TEST_ENVIRONMENT
+      "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/.ci/lsan-suppressions.txt:print_suppressions=0"
+      "UBSAN_OPTIONS=print_stacktrace=1")
+endif()
+
 function(m3p_add_test name)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE m3p_core m3p_parallel GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60)
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
 endfunction()
 
 m3p_add_test(scenario_test scenario_test.cpp)
@@ -33,11 +42,12 @@ target_link_libraries(study_test PRIVATE m3p_study m3p_core m3p_parallel GTest::
 target_compile_definitions(study_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
 add_dependencies(study_test m3p)
 add_test(NAME study_test COMMAND study_test)
-set_tests_properties(study_test PROPERTIES TIMEOUT 900)
+set_tests_properties(study_test PROPERTIES TIMEOUT 900 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
 m3p_add_test(smoothing_test smoothing_test.cpp)
 target_link_libraries(smoothing_test PRIVATE nlohmann_json::nlohmann_json)
 m3p_add_test(hardening_test hardening_test.cpp)
 target_link_libraries(hardening_test PRIVATE nlohmann_json::nlohmann_json)
+target_include_directories(hardening_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
 
 # Studies on Slurm: the scripts `m3p study --slurm` writes and its checks (always run), and a real
 # one-node Slurm cluster started by the test (skipped, saying why, only where its daemons cannot
@@ -48,5 +58,6 @@ target_compile_definitions(slurm_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
 add_dependencies(slurm_test m3p)
 add_test(NAME slurm_scripts_test COMMAND slurm_test --gtest_filter=SlurmScripts.*)
 add_test(NAME slurm_cluster_test COMMAND slurm_test --gtest_filter=SlurmCluster.*)
-set_tests_properties(slurm_scripts_test PROPERTIES TIMEOUT 300)
-set_tests_properties(slurm_cluster_test PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]")
+set_tests_properties(slurm_scripts_test PROPERTIES TIMEOUT 300 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
+set_tests_properties(slurm_cluster_test PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
+                                                   ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")

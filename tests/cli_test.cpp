@@ -169,6 +169,60 @@ TEST_F(CliTest, MissionJsonAndPictures) {
   EXPECT_EQ(j2["mode_history"], j["mode_history"]);
 }
 
+// Every class of bad input of tests/data (issue "every bad input a clear error"): exit 2 with one line that
+// names the file, the field and what was expected.
+struct BadInput {
+  const char* args;         ///< after "run --quiet "; DATA stands for tests/data
+  const char* file;         ///< the file the message must name (under tests/data)
+  const char* field;        ///< the field it must name
+  const char* expectation;  ///< and what it must say was expected
+};
+
+const BadInput kBadInputs[] = {
+    {"--scenario DATA/scenarios/bounds_1e9.yaml", "scenarios/bounds_1e9.yaml", "world.bounds.x_max",
+     "expected a coordinate within +-1000000 m, got 1000000000"},
+    {"--scenario DATA/scenarios/bounds_3e6.yaml", "scenarios/bounds_3e6.yaml", "world.bounds.x_max",
+     "within +-1000000 m"},
+    {"--scenario DATA/scenarios/bounds_grid.yaml", "scenarios/bounds_grid.yaml", "world.bounds",
+     "expected at most 4000000 collision-grid cells"},
+    {"--scenario DATA/scenarios/bounds_lattice.yaml", "scenarios/bounds_lattice.yaml", "world.bounds",
+     "expected at most 2000000 poses in Algorithm 1's lattice"},
+    {"--scenario DATA/scenarios/bow_tie.yaml", "scenarios/bow_tie.yaml", "world.obstacles[0].polygon",
+     "expected a simple polygon"},
+    {"--scenario DATA/scenarios/zero_area.yaml", "scenarios/zero_area.yaml", "world.obstacles[0].polygon",
+     "expected a polygon with non-zero area"},
+    {"--scenario DATA/scenarios/min_nodes_absurd.yaml", "scenarios/min_nodes_absurd.yaml", "roadmap.min_nodes",
+     "expected an integer in [1, 600]"},
+    {"--scenario DATA/scenarios/landmark_far.yaml", "scenarios/landmark_far.yaml", "landmarks[1].x",
+     "within +-1000000 m"},
+    {"--scenario DATA/firm/SetupHeadingBeacon.xml", "firm/SetupHeadingBeacon.xml", "HeadingBeaconObservationModel",
+     "unsupported observation model"},
+    {"--scenario DATA/firm/SetupFarVertex.xml", "firm/Models/far_vertex.obj", "line 5", "expected a top-face vertex"},
+    {"--scenario DATA/firm/SetupBowTie.xml", "firm/Models/bowtie.obj", "world.obstacles[1].polygon",
+     "expected a simple polygon (obj_face_2)"},
+    {"--roadmap DATA/roadmaps/other_scenario.json", "roadmaps/other_scenario.json", "scenario",
+     "a roadmap saved for the scenario 'six_corridor'"},
+    {"--roadmap DATA/roadmaps/six_corridor_other_geometry.json", "roadmaps/six_corridor_other_geometry.json",
+     "scenario_fingerprint", "the roadmap was built for a world with other obstacles"},
+    {"--roadmap DATA/roadmaps/FIRMRoadMap_BoxWorld.xml", "roadmaps/FIRMRoadMap_BoxWorld.xml", "line 5: node id=0",
+     "is this the roadmap of another world?"},
+    {"--roadmap DATA/roadmaps/FIRMRoadMap_NodeInWall.xml", "roadmaps/FIRMRoadMap_NodeInWall.xml", "line 9: node id=99",
+     "in collision"},
+};
+
+TEST_F(CliTest, EveryClassOfBadInputIsOneLineExitTwo) {
+  const std::string data = std::string(M3P_SOURCE_DIR) + "/tests/data";
+  for (const BadInput& c : kBadInputs) {
+    std::string args = c.args;
+    args.replace(args.find("DATA"), 4, data);
+    SCOPED_TRACE(args);
+    const Result r = Run("run --quiet " + args);
+    ExpectInputError(r, data + "/" + c.file + ": " + c.field + ": ");
+    EXPECT_NE(r.err.find(c.expectation), std::string::npos) << r.err;
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+}
+
 TEST_F(CliTest, BadRoadmapFileIsExitTwo) {
   const fs::path p = Write("roadmap.json", "{\"format\": 1, \"nodes\": 3}");
   ExpectInputError(Run("run --roadmap " + p.string()), p.string());

@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "fuzz_entries.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/output_file.hpp"
@@ -390,7 +391,7 @@ TEST(RoadmapFiles, SizesAndValuesAreChecked) {
   WriteText(path, j.dump());
   InputError e = ExpectInputError([&] { LoadFirmRoadmap(path); });
   EXPECT_EQ(e.field(), "nodes");
-  ExpectContains(e.what(), "at most 10000 nodes, got 10001");
+  ExpectContains(e.what(), "at most 5000 nodes, got 5001");
 
   j["nodes"] = nlohmann::json::array({node, node});
   j["nodes"][1]["covariance"] = {{1.0, 0, 0}, {0, -1.0, 0}, {0, 0, 1.0}};
@@ -473,6 +474,37 @@ TEST(OutputFiles, ChecksNameTheOptionAndTheProblem) {
   ExpectContains(e.what(), "does not exist");
   EXPECT_FALSE(fs::exists(dir / "new.json"));
   fs::remove_all(dir);
+}
+
+// ---- Fuzzing: seeds and regressions ------------------------------------------------------------------
+
+// Every seed and every regression of tests/fuzz, through the fuzz targets' entry points: each either
+// loads or throws InputError (anything else escapes and fails the test). The sanitizer build replays the
+// same files through the instrumented targets (ctest -R fuzz_replay).
+TEST(FuzzRegressions, EveryStoredInputLoadsOrIsABadInput) {
+  fuzz::SilenceWarnings();
+  const struct {
+    const char* target;
+    void (*entry)(const std::string&);
+  } targets[] = {{"scenario_yaml", fuzz::ScenarioYaml},
+                 {"setup_xml", fuzz::SetupXml},
+                 {"obj_world", fuzz::ObjWorld},
+                 {"roadmap_json", fuzz::RoadmapJson},
+                 {"roadmap_xml", fuzz::RoadmapXml}};
+  int replayed = 0;
+  for (const auto& t : targets) {
+    for (const char* kind : {"seeds", "regressions"}) {
+      const fs::path dir = fs::path(M3P_SOURCE_DIR) / "tests/fuzz" / kind / t.target;
+      if (!fs::is_directory(dir)) continue;
+      for (const auto& entry : fs::directory_iterator(dir)) {
+        SCOPED_TRACE(entry.path().string());
+        EXPECT_NO_THROW(t.entry(ReadText(entry.path())));
+        ++replayed;
+      }
+    }
+  }
+  SetInputWarningSink(nullptr);
+  EXPECT_GT(replayed, 40);
 }
 
 }  // namespace

@@ -36,8 +36,9 @@ inline constexpr double kMaxSetupTests = 2e9;
 /// 150 bytes when it survives the prefilter.
 inline constexpr double kMaxLatticePoses = 2e6;
 
-/// Nodes and edges of a FIRM roadmap loaded from a file.
-inline constexpr std::size_t kMaxRoadmapNodes = 10'000;
-inline constexpr std::size_t kMaxRoadmapEdges = 200'000;
+/// Nodes and edges of a FIRM roadmap loaded from a file (8x what the mission builds: at most 600 sampled
+/// nodes with 10 neighbours each), which bounds the dynamic programming on it.
+inline constexpr std::size_t kMaxRoadmapNodes = 5'000;
+inline constexpr std::size_t kMaxRoadmapEdges = 100'000;
 
 }  // namespace m3p::limits

@@ -205,14 +205,20 @@ void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const 
 /// format, its sizes (limits::kMaxRoadmapNodes, kMaxRoadmapEdges), indices and values (finite poses,
 /// symmetric positive semi-definite covariances, probabilities in [0, 1], costs >= 0), not the world.
 FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info = nullptr);
+/// The same from the file's text; `source` names it in errors.
+FirmRoadmap ParseFirmRoadmapJson(const std::string& text, const std::string& source, RoadmapFileInfo* info = nullptr);
 /// Imports the authors' saved roadmap (FIRMRoadMap_*.xml: <node id x y theta c11..c33/>,
 /// <edge startVertexID endVertexID successProb cost/>), with the same value checks.
 FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path);
+FirmRoadmap ParseAuthorsFirmRoadmap(const std::string& text, const std::string& source);
 
 /// Loads the roadmap file at `path` (the authors' XML when it ends in .xml, else m3p's JSON) for
 /// `scenario`, refusing one that does not belong to it: an m3p file saved for another scenario name or
 /// geometry fingerprint, or any node whose robot disk is outside the bounds or in collision (the error
 /// names the node). The authors' files carry no scenario, so their nodes are what is checked.
 FirmRoadmap LoadFirmRoadmapFor(const std::string& path, const Scenario& scenario);
+/// The same from the file's text; `authors`: the authors' XML format.
+FirmRoadmap ParseFirmRoadmapFor(const std::string& text, const std::string& source, bool authors,
+                                const Scenario& scenario);
 
 }  // namespace m3p

@@ -236,7 +236,10 @@ void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const 
 }
 
 FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
-  const std::string text = ReadTextFile(path, limits::kMaxDataFileBytes);
+  return ParseFirmRoadmapJson(ReadTextFile(path, limits::kMaxDataFileBytes), path, info);
+}
+
+FirmRoadmap ParseFirmRoadmapJson(const std::string& text, const std::string& path, RoadmapFileInfo* info) {
   json j;
   try {
     j = json::parse(text);
@@ -314,7 +317,11 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
 // stationary covariance); visible_landmarks is not in the file (0). Edges: successProb and cost as
 // stored, runs = 0 and nominal_steps = 0 (unknown), length_m = the straight-line distance of the nodes.
 FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
-  const std::vector<XmlTag> tags = ScanXmlTags(ReadTextFile(path, limits::kMaxDataFileBytes), path);
+  return ParseAuthorsFirmRoadmap(ReadTextFile(path, limits::kMaxDataFileBytes), path);
+}
+
+FirmRoadmap ParseAuthorsFirmRoadmap(const std::string& text, const std::string& path) {
+  const std::vector<XmlTag> tags = ScanXmlTags(text, path);
   std::size_t node_tags = 0, edge_tags = 0;
   for (const XmlTag& tag : tags) {
     node_tags += tag.name == "node" ? 1 : 0;
@@ -367,18 +374,23 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
 
 FirmRoadmap LoadFirmRoadmapFor(const std::string& path, const Scenario& scenario) {
   const bool authors = std::filesystem::path(path).extension() == ".xml";
+  return ParseFirmRoadmapFor(ReadTextFile(path, limits::kMaxDataFileBytes), path, authors, scenario);
+}
+
+FirmRoadmap ParseFirmRoadmapFor(const std::string& text, const std::string& path, bool authors,
+                                const Scenario& scenario) {
   std::vector<std::string> node_names;
   FirmRoadmap rm;
   if (authors) {
-    rm = ImportAuthorsFirmRoadmap(path);
+    rm = ParseAuthorsFirmRoadmap(text, path);
     // Name nodes as the file does: by id and line.
-    for (const XmlTag& tag : ScanXmlTags(ReadTextFile(path, limits::kMaxDataFileBytes), path))
+    for (const XmlTag& tag : ScanXmlTags(text, path))
       if (tag.name == "node")
         node_names.push_back("line " + std::to_string(tag.line) + ": node " +
                              (tag.Find("id") ? "id=" + *tag.Find("id") : std::string("without id")));
   } else {
     RoadmapFileInfo info;
-    rm = LoadFirmRoadmap(path, &info);
+    rm = ParseFirmRoadmapJson(text, path, &info);
     if (info.scenario != scenario.name)
       throw InputError(path, "scenario",
                        "a roadmap saved for the scenario '" + scenario.name + "' (" + scenario.source +

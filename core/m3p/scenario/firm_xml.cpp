@@ -57,9 +57,9 @@ struct ObjMesh {
   std::vector<int> face_lines;
 };
 
-/// Reads the 'v' and 'f' lines of an OBJ file; every other statement is ignored.
-ObjMesh ReadObj(const std::string& path) {
-  std::istringstream in(ReadTextFile(path, limits::kMaxDataFileBytes));
+/// Reads the 'v' and 'f' lines of an OBJ text; every other statement is ignored. `path` names it in errors.
+ObjMesh ParseObj(const std::string& text, const std::string& path) {
+  std::istringstream in(text);
   ObjMesh mesh;
   std::string line;
   for (int line_no = 1; std::getline(in, line); ++line_no) {
@@ -246,8 +246,26 @@ bool AllCollinear(const std::vector<Vec2>& v) {
 
 }  // namespace
 
+Bounds BoundsOfPolygons(const std::vector<Polygon>& polygons) {
+  Bounds b;
+  b.x_min = b.y_min = std::numeric_limits<double>::infinity();
+  b.x_max = b.y_max = -std::numeric_limits<double>::infinity();
+  for (const Polygon& polygon : polygons)
+    for (const Vec2& v : polygon.vertices) {
+      b.x_min = std::min(b.x_min, v.x());
+      b.x_max = std::max(b.x_max, v.x());
+      b.y_min = std::min(b.y_min, v.y());
+      b.y_max = std::max(b.y_max, v.y());
+    }
+  return b;
+}
+
 std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
-  const ObjMesh mesh = ReadObj(path);
+  return ParseObjTopFaces(ReadTextFile(path, limits::kMaxDataFileBytes), path);
+}
+
+std::vector<Polygon> ParseObjTopFaces(const std::string& text, const std::string& path) {
+  const ObjMesh mesh = ParseObj(text, path);
   double z_max = -std::numeric_limits<double>::infinity();
   for (const Eigen::Vector3d& v : mesh.vertices) z_max = std::max(z_max, v.z());
 
@@ -279,7 +297,7 @@ std::vector<Polygon> ReadObjTopFaces(const std::string& path) {
 }
 
 double ReadObjFootprintRadius(const std::string& path) {
-  const ObjMesh mesh = ReadObj(path);
+  const ObjMesh mesh = ParseObj(ReadTextFile(path, limits::kMaxDataFileBytes), path);
   Eigen::Vector3d lo = mesh.vertices.front(), hi = mesh.vertices.front();
   for (const Eigen::Vector3d& v : mesh.vertices) {
     lo = lo.cwiseMin(v);
@@ -289,7 +307,11 @@ double ReadObjFootprintRadius(const std::string& path) {
 }
 
 Scenario ImportFirmSetupXml(const std::string& path) {
-  const SetupReader xml(path, ScanXmlTags(ReadTextFile(path, limits::kMaxScenarioFileBytes), path));
+  return ImportFirmSetupXmlText(ReadTextFile(path, limits::kMaxScenarioFileBytes), path);
+}
+
+Scenario ImportFirmSetupXmlText(const std::string& text, const std::string& path) {
+  const SetupReader xml(path, ScanXmlTags(text, path));
 
   Scenario s;
   s.source = path;
@@ -335,16 +357,7 @@ Scenario ImportFirmSetupXml(const std::string& path) {
   s.world.obstacles = ReadObjTopFaces(obj->string());
   if (s.world.obstacles.empty())
     throw InputError(obj->string(), "", "expected top faces (the obstacle footprints) in the mesh, found none");
-  Bounds& b = s.world.bounds;
-  b.x_min = b.y_min = std::numeric_limits<double>::infinity();
-  b.x_max = b.y_max = -std::numeric_limits<double>::infinity();
-  for (const Polygon& polygon : s.world.obstacles)
-    for (const Vec2& v : polygon.vertices) {
-      b.x_min = std::min(b.x_min, v.x());
-      b.x_max = std::max(b.x_max, v.x());
-      b.y_min = std::min(b.y_min, v.y());
-      b.y_max = std::max(b.y_max, v.y());
-    }
+  s.world.bounds = BoundsOfPolygons(s.world.obstacles);
 
   if (const XmlTag* robot = xml.First("Robot")) {
     tried.clear();

@@ -104,8 +104,17 @@ Scenario LoadScenarioYamlFile(const std::string& path);
 /// written (relative to the working directory), then beside the XML, then by file name beside it.
 Scenario ImportFirmSetupXml(const std::string& path);
 
-/// Obstacle footprints of an OBJ mesh: the faces whose vertices all lie at the mesh's top height.
+/// The same from the setup's text, as if read from `path` (the OBJ it names is resolved from `path`).
+Scenario ImportFirmSetupXmlText(const std::string& text, const std::string& path);
+
+/// Obstacle footprints of an OBJ mesh: the faces whose vertices all lie at the mesh's top height (faces
+/// whose vertices are all collinear are dropped; a top-face vertex beyond limits::kMaxCoordinateM is an
+/// error naming its line).
 std::vector<Polygon> ReadObjTopFaces(const std::string& path);
+/// The same from an OBJ text; `source` names it in errors.
+std::vector<Polygon> ParseObjTopFaces(const std::string& text, const std::string& source);
+/// The bounding box of the polygons' vertices (the world bounds of an imported mesh).
+Bounds BoundsOfPolygons(const std::vector<Polygon>& polygons);
 /// Robot disk radius from an OBJ mesh: half the larger extent of its x-y footprint.
 double ReadObjFootprintRadius(const std::string& path);
 

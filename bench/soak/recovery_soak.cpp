@@ -1,0 +1,120 @@
+// m3p_soak: a soak benchmark (not a test). Runs many NBM3P recoveries in one process, each from a random
+// kidnap pose, on one RecoveryWorld shared by all of them, and watches the resident memory: a leak or an
+// ever-growing cache shows as a resident set that keeps growing with the number of recoveries; a crash
+// ends the run. How to run it and the measured figures: profiles/HARDENING.md.
+//
+//   m3p_soak [--count 1000] [--scenario six_corridor] [--seed 1] [--threads 1] [--max-steps N]
+//
+// Recovery i starts at a pose drawn uniformly over the collision-free poses of the scenario from the
+// stream (seed, kKidnap, i) and runs with the seed seed + i: the run is a function of its arguments.
+// Output: one line per reported recovery (1, 10, 100, 200, ...), with the resident set (VmRSS), its peak
+// (VmHWM) and the terminations so far, then a summary line; exit status 0 when every recovery returned.
+
+#include <CLI/CLI.hpp>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <fstream>
+#include <map>
+#include <string>
+
+#include "m3p/common/error.hpp"
+#include "m3p/common/rng.hpp"
+#include "m3p/parallel/tbb_executor.hpp"
+#include "m3p/scenario/scenario.hpp"
+#include "m3p/sim/recovery.hpp"
+
+namespace {
+
+/// A field of /proc/self/status in kB (VmRSS: resident now, VmHWM: peak resident).
+long StatusKb(const std::string& field) {
+  std::ifstream in("/proc/self/status");
+  std::string line;
+  while (std::getline(in, line))
+    if (line.rfind(field + ":", 0) == 0) return std::stol(line.substr(field.size() + 1));
+  return -1;
+}
+
+double Mb(long kb) { return kb / 1024.0; }
+
+/// A pose uniformly over the bounds whose robot disk is free (rejection sampling).
+m3p::Pose RandomFreePose(const m3p::RecoveryWorld& world, std::uint64_t seed, std::uint64_t index) {
+  m3p::Rng rng(seed, m3p::StreamPurpose::kKidnap, {index});
+  const m3p::Bounds& b = world.map().bounds();
+  for (;;) {
+    const double x = rng.Uniform(b.x_min, b.x_max);
+    const double y = rng.Uniform(b.y_min, b.y_max);
+    const double theta = rng.Uniform(-m3p::kPi, m3p::kPi);
+    const m3p::Pose pose(x, y, theta);
+    if (world.models().IsFree(pose)) return pose;
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"m3p_soak: many NBM3P recoveries from random kidnap poses in one process, watching memory"};
+  int count = 1000;
+  std::string scenario_name = "six_corridor";
+  std::uint64_t seed = 1;
+  int threads = 1;
+  int max_steps = 0;
+  app.add_option("--count", count, "Recoveries to run")->capture_default_str()->check(CLI::Range(1, 1000000));
+  app.add_option("--scenario", scenario_name, "Built-in scenario name or path")->capture_default_str();
+  app.add_option("--seed", seed, "Seed of the kidnap poses and of the recoveries")->capture_default_str();
+  app.add_option("--threads", threads, "Worker threads (results do not depend on them)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 256));
+  app.add_option("--max-steps", max_steps, "Step limit of one recovery (0: the planner default)")
+      ->check(CLI::Range(0, 1000000));
+  CLI11_PARSE(app, argc, argv);
+
+  try {
+    const m3p::Scenario scenario = m3p::LoadScenario(scenario_name);
+    m3p::PlannerConfig config;
+    if (max_steps > 0) config.execution.max_steps = max_steps;
+    const m3p::TbbExecutor executor(threads);
+    const m3p::RecoveryWorld world(scenario, config, seed);
+
+    const long rss_start_kb = StatusKb("VmRSS");
+    std::printf("m3p_soak: %d recoveries on %s, seed %llu, %d threads, step limit %d\n", count, scenario.name.c_str(),
+                static_cast<unsigned long long>(seed), threads, config.execution.max_steps);
+    std::printf("%8s %10s %10s %10s %9s  %s\n", "recovery", "rss_MB", "peak_MB", "wall_s", "steps", "terminations");
+    std::printf("%8d %10.1f %10.1f %10.1f %9s  (world built)\n", 0, Mb(rss_start_kb), Mb(StatusKb("VmHWM")), 0.0, "-");
+
+    std::map<std::string, int> terminations;
+    long long steps = 0;
+    long rss_first_kb = 0;
+    const auto t0 = std::chrono::steady_clock::now();
+    for (int i = 0; i < count; ++i) {
+      m3p::RobotState robot{RandomFreePose(world, seed, static_cast<std::uint64_t>(i)), 0};
+      const m3p::RecoveryRecord record = m3p::Recover(world, config, seed + static_cast<std::uint64_t>(i), executor,
+                                                      nullptr, &robot, config.execution.max_steps);
+      ++terminations[record.termination];
+      steps += record.steps;
+      const int done = i + 1;
+      if (done == 1) rss_first_kb = StatusKb("VmRSS");
+      if (done == 1 || done == 10 || done % 100 == 0 || done == count) {
+        std::string t;
+        for (const auto& [name, n] : terminations) t += name + " " + std::to_string(n) + "  ";
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+        std::printf("%8d %10.1f %10.1f %10.1f %9lld  %s\n", done, Mb(StatusKb("VmRSS")), Mb(StatusKb("VmHWM")), wall,
+                    steps, t.c_str());
+        std::fflush(stdout);
+      }
+    }
+    const long rss_end_kb = StatusKb("VmRSS");
+    std::printf(
+        "m3p_soak: resident %.1f MB after the world, %.1f MB after recovery 1, %.1f MB after recovery %d "
+        "(%+.1f MB since recovery 1); peak %.1f MB\n",
+        Mb(rss_start_kb), Mb(rss_first_kb), Mb(rss_end_kb), count, Mb(rss_end_kb - rss_first_kb),
+        Mb(StatusKb("VmHWM")));
+    return 0;
+  } catch (const m3p::InputError& e) {
+    std::fprintf(stderr, "m3p_soak: %s\n", e.what());
+    return 2;
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "m3p_soak: internal error: %s\n", e.what());
+    return 1;
+  }
+}
