@@ -48,6 +48,7 @@ target_link_libraries(smoothing_test PRIVATE nlohmann_json::nlohmann_json)
 m3p_add_test(hardening_test hardening_test.cpp)
 target_link_libraries(hardening_test PRIVATE nlohmann_json::nlohmann_json)
 target_include_directories(hardening_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/fuzz)
+target_link_libraries(hardening_test PRIVATE m3p_study)
 
 # Studies on Slurm: the scripts `m3p study --slurm` writes and its checks (always run), and a real
 # one-node Slurm cluster started by the test (skipped, saying why, only where its daemons cannot

@@ -8,6 +8,7 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <set>
 #include <sstream>
 #include <string>
 
@@ -36,9 +37,12 @@ class CliTest : public ::testing::Test {
   }
   void TearDown() override { fs::remove_all(dir_); }
 
-  Result Run(const std::string& args) {
+  Result Run(const std::string& args) { return RunPrefixed("", args); }
+
+  /// The binary run through `prefix` (e.g. setpriv ... as another user).
+  Result RunPrefixed(const std::string& prefix, const std::string& args) {
     const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = std::string(M3P_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
+    const std::string cmd = prefix + M3P_CLI + " " + args + " >" + out.string() + " 2>" + err.string();
     const int status = std::system(cmd.c_str());
     Result r;
     r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -221,6 +225,109 @@ TEST_F(CliTest, EveryClassOfBadInputIsOneLineExitTwo) {
     EXPECT_NE(r.err.find(c.expectation), std::string::npos) << r.err;
     EXPECT_TRUE(r.out.empty()) << r.out;
   }
+}
+
+// ---- Command-line classes: numbers, outputs, options that would do nothing, unknown commands ----
+
+TEST_F(CliTest, SeedsThatAreNotUnsigned64BitIntegersAreRefused) {
+  for (const char* seed : {"-1", "18446744073709551616", "\"\"", "1.5", "0x10", "' 7'", "+3", "1e3"}) {
+    SCOPED_TRACE(seed);
+    ExpectInputError(Run(std::string("run --quiet --scenario no_such_world --seed ") + seed),
+                     "command line: --seed: expected an integer in [0, 18446744073709551615], got '");
+  }
+  // The largest seed is a seed: the command goes on to its next check, the unknown scenario.
+  ExpectInputError(Run("run --quiet --scenario no_such_world --seed 18446744073709551615"), "no_such_world: ");
+}
+
+TEST_F(CliTest, ThreadCountsBeyondTheLimitAreRefusedNotCapped) {
+  for (const char* threads : {"100000", "1025", "-1"}) {
+    SCOPED_TRACE(threads);
+    ExpectInputError(Run(std::string("run --quiet --threads ") + threads),
+                     "command line: --threads: expected 0 (all hardware threads) or a number in [1, 1024], got");
+  }
+  EXPECT_EQ(Run("run --threads abc").code, 2);
+}
+
+// Every output is checked before the episode runs (the message is the check's, not the writer's), and a
+// refused run writes nothing.
+TEST_F(CliTest, OutputsAreCheckedBeforeAnyWork) {
+  fs::create_directories(dir_ / "existing");
+  const fs::path file = Write("file.txt", "x");
+  const std::string d = dir_.string();
+  const struct {
+    std::string args, message;
+  } cases[] = {
+      {"--json " + d + "/existing", d + "/existing: --json: expected a file path, got an existing directory"},
+      {"--json " + d + "/missing/run.json", "--json: expected a path in an existing directory; '" + d + "/missing'"},
+      {"--save-roadmap " + d + "/missing/roadmap.json", "--save-roadmap: expected a path in an existing directory"},
+      {"--json /dev/null", "/dev/null: --json: expected a regular file (or a new path)"},
+      {"--render " + file.string(), "--render: expected a directory, got an existing file"},
+      {"--render " + d + "/missing/pictures", "--render: expected an existing directory or a new one"},
+  };
+  for (const auto& c : cases) {
+    SCOPED_TRACE(c.args);
+    const Result r = Run("run --quiet " + c.args);
+    ExpectInputError(r, c.message);
+    EXPECT_TRUE(r.out.empty()) << r.out;
+  }
+  std::set<std::string> names;
+  for (const auto& e : fs::recursive_directory_iterator(dir_)) names.insert(e.path().filename().string());
+  EXPECT_EQ(names, (std::set<std::string>{"existing", "file.txt", "stdout.txt", "stderr.txt"}));
+}
+
+// Root may write into any directory, so the check of a read-only one runs the command as `nobody`.
+TEST_F(CliTest, AReadOnlyOutputDirectoryIsRefusedBeforeAnyWork) {
+  if (std::system("command -v setpriv >/dev/null 2>&1") != 0) GTEST_SKIP() << "setpriv is not installed";
+  const fs::path ro = dir_ / "read_only";
+  fs::create_directories(ro);
+  fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read | fs::perms::group_exec |
+                          fs::perms::others_read | fs::perms::others_exec);
+  const std::string as_nobody = "setpriv --reuid=nobody --regid=nogroup --clear-groups ";
+  for (const char* option : {"--json", "--save-roadmap"}) {
+    SCOPED_TRACE(option);
+    const Result r = RunPrefixed(as_nobody, std::string("run --quiet ") + option + " " + (ro / "out.json").string());
+    ExpectInputError(r, std::string(option) + ": cannot create files in the directory '" + ro.string() + "'");
+  }
+  const Result r = RunPrefixed(as_nobody, "run --quiet --render " + (ro / "pictures").string());
+  ExpectInputError(r, "--render: cannot create this directory in '" + ro.string() + "'");
+  EXPECT_TRUE(fs::is_empty(ro));
+}
+
+// A run killed (SIGKILL while it computes; SIGTERM) leaves no temporary file and no partial output:
+// outputs are written atomically at the end, through files that have no name while they are written.
+TEST_F(CliTest, AKilledRunLeavesNoTemporaryFiles) {
+  for (const char* signal : {"KILL", "TERM"}) {
+    SCOPED_TRACE(signal);
+    const fs::path out = dir_ / signal;
+    fs::create_directories(out);
+    const std::string cmd = std::string("timeout -s ") + signal + " 1.5 " + M3P_CLI + " run --quiet --json " +
+                            (out / "run.json").string() + " --save-roadmap " + (out / "roadmap.json").string() +
+                            " --render " + (out / "pictures").string() + " >/dev/null 2>&1";
+    (void)std::system(cmd.c_str());
+    for (const auto& e : fs::recursive_directory_iterator(out)) {
+      const std::string name = e.path().filename().string();
+      EXPECT_EQ(name.find(".tmp"), std::string::npos) << e.path();
+      EXPECT_NE(name[0], '.') << e.path();
+      if (e.is_regular_file()) {
+        EXPECT_GT(fs::file_size(e.path()), 0u) << e.path();
+      }
+    }
+    if (fs::exists(out / "run.json")) {
+      EXPECT_NO_THROW(nlohmann::json::parse(ReadFile(out / "run.json")));
+    }
+  }
+}
+
+TEST_F(CliTest, OptionsThatWouldDoNothingAreRefused) {
+  ExpectInputError(Run("run --mission recover --roadmap " + Write("r.json", "{}").string()),
+                   "command line: --roadmap: only the full mission uses a FIRM roadmap");
+  ExpectInputError(Run("run --mission recover --save-roadmap " + (dir_ / "r.json").string()),
+                   "command line: --save-roadmap: only the full mission uses a FIRM roadmap");
+}
+
+TEST_F(CliTest, AnUnknownCommandIsNamed) {
+  const Result r = Run("fly --scenario six_corridor");
+  ExpectInputError(r, "unknown command 'fly' (expected one of ");
 }
 
 TEST_F(CliTest, BadRoadmapFileIsExitTwo) {

@@ -222,13 +222,32 @@ Polygon Square(double x, double y, double side) {
   return Polygon{"square", {Vec2(x, y), Vec2(x + side, y), Vec2(x + side, y + side), Vec2(x, y + side)}};
 }
 
-TEST(SetupFootprint, ManyObstaclesInALargeWorldAreRefusedByTheirSetupWork) {
+TEST(SetupFootprint, LargeOverlappingPolygonsAreRefusedByTheirSetupWork) {
   Scenario s = Room(200.0);  // 160,000 cells: within the grid and lattice limits
+  // Many small obstacles are cheap: each is tested only in the cells of its bounding box.
   for (int i = 0; i < 60; ++i)
     for (int j = 0; j < 60; ++j) s.world.obstacles.push_back(Square(2.0 + 3.2 * i, 2.0 + 3.2 * j, 1.0));
+  EXPECT_NO_THROW(CheckSetupFootprint(s, DefaultFootprintParams()));
+  // 25 circles of 4,000 vertices over the whole world: every cell centre against 100,000 vertices.
+  s.world.obstacles.clear();
+  Polygon circle{"circle", {}};
+  for (int k = 0; k < 4000; ++k)
+    circle.vertices.emplace_back(100.0 + 90.0 * std::cos(2 * kPi * k / 4000),
+                                 100.0 + 90.0 * std::sin(2 * kPi * k / 4000));
+  for (int copy = 0; copy < 25; ++copy) s.world.obstacles.push_back(circle);
   const InputError e = ExpectInputError([&] { CheckSetupFootprint(s, DefaultFootprintParams()); });
   EXPECT_EQ(e.field(), "world.obstacles");
-  ExpectContains(e.what(), "expected a world whose setup costs at most 2e+09 elementary tests, got 2.3");
+  ExpectContains(e.what(), "expected a world whose setup costs at most 2e+09 elementary tests, got 1.3e+10");
+}
+
+TEST(SetupFootprint, LongEdgesAcrossTheWorldAreRefusedByTheGridLists) {
+  Scenario s = Room(200.0);
+  for (int i = 0; i < 150; ++i)  // thin triangles from corner to corner: every edge reaches every cell
+    s.world.obstacles.push_back(
+        Polygon{"sliver", {Vec2(1.0, 1.0 + 0.01 * i), Vec2(199.0, 199.0 - 0.01 * i), Vec2(1.0, 2.0 + 0.01 * i)}});
+  const InputError e = ExpectInputError([&] { CheckSetupFootprint(s, DefaultFootprintParams()); });
+  EXPECT_EQ(e.field(), "world.obstacles");
+  ExpectContains(e.what(), "hold at most 5e+07 entries, got");
 }
 
 TEST(SetupFootprint, ATinySensorRangeWithoutMarginOverflowsTheLandmarkHash) {
@@ -486,11 +505,9 @@ TEST(FuzzRegressions, EveryStoredInputLoadsOrIsABadInput) {
   const struct {
     const char* target;
     void (*entry)(const std::string&);
-  } targets[] = {{"scenario_yaml", fuzz::ScenarioYaml},
-                 {"setup_xml", fuzz::SetupXml},
-                 {"obj_world", fuzz::ObjWorld},
-                 {"roadmap_json", fuzz::RoadmapJson},
-                 {"roadmap_xml", fuzz::RoadmapXml}};
+  } targets[] = {{"scenario_yaml", fuzz::ScenarioYaml}, {"setup_xml", fuzz::SetupXml},
+                 {"obj_world", fuzz::ObjWorld},         {"roadmap_json", fuzz::RoadmapJson},
+                 {"roadmap_xml", fuzz::RoadmapXml},     {"study_profile", fuzz::StudyProfile}};
   int replayed = 0;
   for (const auto& t : targets) {
     for (const char* kind : {"seeds", "regressions"}) {

@@ -4,6 +4,7 @@
 // (core/, bench/study, bench/store) and print. Exit codes: 0 success, 1 internal error, 2 bad input.
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
 #include <string>
 
 namespace m3p::cli {
@@ -24,6 +25,13 @@ DbOptions* AddDbCommands(CLI::App* app);
 /// merge, export, report
 int RunDbCommands(const DbOptions& options);
 bool DbCommandParsed(const DbOptions& options);
+
+/// The most worker threads a command accepts (`run --threads`, `study --threads`, `--jobs`).
+inline constexpr int kMaxThreads = 1024;
+
+/// A seed option: an integer in [0, 2^64 - 1] written with digits only; anything else (a sign, a value
+/// beyond 2^64 - 1, an empty string) is an InputError naming `option`.
+std::uint64_t ParseSeed(const std::string& text, const std::string& option);
 
 /// The command line as one string, for the records.
 std::string CommandLine(int argc, char** argv);

@@ -67,6 +67,7 @@ std::string FindPython() {
 
 int MakeReport(const std::string& db, const std::string& out_dir, bool quiet) {
   RequireDatabase(db, "db");
+  CheckOutputDirectory(out_dir, "--out");
   const std::string script = FindReportScript();
   if (!std::filesystem::is_regular_file(script))
     throw InputError(script, "M3P_REPORT_SCRIPT", "the report script is missing (set M3P_REPORT_SCRIPT)");

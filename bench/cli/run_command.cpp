@@ -4,6 +4,8 @@
 
 #include <unistd.h>
 
+#include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <iostream>
@@ -30,7 +32,7 @@ std::string g_command_line;
 struct RunOptions {
   CLI::App* command = nullptr;
   std::string scenario = "six_corridor";
-  std::uint64_t seed = 1;
+  std::string seed = "1";  ///< parsed by ParseSeed: CLI11 would wrap -1 and 2^64 into other seeds
   int threads = 0;
   std::string json_path;
   std::string planner = "nbm3p";
@@ -58,7 +60,9 @@ RunOptions* AddRunCommand(CLI::App* app) {
                   "Built-in scenario name, generated world, or path (.yaml, or the authors' .xml)")
       ->capture_default_str();
   run->add_option("--seed", o->seed, "Run seed: the episode is a function of it")->capture_default_str();
-  run->add_option("--threads", o->threads, "Worker threads (0: all hardware threads)")->capture_default_str();
+  run->add_option("--threads", o->threads,
+                  "Worker threads (0: all hardware threads; at most " + std::to_string(kMaxThreads) + ")")
+      ->capture_default_str();
   run->add_option("--json", o->json_path, "Write the episode record as JSON to this file");
   run->add_option("--planner", o->planner, "Planner preset (m3p params lists them): nbm3p, random, ...")
       ->capture_default_str();
@@ -82,10 +86,33 @@ RunOptions* AddRunCommand(CLI::App* app) {
   return o;
 }
 
+std::uint64_t ParseSeed(const std::string& text, const std::string& option) {
+  std::uint64_t seed = 0;
+  const char* end = text.data() + text.size();
+  const auto [ptr, ec] = std::from_chars(text.data(), end, seed);
+  // Digits only: no sign (from_chars takes none for unsigned, but "-1" must not become 2^64 - 1), no
+  // spaces, nothing after the number, and no value beyond 2^64 - 1 (not saturated into another seed).
+  const bool digits =
+      !text.empty() && std::all_of(text.begin(), text.end(), [](char c) { return c >= '0' && c <= '9'; });
+  if (!digits || ec != std::errc() || ptr != end)
+    throw InputError("command line", option,
+                     "expected an integer in [0, 18446744073709551615], got '" + text + "'" +
+                         (digits && ec == std::errc::result_out_of_range ? " (too large)" : ""));
+  return seed;
+}
+
 int RunRunCommand(const RunOptions& o) {
-  if (o.threads < 0) throw InputError("command line", "--threads", "expected a number >= 0");
+  const std::uint64_t seed = ParseSeed(o.seed, "--seed");
+  // Refused rather than capped: a thread count is part of what a run reports, so it is never changed
+  // silently (results are identical for any count; more threads than cores only oversubscribe).
+  if (o.threads < 0 || o.threads > kMaxThreads)
+    throw InputError("command line", "--threads",
+                     "expected 0 (all hardware threads) or a number in [1, " + std::to_string(kMaxThreads) + "], got " +
+                         std::to_string(o.threads));
+  // Every output is checked before any work, so that a run is never lost to a path it cannot write.
   if (!o.json_path.empty()) CheckOutputFile(o.json_path, "--json");
   if (!o.save_roadmap_path.empty()) CheckOutputFile(o.save_roadmap_path, "--save-roadmap");
+  if (!o.render_dir.empty()) CheckOutputDirectory(o.render_dir, "--render");
   const MissionKind mission = ParseMissionKind(o.mission, "command line", "--mission");
   if (mission == MissionKind::kRecover && (!o.roadmap_path.empty() || !o.save_roadmap_path.empty()))
     throw InputError("command line", o.roadmap_path.empty() ? "--save-roadmap" : "--roadmap",
@@ -105,18 +132,18 @@ int RunRunCommand(const RunOptions& o) {
   const Scenario loaded = LoadScenario(o.scenario);
   if (kidnap.kind == KidnapSpec::Kind::kScenario && !loaded.kidnap)
     throw InputError(loaded.source, "kidnap", "missing (required to run a recovery; or pass --kidnap random)");
-  const Scenario scenario = WithKidnap(loaded, kidnap, o.seed);
+  const Scenario scenario = WithKidnap(loaded, kidnap, seed);
   if (mission == MissionKind::kFull && (!scenario.start || !scenario.goal))
     throw InputError(scenario.source, scenario.start ? "goal" : "start",
                      "the full mission needs a start and a goal (or run with --mission recover)");
+  std::optional<FirmRoadmap> roadmap;
+  if (!o.roadmap_path.empty()) roadmap = LoadFirmRoadmapFor(o.roadmap_path, scenario);
+  // Created once every input is known to be good.
   std::unique_ptr<EpisodeRenderer> renderer;
   if (!o.render_dir.empty()) renderer = std::make_unique<EpisodeRenderer>(scenario, o.render_dir);
 
-  std::optional<FirmRoadmap> roadmap;
-  if (!o.roadmap_path.empty()) roadmap = LoadFirmRoadmapFor(o.roadmap_path, scenario);
-
   const std::unique_ptr<Executor> executor = MakeExecutor(o.threads);
-  const RecoveryWorld world(scenario, config, o.seed);
+  const RecoveryWorld world(scenario, config, seed);
   GaussianMixture belief;
   FirmRoadmap offline;
   EpisodeOptions options;
@@ -124,7 +151,7 @@ int RunRunCommand(const RunOptions& o) {
   options.roadmap = roadmap ? &*roadmap : nullptr;
   options.offline_roadmap = &offline;
   options.final_belief = &belief;
-  const EpisodeResult result = RunEpisode(world, config, mission, o.seed, *executor, options);
+  const EpisodeResult result = RunEpisode(world, config, mission, seed, *executor, options);
   if (mission == MissionKind::kFull) {
     std::cout << (o.quiet ? OneLineSummary(result.full) + "\n" : MissionSummary(result.full, scenario));
     if (!o.save_roadmap_path.empty()) SaveFirmRoadmap(offline, o.save_roadmap_path, scenario);

@@ -18,8 +18,8 @@
 
 #include "cli/commands.hpp"
 #include "m3p/common/error.hpp"
-#include "m3p/common/output_file.hpp"
 #include "m3p/common/format.hpp"
+#include "m3p/common/output_file.hpp"
 #include "store/results_db.hpp"
 #include "study/machine.hpp"
 #include "study/profile.hpp"
@@ -342,9 +342,11 @@ int RunStudyCommands(const StudyOptions& o) {
     for (const char* opt : {"--shards", "--partition", "--time", "--cpus-per-task", "--dry-run"})
       if (o.study->count(opt) > 0) throw InputError("command line", opt, "only with --slurm");
   }
-  if (o.jobs < 1 || o.jobs > 1024) throw InputError("command line", "--jobs", "expected a number in [1, 1024]");
-  if (o.threads < 0 || o.threads > 1024)
-    throw InputError("command line", "--threads", "expected a number in [1, 1024]");
+  if (o.jobs < 1 || o.jobs > kMaxThreads)
+    throw InputError("command line", "--jobs", "expected a number in [1, " + std::to_string(kMaxThreads) + "]");
+  if (o.threads < 0 || o.threads > kMaxThreads)
+    throw InputError("command line", "--threads",
+                     "expected a number in [1, " + std::to_string(kMaxThreads) + "] (0: the profile's)");
   if (o.trials < 0 || o.trials > 10000000) throw InputError("command line", "--trials", "expected a number >= 1");
   if (o.resume && o.fresh) throw InputError("command line", "--fresh", "give either --resume or --fresh");
   std::optional<std::pair<int, int>> shard;
@@ -366,6 +368,7 @@ int RunStudyCommands(const StudyOptions& o) {
   const std::string db = o.db.empty() ? out_dir + "/results.db" : o.db;
   if (std::filesystem::exists(out_dir) && !std::filesystem::is_directory(out_dir))
     throw InputError(out_dir, "--out", "expected a directory, got a file");
+  CheckOutputDirectory(out_dir, "--out");
   std::filesystem::create_directories(out_dir);
   if (std::filesystem::exists(db)) {
     if (std::filesystem::is_directory(db)) throw InputError(db, "--db", "expected a file path, got a directory");

@@ -21,6 +21,10 @@ add_library(m3p_loaders_fuzz STATIC
   ${M3P_CORE_DIR}/firm/firm_io.cpp)
 target_compile_options(m3p_loaders_fuzz PRIVATE -fsanitize=fuzzer-no-link)
 target_link_libraries(m3p_loaders_fuzz PUBLIC m3p_core PRIVATE yaml-cpp nlohmann_json::nlohmann_json)
+# The study-profile loader (bench/study), likewise, before m3p_study.
+add_library(m3p_study_fuzz STATIC ${PROJECT_SOURCE_DIR}/bench/study/profile.cpp)
+target_compile_options(m3p_study_fuzz PRIVATE -fsanitize=fuzzer-no-link)
+target_link_libraries(m3p_study_fuzz PUBLIC m3p_study m3p_loaders_fuzz PRIVATE yaml-cpp)
 
 # Seeds of each target, assembled at configure time under <build>/fuzz/seeds/<target>: the shipped files,
 # every bad input of the tests (tests/data, tests/fuzz/seeds) and the regressions (tests/fuzz/regressions:
@@ -32,14 +36,15 @@ set(seeds_setup_xml ${M3P_DATA_DIR}/firm/*.xml ${M3P_AUTHORS_DIR}/Setup*.xml)
 set(seeds_obj_world ${M3P_DATA_DIR}/firm/Models/*.obj ${M3P_AUTHORS_DIR}/*.obj)
 set(seeds_roadmap_json ${M3P_DATA_DIR}/roadmaps/*.json)
 set(seeds_roadmap_xml ${M3P_DATA_DIR}/roadmaps/*.xml ${M3P_AUTHORS_DIR}/FIRMRoadMap*.xml)
+set(seeds_study_profile ${PROJECT_SOURCE_DIR}/profiles/studies/*.yaml ${M3P_DATA_DIR}/studies/*.yaml)
 
-set(M3P_FUZZ_TARGETS scenario_yaml setup_xml obj_world roadmap_json roadmap_xml)
+set(M3P_FUZZ_TARGETS scenario_yaml setup_xml obj_world roadmap_json roadmap_xml study_profile)
 set(M3P_FUZZ_TARGET_FILES)
 foreach(t ${M3P_FUZZ_TARGETS})
   add_executable(fuzz_${t} fuzz_${t}.cpp)
   target_compile_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
   target_link_options(fuzz_${t} PRIVATE -fsanitize=fuzzer)
-  target_link_libraries(fuzz_${t} PRIVATE m3p_loaders_fuzz)
+  target_link_libraries(fuzz_${t} PRIVATE m3p_study_fuzz m3p_loaders_fuzz)
   set_target_properties(fuzz_${t} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/fuzz)
   list(APPEND M3P_FUZZ_TARGET_FILES fuzz_${t})
 

@@ -6,7 +6,7 @@
 // other exception (InvariantError, std::bad_alloc, an exception of a library) escapes these functions,
 // and a crash, a sanitizer report, a timeout or an out-of-memory is a bug. Each entry runs the loader the
 // way the command line does, up to the checks against the scenario (roadmaps are checked against
-// six_corridor; setup files resolve their meshes beside tests/data/firm/).
+// six_corridor; setup files resolve their meshes beside tests/data/firm/; study profiles are expanded).
 
 #include <string>
 
@@ -14,6 +14,7 @@
 #include "m3p/common/tolerant_xml.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/scenario/scenario.hpp"
+#include "study/profile.hpp"
 
 namespace m3p::fuzz {
 
@@ -64,6 +65,15 @@ inline void RoadmapJson(const std::string& data) {
 
 inline void RoadmapXml(const std::string& data) {
   AcceptInputErrors([&] { ParseFirmRoadmapFor(data, "fuzz.xml", /*authors=*/true, SixCorridor()); });
+}
+
+/// A study profile as `m3p study PROFILE` takes it: parsed (every planner, parameter and scenario
+/// checked), then expanded into its trials. Relative scenario paths resolve in profiles/studies/.
+inline void StudyProfile(const std::string& data) {
+  AcceptInputErrors([&] {
+    const study::StudyProfile profile = study::ParseStudyProfile(data, "fuzz.yaml", M3P_SOURCE_DIR "/profiles/studies");
+    study::ExpandTrials(profile);
+  });
 }
 
 }  // namespace m3p::fuzz

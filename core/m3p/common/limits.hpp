@@ -28,9 +28,13 @@ inline constexpr double kMaxCoordinateM = 1e6;
 /// Cells of a uniform grid over the world bounds: the collision grid (0.5 m cells by default: 1 km^2)
 /// and the landmark hash (cells of sensor range + margin).
 inline constexpr double kMaxGridCells = 4e6;
+/// Entries of the collision grid's per-cell lists (each obstacle edge in the cells within its reach, each
+/// polygon in the cells of its bounding box): 4 bytes each, twice that while they are built.
+inline constexpr double kMaxGridListEntries = 5e7;
 /// Elementary tests of the setup of one world: collision-grid construction (obstacle edge x cell
-/// distance tests over each edge's reach, cell-centre x obstacle-vertex inside tests) plus the landmark
-/// occluder lists (landmark x obstacle edge tests). 2e9 is a few seconds on one core.
+/// distance tests over each edge's reach, cell-centre x vertex inside tests for the polygons whose
+/// bounding box covers the cell) plus the landmark
+/// occluder lists (landmark x obstacle edge tests, an upper bound). 2e9 is a few seconds on one core.
 inline constexpr double kMaxSetupTests = 2e9;
 /// Poses of Algorithm 1's lattice (grid cells x headings) before the collision test: each costs about
 /// 150 bytes when it survives the prefilter.

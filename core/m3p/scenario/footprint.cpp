@@ -60,25 +60,37 @@ SetupFootprint EstimateSetupFootprint(const Scenario& s, const FootprintParams& 
   const double nx = Cells(b.Width(), cell), ny = Cells(b.Height(), cell);
   f.collision_cells = nx * ny;
 
-  // CollisionMap: every edge visits the cells of its bounding box grown by the reach, clipped to the grid;
-  // every cell centre is tested against every polygon (all vertices, in the worst case).
+  // CollisionMap: every edge visits the cells of its bounding box grown by the reach, clipped to the grid,
+  // and is listed in those within reach; every obstacle is listed in the cells of its bounding box, and
+  // each cell centre is tested against the obstacles listed there (all their vertices, at worst).
   const double reach = p.collision_max_radius_m + 0.5 * std::sqrt(2.0) * cell + 0.25 * cell;
-  double vertices = 0.0, edges = 0.0, edge_cell_tests = 0.0;
+  auto box_cells = [&](double x0, double x1, double y0, double y1) {
+    const double ix0 = std::max(0.0, std::floor((x0 - b.x_min) / cell));
+    const double ix1 = std::min(nx - 1, std::floor((x1 - b.x_min) / cell));
+    const double iy0 = std::max(0.0, std::floor((y0 - b.y_min) / cell));
+    const double iy1 = std::min(ny - 1, std::floor((y1 - b.y_min) / cell));
+    return (ix1 >= ix0 && iy1 >= iy0) ? (ix1 - ix0 + 1) * (iy1 - iy0 + 1) : 0.0;
+  };
+  double edges = 0.0, edge_cell_tests = 0.0, owner_entries = 0.0, centre_tests = 0.0;
   for (const Polygon& polygon : s.world.obstacles) {
     const std::size_t n = polygon.vertices.size();
-    vertices += static_cast<double>(n);
+    if (n == 0) continue;
+    Vec2 lo = polygon.vertices.front(), hi = lo;
     for (std::size_t i = 0; i < n; ++i) {
       const Vec2& a = polygon.vertices[i];
       const Vec2& c = polygon.vertices[(i + 1) % n];
+      lo = lo.cwiseMin(a);
+      hi = hi.cwiseMax(a);
       edges += 1.0;
-      const double ix0 = std::max(0.0, std::floor((std::min(a.x(), c.x()) - reach - b.x_min) / cell));
-      const double ix1 = std::min(nx - 1, std::floor((std::max(a.x(), c.x()) + reach - b.x_min) / cell));
-      const double iy0 = std::max(0.0, std::floor((std::min(a.y(), c.y()) - reach - b.y_min) / cell));
-      const double iy1 = std::min(ny - 1, std::floor((std::max(a.y(), c.y()) + reach - b.y_min) / cell));
-      if (ix1 >= ix0 && iy1 >= iy0) edge_cell_tests += (ix1 - ix0 + 1) * (iy1 - iy0 + 1);
+      edge_cell_tests += box_cells(std::min(a.x(), c.x()) - reach, std::max(a.x(), c.x()) + reach,
+                                   std::min(a.y(), c.y()) - reach, std::max(a.y(), c.y()) + reach);
     }
+    const double owned = box_cells(lo.x(), hi.x(), lo.y(), hi.y());
+    owner_entries += owned;
+    centre_tests += owned * static_cast<double>(n);
   }
-  f.collision_tests = edge_cell_tests + f.collision_cells * vertices;
+  f.collision_tests = edge_cell_tests + centre_tests;
+  f.collision_list_entries = edge_cell_tests + owner_entries;
 
   // LandmarkSensor: a hash of cells range + margin over the bounds grown by one cell on each side (+1),
   // and each landmark's occluders found by a brute-force pass over all edges.
@@ -122,6 +134,11 @@ void CheckSetupFootprint(const Scenario& s, const FootprintParams& p) {
                                Num(p.landmark_margin_m) + " m) has at most " + Count(limits::kMaxGridCells) +
                                " cells, got " + Count(f.landmark_cells) + " cells for range " + Num(s.sensor.range_m) +
                                " m and the bounds " + bounds);
+  if (!(f.collision_list_entries <= limits::kMaxGridListEntries))
+    fail("world.obstacles", "expected obstacles whose collision-grid lists (each edge in the cells within " +
+                                Num(p.collision_max_radius_m) + " m of it, each polygon in the cells of its " +
+                                "bounding box) hold at most " + Count(limits::kMaxGridListEntries) + " entries, got " +
+                                Count(f.collision_list_entries) + ": fewer, smaller or shorter-edged obstacles");
   if (!(f.collision_tests + f.occluder_tests <= limits::kMaxSetupTests)) {
     const bool grid = f.collision_tests >= f.occluder_tests;
     fail(grid ? "world.obstacles" : "landmarks",

@@ -142,6 +142,7 @@ FootprintParams DefaultFootprintParams();
 struct SetupFootprint {
   double collision_cells = 0;  ///< cells of the collision grid
   double collision_tests = 0;  ///< grid construction: edge x cell distance tests + cell centre x vertex tests
+  double collision_list_entries = 0;  ///< entries of the grid's per-cell edge and obstacle lists
   double landmark_cells = 0;   ///< cells of the landmark hash (cell = sensor range + margin)
   double occluder_tests = 0;   ///< landmark x obstacle edge tests for the landmarks' occluder lists
   double lattice_poses = 0;    ///< Algorithm 1's lattice (cells x headings) before the collision test

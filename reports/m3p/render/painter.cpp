@@ -9,6 +9,7 @@
 #include <map>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/output_file.hpp"
 
 namespace m3p {
 
@@ -298,9 +299,18 @@ void Painter::Save(const std::string& path) {
   Impl& m = *impl_;
   M3P_CHECK(m.surface != nullptr, "Painter::Save before Begin");
   cairo_surface_flush(m.surface);
-  const cairo_status_t st = cairo_surface_write_to_png(m.surface, path.c_str());
+  // Encoded in memory, then written atomically: a picture is either complete or absent, never truncated.
+  std::string png;
+  const cairo_status_t st = cairo_surface_write_to_png_stream(
+      m.surface,
+      [](void* closure, const unsigned char* data, unsigned int length) {
+        static_cast<std::string*>(closure)->append(reinterpret_cast<const char*>(data), length);
+        return CAIRO_STATUS_SUCCESS;
+      },
+      &png);
   if (st != CAIRO_STATUS_SUCCESS)
-    throw InputError(path, "--render", std::string("cannot write the picture: ") + cairo_status_to_string(st));
+    throw InputError(path, "--render", std::string("cannot encode the picture: ") + cairo_status_to_string(st));
+  WriteFileAtomically(path, png, "--render");
 }
 
 }  // namespace m3p

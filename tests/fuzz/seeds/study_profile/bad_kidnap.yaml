@@ -1,0 +1,4 @@
+name: x
+scenarios: [six_corridor]
+planners: [nbm3p]
+kidnaps: [anywhere]

@@ -1,0 +1,3 @@
+name: x
+scenarios: [six_corridor]
+planners: [{name: a, preset: nbm3p, set: {rrt.iterations: -5}}]

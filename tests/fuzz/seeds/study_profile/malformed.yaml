@@ -1,0 +1,3 @@
+name: x
+scenarios: [six_corridor
+planners: [nbm3p]
