@@ -3,10 +3,13 @@
 // ever-growing cache shows as a resident set that keeps growing with the number of recoveries; a crash
 // ends the run. How to run it and the measured figures: profiles/HARDENING.md.
 //
-//   m3p_soak [--count 1000] [--scenario six_corridor] [--seed 1] [--threads 1] [--max-steps N]
+//   m3p_soak [--count 1000] [--scenario six_corridor] [--seed 1] [--threads 1] [--max-steps 1500]
+//            [--kidnap random_seeing|random]
 //
-// Recovery i starts at a pose drawn uniformly over the collision-free poses of the scenario from the
-// stream (seed, kKidnap, i) and runs with the seed seed + i: the run is a function of its arguments.
+// Recovery i runs with the seed seed + i from the kidnap pose a study draws for that seed
+// (DrawKidnapPose, sim/episode.hpp: uniform over the free space, redrawn until a landmark is visible for
+// random_seeing): the run is a function of its arguments. The step limit bounds each recovery (a pose
+// that cannot be disambiguated would otherwise run for minutes); memory, not success, is measured.
 // Output: one line per reported recovery (1, 10, 100, 200, ...), with the resident set (VmRSS), its peak
 // (VmHWM) and the terminations so far, then a summary line; exit status 0 when every recovery returned.
 
@@ -19,9 +22,9 @@
 #include <string>
 
 #include "m3p/common/error.hpp"
-#include "m3p/common/rng.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/scenario/scenario.hpp"
+#include "m3p/sim/episode.hpp"
 #include "m3p/sim/recovery.hpp"
 
 namespace {
@@ -37,19 +40,6 @@ long StatusKb(const std::string& field) {
 
 double Mb(long kb) { return kb / 1024.0; }
 
-/// A pose uniformly over the bounds whose robot disk is free (rejection sampling).
-m3p::Pose RandomFreePose(const m3p::RecoveryWorld& world, std::uint64_t seed, std::uint64_t index) {
-  m3p::Rng rng(seed, m3p::StreamPurpose::kKidnap, {index});
-  const m3p::Bounds& b = world.map().bounds();
-  for (;;) {
-    const double x = rng.Uniform(b.x_min, b.x_max);
-    const double y = rng.Uniform(b.y_min, b.y_max);
-    const double theta = rng.Uniform(-m3p::kPi, m3p::kPi);
-    const m3p::Pose pose(x, y, theta);
-    if (world.models().IsFree(pose)) return pose;
-  }
-}
-
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -58,15 +48,20 @@ int main(int argc, char** argv) {
   std::string scenario_name = "six_corridor";
   std::uint64_t seed = 1;
   int threads = 1;
-  int max_steps = 0;
+  int max_steps = 1500;
+  std::string kidnap = "random_seeing";
   app.add_option("--count", count, "Recoveries to run")->capture_default_str()->check(CLI::Range(1, 1000000));
   app.add_option("--scenario", scenario_name, "Built-in scenario name or path")->capture_default_str();
   app.add_option("--seed", seed, "Seed of the kidnap poses and of the recoveries")->capture_default_str();
   app.add_option("--threads", threads, "Worker threads (results do not depend on them)")
       ->capture_default_str()
       ->check(CLI::Range(1, 256));
-  app.add_option("--max-steps", max_steps, "Step limit of one recovery (0: the planner default)")
+  app.add_option("--max-steps", max_steps, "Step limit of one recovery (0: the planner default, 6000)")
+      ->capture_default_str()
       ->check(CLI::Range(0, 1000000));
+  app.add_option("--kidnap", kidnap, "Kidnap poses as a study draws them: random_seeing or random")
+      ->capture_default_str()
+      ->check(CLI::IsMember({"random", "random_seeing"}));
   CLI11_PARSE(app, argc, argv);
 
   try {
@@ -77,8 +72,9 @@ int main(int argc, char** argv) {
     const m3p::RecoveryWorld world(scenario, config, seed);
 
     const long rss_start_kb = StatusKb("VmRSS");
-    std::printf("m3p_soak: %d recoveries on %s, seed %llu, %d threads, step limit %d\n", count, scenario.name.c_str(),
-                static_cast<unsigned long long>(seed), threads, config.execution.max_steps);
+    std::printf("m3p_soak: %d recoveries on %s from %s kidnap poses, seed %llu, %d threads, step limit %d\n", count,
+                scenario.name.c_str(), kidnap.c_str(), static_cast<unsigned long long>(seed), threads,
+                config.execution.max_steps);
     std::printf("%8s %10s %10s %10s %9s  %s\n", "recovery", "rss_MB", "peak_MB", "wall_s", "steps", "terminations");
     std::printf("%8d %10.1f %10.1f %10.1f %9s  (world built)\n", 0, Mb(rss_start_kb), Mb(StatusKb("VmHWM")), 0.0, "-");
 
@@ -87,9 +83,10 @@ int main(int argc, char** argv) {
     long rss_first_kb = 0;
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < count; ++i) {
-      m3p::RobotState robot{RandomFreePose(world, seed, static_cast<std::uint64_t>(i)), 0};
-      const m3p::RecoveryRecord record = m3p::Recover(world, config, seed + static_cast<std::uint64_t>(i), executor,
-                                                      nullptr, &robot, config.execution.max_steps);
+      const std::uint64_t episode_seed = seed + static_cast<std::uint64_t>(i);
+      m3p::RobotState robot{m3p::DrawKidnapPose(scenario, episode_seed, kidnap == "random_seeing"), 0};
+      const m3p::RecoveryRecord record =
+          m3p::Recover(world, config, episode_seed, executor, nullptr, &robot, config.execution.max_steps);
       ++terminations[record.termination];
       steps += record.steps;
       const int done = i + 1;
