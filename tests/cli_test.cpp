@@ -190,7 +190,7 @@ const BadInput kBadInputs[] = {
     {"--scenario DATA/scenarios/bounds_grid.yaml", "scenarios/bounds_grid.yaml", "world.bounds",
      "expected at most 4000000 collision-grid cells"},
     {"--scenario DATA/scenarios/bounds_lattice.yaml", "scenarios/bounds_lattice.yaml", "world.bounds",
-     "expected at most 2000000 poses in Algorithm 1's lattice"},
+     "expected at most 4000000 poses in Algorithm 1's lattice"},
     {"--scenario DATA/scenarios/bow_tie.yaml", "scenarios/bow_tie.yaml", "world.obstacles[0].polygon",
      "expected a simple polygon"},
     {"--scenario DATA/scenarios/zero_area.yaml", "scenarios/zero_area.yaml", "world.obstacles[0].polygon",

@@ -209,6 +209,16 @@ TEST(SetupFootprint, SixCorridorFiguresReplayTheConstructors) {
   EXPECT_LT(f.collision_tests + f.occluder_tests, 0.03 * limits::kMaxSetupTests);
 }
 
+// The limits must admit every world m3p itself generates: the largest rooms world (rooms:1024,room_m=7).
+TEST(SetupFootprint, TheLargestGeneratedWorldFitsTheLimits) {
+  const Scenario s = LoadScenario("rooms:1024,room_m=7");
+  const SetupFootprint f = EstimateSetupFootprint(s, DefaultFootprintParams());
+  EXPECT_GT(f.lattice_poses, 3e6);
+  EXPECT_LT(f.lattice_poses, limits::kMaxLatticePoses);
+  EXPECT_LT(f.collision_tests + f.occluder_tests, 0.1 * limits::kMaxSetupTests);
+  EXPECT_LT(f.collision_list_entries, 0.1 * limits::kMaxGridListEntries);
+}
+
 Scenario Room(double size_m) {
   Scenario s;
   s.name = "room";

@@ -249,7 +249,7 @@ TEST(ScenarioYaml, CorruptedScenariosNameTheField) {
        "expected at most 4000000 collision-grid cells of 0.5 m (about 1000000 m^2), got 8e+07"},
       {"lattice too large", "{x_min: 0, x_max: 10, y_min: 0, y_max: 10}",
        "{x_min: 0, x_max: 300, y_min: 0, y_max: 300}", "world.bounds",
-       "expected at most 2000000 poses in Algorithm 1's lattice (spacing 0.5 m, 12 headings), got 4334412"},
+       "expected at most 4000000 poses in Algorithm 1's lattice (spacing 0.5 m, 12 headings), got 4334412"},
       {"landmark far away", "{id: 2, x: 9,", "{id: 2, x: 3.0e6,", "landmarks[1].x", "within +-1000000 m"},
       {"vertex far away", "[6, 4]]", "[6.0e7, 4]]", "world.obstacles[0].polygon[3][0]", "within +-1000000 m"},
   };

@@ -37,8 +37,9 @@ inline constexpr double kMaxGridListEntries = 5e7;
 /// occluder lists (landmark x obstacle edge tests, an upper bound). 2e9 is a few seconds on one core.
 inline constexpr double kMaxSetupTests = 2e9;
 /// Poses of Algorithm 1's lattice (grid cells x headings) before the collision test: each costs about
-/// 150 bytes when it survives the prefilter.
-inline constexpr double kMaxLatticePoses = 2e6;
+/// 150 bytes when it survives the prefilter (all do when no landmark is in sight). The largest generated
+/// world, rooms:1024,room_m=7, needs 3.3 million.
+inline constexpr double kMaxLatticePoses = 4e6;
 
 /// Nodes and edges of a FIRM roadmap loaded from a file (8x what the mission builds: at most 600 sampled
 /// nodes with 10 neighbours each), which bounds the dynamic programming on it.
