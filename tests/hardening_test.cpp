@@ -22,6 +22,7 @@
 #include "m3p/firm/firm.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/mission.hpp"
+#include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
 
@@ -420,7 +421,7 @@ TEST(RoadmapFiles, SizesAndValuesAreChecked) {
   WriteText(path, j.dump());
   InputError e = ExpectInputError([&] { LoadFirmRoadmap(path); });
   EXPECT_EQ(e.field(), "nodes");
-  ExpectContains(e.what(), "at most 5000 nodes, got 5001");
+  ExpectContains(e.what(), "at most 10000 nodes, got 10001");
 
   j["nodes"] = nlohmann::json::array({node, node});
   j["nodes"][1]["covariance"] = {{1.0, 0, 0}, {0, -1.0, 0}, {0, 0, 1.0}};
@@ -450,6 +451,27 @@ TEST(RoadmapFiles, SizesAndValuesAreChecked) {
 }
 
 // ---- Silent changes of meaning -----------------------------------------------------------------------
+
+TEST(SilentChanges, GraphSizesArePlannerParametersWithBoundedRanges) {
+  // The uniqueness graph may join every pair of its nodes, FIRM every node to its neighbours: refused at
+  // --set time, naming the parameter, instead of running out of memory.
+  for (const char* set : {"roadmap.count=100000", "firm.max_nodes=5001", "firm.max_neighbours=1000"}) {
+    SCOPED_TRACE(set);
+    const std::string s = set;
+    const std::string name = s.substr(0, s.find('='));
+    const InputError e = ExpectInputError([&] {
+      MakePlannerConfig("nbm3p", {{name, s.substr(s.find('=') + 1)}}, "command line", "--planner", "--set");
+    });
+    EXPECT_EQ(e.field(), "--set " + name);
+  }
+  FirmParams firm;
+  firm.min_nodes = 700;  // above max_nodes (600): would silently become 600
+  const PlannerConfig config;
+  const RecoveryWorld world(test::SixCorridor(), config, 1);
+  const InputError e = ExpectInputError([&] { BuildMissionRoadmap(world, config, firm, 1, Serial()); });
+  EXPECT_EQ(e.field(), "firm.min_nodes");
+  ExpectContains(e.what(), "expected at most firm.max_nodes (600), got 700");
+}
 
 TEST(SilentChanges, AMissionRefusesAMinimumAboveFirmsMaximum) {
   Scenario s = test::SixCorridor();  // validated with the default FIRM maximum (600) ...

@@ -14,7 +14,7 @@ namespace m3p::limits {
 /// small by nature and their parse trees cost about 100 bytes per number; meshes and roadmap files may be
 /// larger.
 inline constexpr std::uintmax_t kMaxScenarioFileBytes = 4u << 20;  // 4 MiB
-inline constexpr std::uintmax_t kMaxDataFileBytes = 32u << 20;     // 32 MiB: OBJ meshes, roadmap files
+inline constexpr std::uintmax_t kMaxDataFileBytes = 64u << 20;     // 64 MiB: OBJ meshes, roadmap files
 
 /// Landmarks of a scenario.
 inline constexpr std::size_t kMaxLandmarks = 10'000;
@@ -41,9 +41,11 @@ inline constexpr double kMaxSetupTests = 2e9;
 /// world, rooms:1024,room_m=7, needs 3.3 million.
 inline constexpr double kMaxLatticePoses = 4e6;
 
-/// Nodes and edges of a FIRM roadmap loaded from a file (8x what the mission builds: at most 600 sampled
-/// nodes with 10 neighbours each), which bounds the dynamic programming on it.
-inline constexpr std::size_t kMaxRoadmapNodes = 5'000;
-inline constexpr std::size_t kMaxRoadmapEdges = 100'000;
+/// Nodes and edges of a FIRM roadmap loaded from a file, which bound the dynamic programming on it. A
+/// mission builds at most firm.max_nodes (<= 5,000, sim/params.cpp) sampled nodes, plus start, goal and
+/// the rejoined belief, with at most firm.max_neighbours (<= 100) edges out of and into each: by default
+/// 600 nodes and about 12,000 edges.
+inline constexpr std::size_t kMaxRoadmapNodes = 10'000;
+inline constexpr std::size_t kMaxRoadmapEdges = 1'000'000;
 
 }  // namespace m3p::limits

@@ -170,6 +170,10 @@ FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig&
   if (!sc.goal) throw InputError(sc.source, "goal", "a goal pose is required for the mission");
   // The roadmap nodes of the seed, as many as the uniqueness graph has and more if needed. A minimum above
   // max_nodes would silently become max_nodes: refuse it.
+  if (firm.min_nodes > firm.max_nodes)
+    throw InputError("planner configuration", "firm.min_nodes",
+                     "expected at most firm.max_nodes (" + std::to_string(firm.max_nodes) + "), got " +
+                         std::to_string(firm.min_nodes));
   if (sc.min_roadmap_nodes > firm.max_nodes)
     throw InputError(sc.source, "roadmap.min_nodes",
                      "expected at most " + std::to_string(firm.max_nodes) + " (the FIRM max_nodes), got " +

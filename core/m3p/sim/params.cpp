@@ -203,7 +203,8 @@ std::vector<ParamInfo> MakeParams() {
                   "converged = the same mode count this many observations in a row",
                   [](C& c) -> int& { return c.initial_belief.stable_iterations; }));
   // --- Roadmap nodes and the uniqueness graph (Algorithm 4) ---
-  v.push_back(Int("roadmap.count", "nodes", 1, 100000, "roadmap nodes sampled for the uniqueness graph (and FIRM)",
+  // Bounded by memory (limits.hpp): the uniqueness graph may join every pair of nodes.
+  v.push_back(Int("roadmap.count", "nodes", 1, 5000, "roadmap nodes sampled for the uniqueness graph (and FIRM)",
                   [](C& c) -> int& { return c.roadmap.count; }));
   v.push_back(Real("roadmap.clearance_m", "m", 0, 10, "extra clearance of a roadmap node beyond the robot radius",
                    [](C& c) -> double& { return c.roadmap.clearance_m; }));
@@ -283,13 +284,14 @@ std::vector<ParamInfo> MakeParams() {
   // --- FIRM (the full mission) ---
   v.push_back(Int("firm.min_nodes", "nodes", 1, 100000, "sampled roadmap nodes at least",
                   [](C& c) -> int& { return c.firm.min_nodes; }));
-  v.push_back(Int("firm.max_nodes", "nodes", 1, 100000, "grow the roadmap up to this many nodes ...",
+  // Bounded so that any roadmap a mission builds fits a roadmap file (limits.hpp).
+  v.push_back(Int("firm.max_nodes", "nodes", 1, 5000, "grow the roadmap up to this many nodes ...",
                   [](C& c) -> int& { return c.firm.max_nodes; }));
   v.push_back(Int("firm.node_batch", "nodes", 1, 100000, "... this many at a time",
                   [](C& c) -> int& { return c.firm.node_batch; }));
   v.push_back(Real("firm.connection_radius_m", "m", 0, 1e6, "connect nodes closer than this ...",
                    [](C& c) -> double& { return c.firm.connection_radius_m; }));
-  v.push_back(Int("firm.max_neighbours", "", 1, 100000, "... at most this many nearest ones per node",
+  v.push_back(Int("firm.max_neighbours", "", 1, 100, "... at most this many nearest ones per node",
                   [](C& c) -> int& { return c.firm.max_neighbours; }));
   v.push_back(Int("firm.monte_carlo_runs", "", 1, 100000, "closed-loop simulations per edge",
                   [](C& c) -> int& { return c.firm.monte_carlo_runs; }));
