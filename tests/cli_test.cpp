@@ -12,21 +12,14 @@
 #include <sstream>
 #include <string>
 
+#include "cli_support.hpp"
+
 namespace {
 
 namespace fs = std::filesystem;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using Result = m3p::test::CliResult;
+using m3p::test::ReadFile;
 
 class CliTest : public ::testing::Test {
  protected:
@@ -42,13 +35,7 @@ class CliTest : public ::testing::Test {
   /// The binary run through `prefix` (e.g. setpriv ... as another user).
   Result RunPrefixed(const std::string& prefix, const std::string& args) {
     const fs::path out = dir_ / "stdout.txt", err = dir_ / "stderr.txt";
-    const std::string cmd = prefix + M3P_CLI + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
+    return m3p::test::RunCommand(prefix + M3P_CLI + " " + args, out, err);
   }
 
   fs::path Write(const std::string& name, const std::string& text) {

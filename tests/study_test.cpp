@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "cli_support.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/sim/episode.hpp"
@@ -35,17 +36,8 @@ namespace {
 namespace fs = std::filesystem;
 using namespace m3p;
 
-struct Result {
-  int code = -1;
-  std::string out, err;
-};
-
-std::string ReadFile(const fs::path& p) {
-  std::ifstream in(p);
-  std::stringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+using Result = m3p::test::CliResult;
+using m3p::test::ReadFile;
 
 // Six quick trials: two planners, three seeds, the recovery at the paper's pose.
 const char* kSmallStudy = R"(name: small
@@ -74,13 +66,7 @@ class StudyTest : public ::testing::Test {
     static int n = 0;
     const fs::path out = Dir() / ("stdout" + std::to_string(n) + ".txt");
     const fs::path err = Dir() / ("stderr" + std::to_string(n++) + ".txt");
-    const std::string cmd = std::string(M3P_CLI) + " " + args + " >" + out.string() + " 2>" + err.string();
-    const int status = std::system(cmd.c_str());
-    Result r;
-    r.code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-    r.out = ReadFile(out);
-    r.err = ReadFile(err);
-    return r;
+    return m3p::test::RunCommand(std::string(M3P_CLI) + " " + args, out, err);
   }
 
   static fs::path Write(const std::string& name, const std::string& text) {

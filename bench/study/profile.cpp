@@ -8,6 +8,7 @@
 #include <string_view>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/yaml_paths.hpp"
 #include "m3p/common/format.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/rng.hpp"
@@ -24,23 +25,9 @@ namespace m3p::study {
 
 namespace {
 
-std::string Child(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
-std::string Index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-std::string Describe(const YAML::Node& node) {
-  switch (node.Type()) {
-    case YAML::NodeType::Scalar:
-      return "'" + node.Scalar() + "'";
-    case YAML::NodeType::Sequence:
-      return "a sequence";
-    case YAML::NodeType::Map:
-      return "a mapping";
-    default:
-      return "nothing";
-  }
-}
+using yaml_paths::Child;
+using yaml_paths::Describe;
+using yaml_paths::Index;
 
 class ProfileReader {
  public:

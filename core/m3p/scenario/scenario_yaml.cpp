@@ -20,6 +20,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/yaml_paths.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/tolerant_xml.hpp"
 #include "m3p/scenario/scenario.hpp"
@@ -33,25 +34,9 @@ const std::vector<std::pair<std::string_view, std::string_view>>& BuiltinScenari
 
 namespace {
 
-std::string Child(const std::string& path, std::string_view key) {
-  return path.empty() ? std::string(key) : path + "." + std::string(key);
-}
-
-std::string Index(const std::string& path, std::size_t i) { return path + "[" + std::to_string(i) + "]"; }
-
-/// What a node holds, for "got ..." in messages.
-std::string Describe(const YAML::Node& node) {
-  switch (node.Type()) {
-    case YAML::NodeType::Scalar:
-      return "'" + node.Scalar() + "'";
-    case YAML::NodeType::Sequence:
-      return "a sequence";
-    case YAML::NodeType::Map:
-      return "a mapping";
-    default:
-      return "nothing";
-  }
-}
+using yaml_paths::Child;
+using yaml_paths::Describe;
+using yaml_paths::Index;
 
 /// Reads the fields of one scenario document; knows the source for error messages.
 class ScenarioYamlReader {
