@@ -1,6 +1,8 @@
-# The default study (`m3p study`): the paper's world and mission, every planner m3p has on the same
-# seeds, kidnapped at the paper's pose and at poses drawn anywhere in the free space; the recovery
-# alone and the full mission. Sized to finish in about 2 minutes on a 2-core machine; scale it up
+# The default study (`m3p study`): the paper's world and mission, every planner m3p has (NBM3P, the
+# random policy, NBM3P with Ceres-refined paths, and both on the particle filter) on the same seeds,
+# kidnapped at the paper's pose and at poses drawn anywhere in the free space; the recovery alone and
+# the full mission. The paper's rules as printed (`nbm3p_paper`) are compared in the `robust` study.
+# Sized to finish in about 2 minutes on a 2-core machine; scale it up
 # with `m3p study paper --trials 100 --jobs N`. Format: profiles/STUDIES.md.
 name: paper
 description: six_corridor, paper and random kidnap poses, recovery and full mission, every planner on the same seeds
@@ -11,7 +13,9 @@ planners:
   - nbm3p
   - random
   - nbm3p_ceres
-seeds: {first: 1, count: 4}
+  - pf
+  - pf-random
+seeds: {first: 1, count: 3}
 threads: 1
 limits:
   recovery_steps: 6000

@@ -183,8 +183,11 @@ bool Indistinguishable(const Gaussian& a, const Gaussian& b, const UniquenessGra
       const Pose twin = TransportPose(from, to, node);
       const double rho = (Position(node) - Position(from)).norm();
       const double error_m = 3.0 * (sigma_p + rho * sigma_th);
-      if (error_m > params.max_replay_error_m) continue;
-      ++compared;
+      // A far node's twin is known only roughly; it is still compared, with the tolerances widened by
+      // the error (so that estimation error alone never tells twins apart). Skipping it instead would
+      // call modes indistinguishable on the evidence of the few nodes near them (the arcs of modes
+      // around one landmark look alike nearby and differ farther away).
+      if (error_m <= params.max_replay_error_m) ++compared;
       if (!models.map->IsDiskFree(Position(twin), std::max(0.0, models.robot_radius_m - error_m))) return false;
       if (ViewsDiffer(*models.sensor, node, twin, params, error_m, 3.0 * sigma_th + error_m)) return false;
     }

@@ -44,9 +44,9 @@ struct DistinguishParams {
   /// Rank, for each mode, the nodes nearest to it, as many as keep the view comparisons of one ranking
   /// (modes x nodes x (modes - 1)) within this budget (all nodes for a few modes).
   int max_view_comparisons = 30000;
-  /// Indistinguishable(): a node whose replay error (3 (sigma_p + rho sigma_theta)) exceeds this is too
-  /// far from the modes to be compared (its twin's place is not known well enough) and is skipped; with
-  /// no comparable node at all, the pair is not called indistinguishable.
+  /// Indistinguishable(): every reachable node is compared, with the tolerances widened by its replay
+  /// error 3 (sigma_p + rho sigma_theta); a pair is called indistinguishable only if at least one node
+  /// within this replay error was compared (near nodes are the evidence; far ones can only refute).
   double max_replay_error_m = 0.5;
   /// Indistinguishable(): only nodes the robot can drive to from the mode count (a breadth-first search
   /// over cells of this size whose centres keep the robot disk free).
@@ -71,8 +71,8 @@ std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& b
 /// No node of the graph tells modes a and b apart (see the header comment). The modes are estimates, so
 /// a node at distance rho is replayed with an error of up to 3 (sigma_p + rho sigma_theta) (the larger of
 /// the two modes' position and heading standard deviations); the tolerances and the free-space test
-/// allow for it, so that an exact twin is not told apart by estimation error alone, and nodes where it
-/// exceeds max_replay_error_m are not compared.
+/// allow for it, so that an exact twin is not told apart by estimation error alone. Some node within
+/// max_replay_error_m must have been compared.
 bool Indistinguishable(const Gaussian& a, const Gaussian& b, const UniquenessGraph& graph, const Models& models,
                        const DistinguishParams& params);
 

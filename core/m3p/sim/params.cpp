@@ -299,7 +299,7 @@ std::vector<ParamInfo> MakeParams() {
                   "view comparisons per target ranking (nodes ranked per mode shrink with the mode count)",
                   [](C& c) -> int& { return c.nbm3p.distinguish.max_view_comparisons; }));
   v.push_back(Real("distinguish.max_replay_error_m", "m", 0, 1e6,
-                   "indistinguishable test: skip nodes whose replay error exceeds this",
+                   "indistinguishable test: some node within this replay error must have been compared",
                    [](C& c) -> double& { return c.nbm3p.distinguish.max_replay_error_m; }));
   v.push_back(EnumChoice<PolicySelection>(
       "nbm3p.selection",
