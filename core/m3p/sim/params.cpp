@@ -15,7 +15,6 @@ namespace m3p {
 
 namespace {
 
-constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::string RealText(double v) { return Format("%.17g", v); }
 
