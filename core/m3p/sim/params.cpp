@@ -15,7 +15,6 @@ namespace m3p {
 
 namespace {
 
-
 std::string RealText(double v) { return Format("%.17g", v); }
 
 // Parsers accept exactly one value: the whole text, no trailing garbage.
