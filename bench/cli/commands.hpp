@@ -5,6 +5,7 @@
 
 #include <CLI/CLI.hpp>
 #include <cstdint>
+#include <memory>
 #include <string>
 
 namespace m3p::cli {
@@ -13,15 +14,18 @@ struct RunOptions;
 struct StudyOptions;
 struct DbOptions;
 
-RunOptions* AddRunCommand(CLI::App* app);
+/// The options live in the returned object, which must outlive parsing and the Run* call.
+std::shared_ptr<RunOptions> AddRunCommand(CLI::App* app);
 int RunRunCommand(const RunOptions& options);
 
-StudyOptions* AddStudyCommands(CLI::App* app);
+/// The options live in the returned object, which must outlive parsing and the Run* call.
+std::shared_ptr<StudyOptions> AddStudyCommands(CLI::App* app);
 /// study, studies
 int RunStudyCommands(const StudyOptions& options);
 bool StudyCommandParsed(const StudyOptions& options);
 
-DbOptions* AddDbCommands(CLI::App* app);
+/// The options live in the returned object, which must outlive parsing and the Run* call.
+std::shared_ptr<DbOptions> AddDbCommands(CLI::App* app);
 /// merge, export, report
 int RunDbCommands(const DbOptions& options);
 bool DbCommandParsed(const DbOptions& options);

@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -29,8 +30,8 @@ struct DbOptions {
   std::string report_out;
 };
 
-DbOptions* AddDbCommands(CLI::App* app) {
-  auto* o = new DbOptions;
+std::shared_ptr<DbOptions> AddDbCommands(CLI::App* app) {
+  auto o = std::make_shared<DbOptions>();
   o->merge = app->add_subcommand("merge", "Join results databases (the shards of a study) into one");
   o->merge->add_option("out", o->merge_out, "The merged database (created if missing)")->required();
   o->merge->add_option("inputs", o->merge_inputs, "Databases to merge into it")->required();

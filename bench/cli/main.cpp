@@ -21,9 +21,9 @@ int main(int argc, char** argv) {
   CLI::App app{"m3p: plans, benchmarks and profiles multi-modal motion planning (NBM3P) for a kidnapped robot"};
   app.require_subcommand(1);
 
-  m3p::cli::RunOptions* run = m3p::cli::AddRunCommand(&app);
-  m3p::cli::StudyOptions* study = m3p::cli::AddStudyCommands(&app);
-  m3p::cli::DbOptions* db = m3p::cli::AddDbCommands(&app);
+  const auto run = m3p::cli::AddRunCommand(&app);
+  const auto study = m3p::cli::AddStudyCommands(&app);
+  const auto db = m3p::cli::AddDbCommands(&app);
   CLI::App* scenarios = app.add_subcommand("scenarios", "List the built-in scenarios");
   CLI::App* params =
       app.add_subcommand("params", "List every planner parameter (name, default, unit, range) and the planner presets");

@@ -11,6 +11,7 @@
 #include <iostream>
 #include <optional>
 #include <sstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,8 +53,8 @@ std::string CommandLine(int argc, char** argv) {
   return s;
 }
 
-RunOptions* AddRunCommand(CLI::App* app) {
-  auto* o = new RunOptions;  // lives as long as the program
+std::shared_ptr<RunOptions> AddRunCommand(CLI::App* app) {
+  auto o = std::make_shared<RunOptions>();
   CLI::App* run = app->add_subcommand("run", "Run the mission (or, with --mission recover, one recovery)");
   o->command = run;
   run->add_option("--scenario", o->scenario,

@@ -13,6 +13,7 @@
 #include <optional>
 #include <regex>
 #include <sstream>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,8 +53,8 @@ struct StudyOptions {
   bool dry_run = false;
 };
 
-StudyOptions* AddStudyCommands(CLI::App* app) {
-  auto* o = new StudyOptions;
+std::shared_ptr<StudyOptions> AddStudyCommands(CLI::App* app) {
+  auto o = std::make_shared<StudyOptions>();
   CLI::App* s = app->add_subcommand("study",
                                     "Run a study: seeded trials of every planner, into a results database, "
                                     "with statistics and a report");
