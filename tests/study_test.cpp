@@ -142,6 +142,26 @@ TEST_F(StudyTest, JobsDoNotChangeTheTrialRows) {
   EXPECT_EQ(Count(out / "results.db", "SELECT max(concurrent_max) FROM trials"), 2);
 }
 
+// The README's first command in a fresh clone: no studies/ folder yet; the default --out makes it.
+TEST_F(StudyTest, DefaultOutputFolderIsMadeOnFirstUse) {
+  const fs::path cwd = Dir() / "fresh_clone";
+  fs::create_directories(cwd);
+  const fs::path profile = Write("one.yaml", R"(name: one
+scenarios: [six_corridor]
+missions: [recover]
+kidnaps: [paper]
+planners: [random]
+seeds: [1]
+limits: {recovery_steps: 3000}
+pictures: false
+)");
+  const Result r = m3p::test::RunCommand("cd " + cwd.string() + " && " + M3P_CLI + " study " + profile.string() +
+                                             " --no-report",
+                                         Dir() / "fresh_out.txt", Dir() / "fresh_err.txt");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  EXPECT_EQ(Count(cwd / "studies" / "one" / "results.db", "SELECT count(*) FROM trials"), 1);
+}
+
 TEST_F(StudyTest, KilledAndResumedEqualsStraightThrough) {
   const fs::path profile = Write("small.yaml", kSmallStudy);
   const fs::path db = Dir() / "killed.db";
@@ -171,7 +191,8 @@ TEST_F(StudyTest, KilledAndResumedEqualsStraightThrough) {
   EXPECT_EQ(Count(db, "SELECT count(*) FROM studies WHERE finished_at IS NULL"), 1);
 
   // Without --resume an existing database is refused, and left alone.
-  const Result refused = Run("study " + profile.string() + " --db " + db.string() + " --no-report");
+  const Result refused =
+      Run("study " + profile.string() + " --db " + db.string() + " --out " + (Dir() / "killed").string() + " --no-report");
   EXPECT_EQ(refused.code, 2);
   EXPECT_NE(refused.err.find("--resume"), std::string::npos) << refused.err;
   EXPECT_EQ(Count(db, "SELECT count(*) FROM trials"), stored);

@@ -369,6 +369,9 @@ int RunStudyCommands(const StudyOptions& o) {
   const std::string db = o.db.empty() ? out_dir + "/results.db" : o.db;
   if (std::filesystem::exists(out_dir) && !std::filesystem::is_directory(out_dir))
     throw InputError(out_dir, "--out", "expected a directory, got a file");
+  // The default folder's parent, studies/, is m3p's own: made on first use (a fresh clone has none).
+  // A given --out must be in an existing directory, so that a typo does not grow a tree.
+  if (o.out.empty() && !std::filesystem::exists("studies")) std::filesystem::create_directory("studies");
   CheckOutputDirectory(out_dir, "--out");
   std::filesystem::create_directories(out_dir);
   if (std::filesystem::exists(db)) {
