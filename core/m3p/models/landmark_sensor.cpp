@@ -95,6 +95,12 @@ bool LandmarkSensor::IsVisible(const Pose& x, int index) const {
   return LineOfSight(p, index);
 }
 
+bool LandmarkSensor::HasLandmarkNear(const Vec2& p, int id, double radius) const {
+  bool found = false;
+  ForEachNear(p, std::min(radius, cell_m_), [&](int i, double) { found = found || landmarks_[i].id == id; });
+  return found;
+}
+
 void LandmarkSensor::VisibleLandmarks(const Pose& x, std::vector<int>* out) const {
   out->clear();
   ForEachNear(Position(x), p_.range_m, [&](int i, double) {

@@ -87,6 +87,9 @@ class LandmarkSensor {
   /// Indices of the visible landmarks from x, ascending (exact visibility).
   void VisibleLandmarks(const Pose& x, std::vector<int>* out) const;
 
+  /// True when a landmark with `id` lies within `radius` (<= range + max margin) of p.
+  bool HasLandmarkNear(const Vec2& p, int id, double radius) const;
+
   /// Landmarks a mode at `mean` should see, with margins: `margin_m` on position and
   /// `margin_rad` on heading. Landmarks that are certainly invisible are omitted.
   void PredictVisible(const Pose& mean, double margin_m, double margin_rad, std::vector<PredictedLandmark>* out) const;

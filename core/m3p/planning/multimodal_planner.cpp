@@ -80,6 +80,15 @@ std::vector<RolloutResult> RolloutMatrix(const GaussianMixture& belief, const st
                                          const PlanningContext& ctx, const RolloutParams& params) {
   const std::size_t m = belief.size();
   std::vector<RolloutResult> out(candidates.size() * m);
+  if (params.model == "fast") {
+    // One task per policy: the fast model evaluates every hypothesis of a policy at once.
+    ctx.executor->ForEach(candidates.size(), 1, [&](std::size_t j) {
+      RolloutAllHypotheses(belief, candidates[j].controls, ctx.models, *ctx.gmm, params, out.data() + j * m);
+    });
+    return out;
+  }
+  if (params.model != "exact")
+    throw InputError("planner configuration", "rollout.model", "expected exact or fast, got '" + params.model + "'");
   ctx.executor->ForEach(out.size(), 1, [&](std::size_t k) {
     const std::size_t j = k / m, i = k % m;
     out[k] = RolloutPolicy(belief, candidates[j].controls, i, ctx.models, *ctx.gmm, params);

@@ -1,5 +1,10 @@
 #include "m3p/planning/rollout.hpp"
 
+#include <algorithm>
+#include <cmath>
+
+#include "m3p/belief/gaussian.hpp"
+
 namespace m3p {
 
 RolloutResult RolloutPolicy(const GaussianMixture& belief, const std::vector<Control>& controls, std::size_t hypothesis,
@@ -30,6 +35,317 @@ RolloutResult RolloutPolicy(const GaussianMixture& belief, const std::vector<Con
   r.modes_after = static_cast<int>(b.size());
   r.gain += r.modes_before - r.modes_after;
   return r;
+}
+
+namespace {
+
+// One noise-free observation of the fast model (ID, range, bearing), from a mode's noise-free mean.
+struct FastObs {
+  int id;
+  double range_m, bearing_rad;
+};
+
+// Visibility margins and agreement tolerances of a mode, from its covariance exactly as
+// UpdateWithObservations derives a mode's margins.
+struct Tolerance {
+  double margin_m = 0.0, margin_rad = 0.0;
+  double sigma_p2 = 0.0, sigma_th2 = 0.0;  // largest position variance, heading variance
+  double sigmas = 1.0;
+
+  Tolerance() = default;
+  Tolerance(const Gaussian& g, const MeasurementUpdateParams& mp, double agreement_sigmas) : sigmas(agreement_sigmas) {
+    sigma_p2 = std::max(0.0, MaxPositionVariance(g.cov));
+    sigma_th2 = std::max(0.0, g.cov(2, 2));
+    margin_m = std::clamp(mp.margin_sigmas * std::sqrt(sigma_p2), mp.margin_min_m, mp.margin_max_m);
+    margin_rad = std::max(mp.margin_min_rad, mp.margin_sigmas * std::sqrt(sigma_th2));
+  }
+  // Range and bearing tolerances for a landmark at range r: `sigmas` innovation standard deviations
+  // (sensor noise plus the pose uncertainty projected on the measurement).
+  void At(const LandmarkSensor& sensor, double r, double* tol_r, double* tol_b) const {
+    const Mat2 noise = sensor.NoiseCovariance(r);
+    *tol_r = sigmas * std::sqrt(noise(0, 0) + sigma_p2);
+    *tol_b = sigmas * std::sqrt(noise(1, 1) + sigma_th2 + sigma_p2 / std::max(r * r, 1e-2));
+  }
+  bool Close(const FastObs& a, const FastObs& b, const LandmarkSensor& sensor) const {
+    if (a.id != b.id) return false;
+    double tol_r, tol_b;
+    At(sensor, a.range_m, &tol_r, &tol_b);
+    return std::abs(a.range_m - b.range_m) <= tol_r && std::abs(WrapAngle(a.bearing_rad - b.bearing_rad)) <= tol_b;
+  }
+  // Would a mode with these margins count a landmark seen at o as only maybe visible (near the range
+  // limit or the edge of the field of view)?
+  bool Marginal(const FastObs& o, const SensorParams& sp) const {
+    if (o.range_m > sp.range_m - margin_m) return true;
+    if (sp.half_fov_rad >= kPi) return false;
+    const double slack = margin_rad + (margin_m >= o.range_m ? kPi : std::asin(margin_m / o.range_m));
+    return std::abs(o.bearing_rad) > sp.half_fov_rad - slack;
+  }
+};
+
+// Pairs the observations of a and b greedily (each a partner at most once); used_a / used_b mark the
+// partnered ones.
+void Pair(const std::vector<FastObs>& a, const std::vector<FastObs>& b, const Tolerance& t,
+          const LandmarkSensor& sensor, std::vector<char>* used_a, std::vector<char>* used_b) {
+  used_a->assign(a.size(), 0);
+  used_b->assign(b.size(), 0);
+  for (std::size_t i = 0; i < a.size(); ++i)
+    for (std::size_t j = 0; j < b.size(); ++j)
+      if (!(*used_b)[j] && t.Close(a[i], b[j], sensor)) {
+        (*used_a)[i] = (*used_b)[j] = 1;
+        break;
+      }
+}
+
+// The same observation: every observation has a partner.
+bool SameObservation(const std::vector<FastObs>& a, const std::vector<FastObs>& b, const Tolerance& t,
+                     const LandmarkSensor& sensor) {
+  if (a.size() != b.size()) return false;
+  thread_local std::vector<char> used_a, used_b;
+  Pair(a, b, t, sensor, &used_a, &used_b);
+  return std::all_of(used_a.begin(), used_a.end(), [](char c) { return c != 0; });
+}
+
+// Does the mode at `pose` (own noise-free observation `mode_obs`, tolerances t) survive the
+// observation z of a hypothesis? The exact filter charges an unexplained measurement, which drops
+// the mode below delta_w, for an observation in z the mode cannot associate, unless the mode predicts
+// that landmark as maybe visible (it has a landmark with that ID where the observation puts it, near
+// the range limit or the edge of the field of view), and for a landmark the mode is certain to see
+// (not marginal) that z lacks; partnered observations cost at most a small innovation.
+bool Survives(const std::vector<FastObs>& mode_obs, const Pose& pose, const std::vector<FastObs>& z, const Tolerance& t,
+              const LandmarkSensor& sensor) {
+  thread_local std::vector<char> used_z, used_m;
+  Pair(z, mode_obs, t, sensor, &used_z, &used_m);
+  const SensorParams& sp = sensor.params();
+  for (std::size_t j = 0; j < mode_obs.size(); ++j)
+    if (!used_m[j] && !t.Marginal(mode_obs[j], sp)) return false;  // certain to be seen, not observed
+  for (std::size_t i = 0; i < z.size(); ++i) {
+    if (used_z[i]) continue;
+    if (!t.Marginal(z[i], sp)) return false;  // an observation the mode cannot explain
+    double tol_r, tol_b;
+    t.At(sensor, z[i].range_m, &tol_r, &tol_b);
+    const double heading = pose[2] + z[i].bearing_rad;
+    const Vec2 where = Position(pose) + z[i].range_m * Vec2(std::cos(heading), std::sin(heading));
+    if (!sensor.HasLandmarkNear(where, z[i].id, tol_r + z[i].range_m * tol_b)) return false;
+  }
+  return true;
+}
+
+// A covariance track: one EKF (predict, and update with its leader's own noise-free observation) that
+// stands for every mode following it. Modes start on a shared track when their covariances are
+// congruent (equal up to the rotation between their headings) and leave it, onto a copy, as soon as
+// their observation differs from the leader's: congruent modes with congruent observations have
+// congruent covariances, so one filter serves them all.
+struct Track {
+  Gaussian g;       // the leader's: mean on the leader's noise-free trajectory
+  int leader = -1;  // lowest alive member
+  Tolerance tol;
+};
+
+// A group of hypotheses whose noise-free observations have been the same at every step so far, and
+// the modes that survive all of them (a superset of the group).
+struct Group {
+  std::vector<int> hypotheses;
+  std::vector<int> survivors;
+};
+
+// Per-thread scratch of the fast model, reused across calls.
+struct FastScratch {
+  std::vector<Pose> pose;
+  std::vector<char> free;
+  std::vector<int> stepped;   // the step a mode was last advanced to
+  std::vector<int> track_of;  // each mode's covariance track
+  std::vector<std::vector<FastObs>> obs;
+  std::vector<std::vector<int>> visible;  // landmark indices seen by each mode, sensor order
+  std::vector<Track> tracks;
+  std::vector<int> alive, track_members, member_begin, leaders, cluster_of;
+  std::vector<Group> active, next_active;
+};
+
+Mat3 Turn(double angle) {
+  Mat3 rot = Mat3::Identity();
+  rot.topLeftCorner<2, 2>() << std::cos(angle), -std::sin(angle), std::sin(angle), std::cos(angle);
+  return rot;
+}
+
+// Re-expresses a track's Gaussian for a congruent mode at `pose`.
+Gaussian Congruent(const Gaussian& g, const Pose& pose) {
+  Gaussian out = g;
+  const double turn = WrapAngle(pose[2] - g.mean[2]);
+  if (turn != 0.0) {
+    const Mat3 rot = Turn(turn);
+    out.cov = rot * g.cov * rot.transpose();
+    Symmetrize(&out.cov);
+  }
+  out.mean = pose;
+  return out;
+}
+
+bool CongruentCovariance(const Gaussian& a, const Gaussian& b) {
+  const Gaussian turned = Congruent(a, b.mean);
+  return (turned.cov - b.cov).norm() <= 1e-6 * std::max(b.cov.norm(), 1e-300);
+}
+
+}  // namespace
+
+void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Control>& controls, const Models& models,
+                          const GmmParams& gmm, const RolloutParams& params, RolloutResult* out) {
+  const int n = static_cast<int>(belief.size());
+  const int horizon = static_cast<int>(params.max_steps > 0 ? std::min<std::size_t>(controls.size(), params.max_steps)
+                                                            : controls.size());
+  auto finish = [&](int mode, int steps, int collision_step, int modes_after) {
+    RolloutResult& r = out[mode];
+    r = RolloutResult{};
+    r.modes_before = n;
+    r.steps = steps;
+    r.collision_step = collision_step;
+    if (collision_step > 0) r.gain -= params.c_fail / static_cast<double>(collision_step);
+    r.modes_after = modes_after;
+    r.gain += r.modes_before - r.modes_after;  // the exact rollout's order of operations
+  };
+  if (n <= 1 || horizon == 0) {
+    for (int m = 0; m < n; ++m) finish(m, 0, -1, n);
+    return;
+  }
+
+  const LandmarkSensor& sensor = *models.sensor;
+  const SensorParams& sp = sensor.params();
+  const UnicycleModel& motion = *models.motion;
+  const MeasurementUpdateParams& mp = gmm.measurement;
+  thread_local FastScratch s;
+  s.pose.resize(n);
+  s.free.resize(n);
+  s.stepped.assign(n, 0);
+  s.track_of.assign(n, -1);
+  if (s.obs.size() < static_cast<std::size_t>(n)) s.obs.resize(n);
+  if (s.visible.size() < static_cast<std::size_t>(n)) s.visible.resize(n);
+  s.tracks.clear();
+  for (int m = 0; m < n; ++m) {
+    s.pose[m] = belief[m].g.mean;
+    for (std::size_t t = 0; t < s.tracks.size() && s.track_of[m] < 0; ++t)
+      if (CongruentCovariance(s.tracks[t].g, belief[m].g)) s.track_of[m] = static_cast<int>(t);
+    if (s.track_of[m] < 0) {
+      s.track_of[m] = static_cast<int>(s.tracks.size());
+      s.tracks.push_back({belief[m].g, m, {}});
+    }
+  }
+  s.active.clear();
+  s.active.emplace_back();
+  s.active[0].hypotheses.resize(n);
+  for (int m = 0; m < n; ++m) s.active[0].hypotheses[m] = m;
+  s.active[0].survivors = s.active[0].hypotheses;
+
+  for (int k = 1; k <= horizon && !s.active.empty(); ++k) {
+    const Control& u = controls[k - 1];
+    // 1. Advance every mode some group still needs, once: noise-free mean, collision, observation.
+    s.alive.clear();
+    for (const Group& g : s.active)
+      for (int m : g.survivors)
+        if (s.stepped[m] != k) {
+          s.stepped[m] = k;
+          s.alive.push_back(m);
+        }
+    std::sort(s.alive.begin(), s.alive.end());
+    for (int m : s.alive) {
+      s.pose[m] = motion.Propagate(s.pose[m], u);
+      s.free[m] = models.IsFree(s.pose[m]) ? 1 : 0;
+      sensor.VisibleLandmarks(s.pose[m], &s.visible[m]);
+      std::vector<FastObs>& z = s.obs[m];
+      z.clear();
+      for (int l : s.visible[m]) {
+        const Vec2 h = LandmarkSensor::Measure(s.pose[m], sensor.landmarks()[l].position);
+        z.push_back({sensor.landmarks()[l].id, h[0], h[1]});
+      }
+      std::sort(z.begin(), z.end(),
+                [](const FastObs& a, const FastObs& b) { return a.id != b.id ? a.id < b.id : a.range_m < b.range_m; });
+    }
+    // 2. Covariance tracks: predict each live track for its (lowest alive) leader; members whose
+    //    observation differs from the leader's leave it, clustered by observation, onto copies.
+    const std::size_t n_tracks = s.tracks.size();
+    s.member_begin.assign(n_tracks + 1, 0);
+    for (int m : s.alive) ++s.member_begin[s.track_of[m] + 1];
+    for (std::size_t t = 0; t < n_tracks; ++t) s.member_begin[t + 1] += s.member_begin[t];
+    s.track_members.resize(s.alive.size());
+    {
+      std::vector<int>& fill = s.leaders;  // reused as a cursor per track
+      fill.assign(s.member_begin.begin(), s.member_begin.end() - 1);
+      for (int m : s.alive) s.track_members[fill[s.track_of[m]]++] = m;  // ascending within a track
+    }
+    for (std::size_t t = 0; t < n_tracks; ++t) {
+      const int b = s.member_begin[t], e = s.member_begin[t + 1];
+      if (b == e) continue;
+      const int leader = s.track_members[b];
+      EkfPredict(motion, u, &s.tracks[t].g);  // the mean follows the previous leader's trajectory
+      s.tracks[t].leader = leader;
+      s.tracks[t].g = Congruent(s.tracks[t].g, s.pose[leader]);
+      s.tracks[t].tol = Tolerance(s.tracks[t].g, mp, params.agreement_sigmas);
+      const Tolerance tol = s.tracks[t].tol;  // s.tracks grows below
+      s.cluster_of.clear();                   // the tracks of the clusters that leave this one
+      for (int p = b + 1; p < e; ++p) {
+        const int m = s.track_members[p];
+        if (SameObservation(s.obs[m], s.obs[leader], tol, sensor)) continue;
+        std::size_t c = 0;
+        while (c < s.cluster_of.size() &&
+               !SameObservation(s.obs[m], s.obs[s.tracks[s.cluster_of[c]].leader], tol, sensor))
+          ++c;
+        if (c == s.cluster_of.size()) {
+          s.cluster_of.push_back(static_cast<int>(s.tracks.size()));
+          Track split{Congruent(s.tracks[t].g, s.pose[m]), m, tol};
+          s.tracks.push_back(split);
+        }
+        s.track_of[m] = s.cluster_of[c];
+      }
+    }
+    // 3. Split every group of hypotheses by observation; the survivors of a sub-group are the modes
+    //    of its parent's survivors that survive the sub-group's observation.
+    s.next_active.clear();
+    for (Group& g : s.active) {
+      s.leaders.clear();
+      s.cluster_of.resize(g.hypotheses.size());
+      for (std::size_t p = 0; p < g.hypotheses.size(); ++p) {
+        const int h = g.hypotheses[p];
+        std::size_t sub = 0;
+        while (sub < s.leaders.size() &&
+               !SameObservation(s.obs[h], s.obs[s.leaders[sub]], s.tracks[s.track_of[s.leaders[sub]]].tol, sensor))
+          ++sub;
+        if (sub == s.leaders.size()) s.leaders.push_back(h);
+        s.cluster_of[p] = static_cast<int>(sub);
+      }
+      for (std::size_t sub = 0; sub < s.leaders.size(); ++sub) {
+        const std::vector<FastObs>& z = s.obs[s.leaders[sub]];
+        Group next;
+        for (std::size_t p = 0; p < g.hypotheses.size(); ++p)
+          if (s.cluster_of[p] == static_cast<int>(sub)) next.hypotheses.push_back(g.hypotheses[p]);
+        for (int m : g.survivors)
+          if (Survives(s.obs[m], s.pose[m], z, s.tracks[s.track_of[m]].tol, sensor)) next.survivors.push_back(m);
+        const int size = static_cast<int>(next.survivors.size());
+        bool collided = false;
+        for (int m : next.survivors) collided = collided || !s.free[m];
+        for (int h : next.hypotheses) collided = collided || !s.free[h];
+        if (collided) {
+          for (int h : next.hypotheses) finish(h, k, k, size);
+        } else if (size == 1 || k == horizon) {
+          for (int h : next.hypotheses) finish(h, k, -1, size);
+        } else {
+          s.next_active.push_back(std::move(next));
+        }
+      }
+    }
+    std::swap(s.active, s.next_active);
+    // 4. Update the live tracks with their leaders' own observations (zero innovation: the mean
+    //    stays on the noise-free trajectory, the covariance shrinks as the exact filter's does). A
+    //    marginal landmark is left out: a surviving mode is updated with it only when the hypothesis
+    //    sees it too, and it is the surviving modes whose margins the track stands for.
+    for (Track& track : s.tracks) {
+      if (track.leader < 0 || s.stepped[track.leader] != k) continue;
+      for (int l : s.visible[track.leader]) {
+        const Vec2& lp = sensor.landmarks()[l].position;
+        const Vec2 h = LandmarkSensor::Measure(track.g.mean, lp);
+        if (track.tol.Marginal({sensor.landmarks()[l].id, h[0], h[1]}, sp)) continue;
+        EkfUpdateLandmark(sensor, lp, h, &track.g);
+      }
+      track.g.mean = s.pose[track.leader];
+    }
+  }
 }
 
 }  // namespace m3p

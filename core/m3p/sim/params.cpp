@@ -259,6 +259,13 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.nbm3p.rollout.c_fail; }));
   v.push_back(Int("rollout.max_steps", "steps", 0, 10000000, "rollout horizon (0: the whole policy)",
                   [](C& c) -> int& { return c.nbm3p.rollout.max_steps; }));
+  v.push_back(Choice("rollout.model", {"exact", "fast"},
+                     "exact: every mode's filter per (policy, hypothesis); fast: observation agreement classes per "
+                     "policy, modes^2 instead of modes^3 (planning/rollout.hpp)",
+                     [](C& c) -> std::string& { return c.nbm3p.rollout.model; }));
+  v.push_back(Real("rollout.agreement_sigmas", "", 0, 1e3,
+                   "fast model: observations agree within this many sensor sigmas in range and bearing",
+                   [](C& c) -> double& { return c.nbm3p.rollout.agreement_sigmas; }));
   // --- Receding horizon (Algorithm 3) ---
   v.push_back(Int("execution.max_steps", "steps", 1, 100000000, "step limit of a recovery",
                   [](C& c) -> int& { return c.execution.max_steps; }));
