@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <map>
 #include <tuple>
 
@@ -58,6 +59,7 @@ CollisionMap::CollisionMap(World world, Options options) : world_(std::move(worl
   nx_ = std::max(1, static_cast<int>(std::ceil(b.Width() / options_.cell_m)));
   ny_ = std::max(1, static_cast<int>(std::ceil(b.Height() / options_.cell_m)));
   const double half_diag = 0.5 * std::sqrt(2.0) * options_.cell_m;
+  half_diagonal_m_ = half_diag;
   // A quarter-cell of slack lets IsCapsuleFree sample the segment at quarter-cell steps.
   const double reach = options_.max_radius_m + half_diag + 0.25 * options_.cell_m;
 
@@ -82,11 +84,22 @@ CollisionMap::CollisionMap(World world, Options options) : world_(std::move(worl
       }
     }
   }
+  // Each cell's edges sorted by their distance from the cell centre (ties by index), with the
+  // distances: a query near the centre stops at the first edge too far to matter.
   cell_begin_.resize(lists.size() + 1);
   cell_begin_[0] = 0;
+  std::vector<std::pair<double, std::uint32_t>> sorted;
   for (std::size_t i = 0; i < lists.size(); ++i) {
     cell_begin_[i + 1] = cell_begin_[i] + static_cast<std::uint32_t>(lists[i].size());
-    cell_edges_.insert(cell_edges_.end(), lists[i].begin(), lists[i].end());
+    const int iy = static_cast<int>(i) / nx_, ix = static_cast<int>(i) % nx_;
+    const Vec2 c(b.x_min + (ix + 0.5) * options_.cell_m, b.y_min + (iy + 0.5) * options_.cell_m);
+    sorted.clear();
+    for (std::uint32_t e : lists[i]) sorted.emplace_back(PointSegmentDistance(c, edges_[e].a, edges_[e].b), e);
+    std::sort(sorted.begin(), sorted.end());
+    for (const auto& [d, e] : sorted) {
+      cell_edges_.push_back(e);
+      cell_edge_distance_.push_back(d);
+    }
   }
   // Per cell, the obstacles whose bounding box meets the cell: a point can only be inside those.
   // Built from each obstacle's box, so construction is linear in the covered area rather than
@@ -154,7 +167,9 @@ bool CollisionMap::IsDiskFree(const Vec2& p, double radius) const {
   int ix, iy;
   if (!CellOf(p, &ix, &iy)) return false;
   const int cell = CellIndex(ix, iy);
-  for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+  // An edge within `radius` of p is within radius + half a diagonal of the cell centre.
+  const double reach = radius + half_diagonal_m_ + kDistanceSlackM;
+  for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1] && cell_edge_distance_[k] <= reach; ++k) {
     const Segment& s = edges_[cell_edges_[k]];
     if (PointSegmentDistance(p, s.a, s.b) <= radius) return false;
   }
@@ -193,23 +208,46 @@ bool CollisionMap::IsCapsuleFree(const Vec2& a, const Vec2& b, double radius) co
   if (!IsDiskFree(a, radius) || !IsDiskFree(b, radius)) return false;
   // The bounds are convex, so the end disks being inside keeps the whole capsule inside. With both
   // ends outside every obstacle, the capsule is free iff no edge comes within `radius` of ab.
+  // Walk the cells the segment crosses (a grid traversal, both ends inside the bounds): every point
+  // p of ab lies in a visited cell, and an edge within `radius` of p is within radius + half a
+  // diagonal of that cell's centre, so each cell's edges beyond that distance can be skipped.
   const Bounds& bd = world_.bounds;
-  const double len = (b - a).norm();
-  // Visit the cells under the segment by sampling it at a quarter cell; every point of ab lies in
-  // a visited cell's neighbourhood because each cell lists edges within max_radius of itself.
-  const int steps = std::max(1, static_cast<int>(std::ceil(len / (0.25 * options_.cell_m))));
-  int last_cell = -1;
-  for (int i = 0; i <= steps; ++i) {
-    const Vec2 q = a + (b - a) * (static_cast<double>(i) / steps);
-    const int ix = std::clamp(static_cast<int>((q.x() - bd.x_min) / options_.cell_m), 0, nx_ - 1);
-    const int iy = std::clamp(static_cast<int>((q.y() - bd.y_min) / options_.cell_m), 0, ny_ - 1);
+  const double reach = radius + half_diagonal_m_ + kDistanceSlackM;
+  const double inv = 1.0 / options_.cell_m;
+  const double fx = (a.x() - bd.x_min) * inv, fy = (a.y() - bd.y_min) * inv;
+  const double gx = (b.x() - bd.x_min) * inv, gy = (b.y() - bd.y_min) * inv;
+  int ix = std::clamp(static_cast<int>(fx), 0, nx_ - 1), iy = std::clamp(static_cast<int>(fy), 0, ny_ - 1);
+  const int jx = std::clamp(static_cast<int>(gx), 0, nx_ - 1), jy = std::clamp(static_cast<int>(gy), 0, ny_ - 1);
+  const double dx = gx - fx, dy = gy - fy;
+  const int sx = dx > 0 ? 1 : -1, sy = dy > 0 ? 1 : -1;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  // Parameter t in [0, 1] along ab at which the walk crosses the next vertical / horizontal line.
+  double t_x = dx != 0.0 ? ((sx > 0 ? ix + 1 : ix) - fx) / dx : kInf;
+  double t_y = dy != 0.0 ? ((sy > 0 ? iy + 1 : iy) - fy) / dy : kInf;
+  const double step_x = dx != 0.0 ? sx / dx : kInf, step_y = dy != 0.0 ? sy / dy : kInf;
+  for (int guard = 0; guard <= nx_ + ny_ + 2; ++guard) {
     const int cell = CellIndex(ix, iy);
-    if (cell == last_cell) continue;
-    last_cell = cell;
-    for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1]; ++k) {
+    for (std::uint32_t k = cell_begin_[cell]; k < cell_begin_[cell + 1] && cell_edge_distance_[k] <= reach; ++k) {
       const Segment& s = edges_[cell_edges_[k]];
       if (SegmentSegmentDistance(a, b, s.a, s.b) <= radius) return false;
     }
+    if (ix == jx && iy == jy) break;
+    // Step into the neighbour the segment enters next (both when it passes a corner exactly).
+    if (t_x < t_y) {
+      ix += sx;
+      t_x += step_x;
+    } else if (t_y < t_x) {
+      iy += sy;
+      t_y += step_y;
+    } else {
+      // Through a corner: the two side cells hold only the corner point, which the diagonal cell
+      // shares, so stepping diagonally still visits a cell containing every point of ab.
+      ix += sx;
+      iy += sy;
+      t_x += step_x;
+      t_y += step_y;
+    }
+    if (ix < 0 || ix >= nx_ || iy < 0 || iy >= ny_) break;  // rounding at the far end
   }
   return true;
 }

@@ -60,8 +60,11 @@ class CollisionMap {
   Options options_;
   std::vector<Segment> edges_;
   int nx_ = 0, ny_ = 0;
-  std::vector<std::uint32_t> cell_begin_;  // CSR offsets, size nx*ny+1
-  std::vector<std::uint32_t> cell_edges_;
+  std::vector<std::uint32_t> cell_begin_;   // CSR offsets, size nx*ny+1
+  std::vector<std::uint32_t> cell_edges_;   // per cell, by distance from the cell centre
+  std::vector<double> cell_edge_distance_;  // ... and those distances
+  double half_diagonal_m_ = 0.0;
+  static constexpr double kDistanceSlackM = 1e-9;  // rounding of the stored distances
   std::vector<std::uint8_t> centre_inside_;
   std::vector<std::uint32_t> cell_obstacle_begin_;  // CSR offsets, size nx*ny+1
   std::vector<std::uint32_t> cell_obstacles_;       // obstacles whose bounding box meets the cell

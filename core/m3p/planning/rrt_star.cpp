@@ -13,6 +13,7 @@
 #include <ompl/util/Console.h>
 #include <mutex>
 
+#include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
 
 namespace ob = ompl::base;
@@ -200,10 +201,16 @@ PlannedPath PlanOnce(const CollisionMap& map, double robot_radius_m, const Pose&
 
 PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
                         const RrtStarParams& params, std::uint64_t stream_key) {
-  QuietOmpl();
+  const bool native = params.backend == "native";
+  if (!native && params.backend != "ompl")
+    throw InputError("planner configuration", "rrt.backend", "expected ompl or native, got '" + params.backend + "'");
+  if (!native) QuietOmpl();
   PlannedPath out;
   for (int a = 0; a < std::max(1, params.attempts); ++a) {
-    out = PlanOnce(map, robot_radius_m, start, goal, params, params.iterations << a, Mix64(stream_key + a));
+    const int iterations = params.iterations << a;
+    const std::uint64_t key = Mix64(stream_key + a);
+    out = native ? PlanRrtStarNativeOnce(map, robot_radius_m, start, goal, params, iterations, key)
+                 : PlanOnce(map, robot_radius_m, start, goal, params, iterations, key);
     out.attempts = a + 1;
     if (out.solved) break;
   }

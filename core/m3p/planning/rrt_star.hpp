@@ -16,6 +16,7 @@
 // plain robot radius, so a mode that sits close to a wall can still leave it.
 
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "m3p/common/types.hpp"
@@ -33,6 +34,9 @@ struct RrtStarParams {
   double clearance_m = 0.15;     ///< inflation of the robot radius for planning
   double escape_radius_m = 1.0;
   int attempts = 3;  ///< on failure, retry with twice the iterations (fresh stream)
+  /// "ompl": OMPL's RRTstar; "native": m3p's own implementation of the same algorithm
+  /// (rrt_star_native.cpp), several times faster, a different function of the stream key.
+  std::string backend = "ompl";
 };
 
 struct PlannedPath {
@@ -47,6 +51,10 @@ struct PlannedPath {
 /// Mix64(stream_key + a), so the result stays a function of the key.
 PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
                         const RrtStarParams& params, std::uint64_t stream_key);
+
+/// One run of the native backend (no retries); `iterations` samples from the stream `stream_key`.
+PlannedPath PlanRrtStarNativeOnce(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
+                                  const RrtStarParams& params, int iterations, std::uint64_t stream_key);
 
 /// The validity rule above, for post-processing: is the motion a-b acceptable for this plan?
 struct PlanValidity {

@@ -234,6 +234,9 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.nbm3p.rrt.escape_radius_m; }));
   v.push_back(Int("rrt.attempts", "", 1, 20, "RRT* runs on failure (each with twice the iterations)",
                   [](C& c) -> int& { return c.nbm3p.rrt.attempts; }));
+  v.push_back(Choice("rrt.backend", {"ompl", "native"},
+                     "RRT* implementation: OMPL's RRTstar, or m3p's own (the same algorithm, several times faster)",
+                     [](C& c) -> std::string& { return c.nbm3p.rrt.backend; }));
   v.push_back(Bool("nbm3p.align_final_heading", "turn to the target node's heading at the end of a policy",
                    [](C& c) -> bool& { return c.nbm3p.align_final_heading; }));
   // --- Controls from a path (planning/controls.hpp, planning/path_tracking.hpp) ---
