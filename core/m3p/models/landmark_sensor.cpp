@@ -18,12 +18,21 @@ LandmarkSensor::LandmarkSensor(std::vector<Landmark> landmarks, SensorParams par
   nx_ = static_cast<int>(std::ceil((b.Width() + 2 * cell_m_) / cell_m_)) + 1;
   ny_ = static_cast<int>(std::ceil((b.Height() + 2 * cell_m_) / cell_m_)) + 1;
   cells_.assign(static_cast<std::size_t>(nx_) * ny_, {});
+  fine_cell_m_ = p_.range_m;
+  fine_x0_ = b.x_min - p_.range_m;
+  fine_y0_ = b.y_min - p_.range_m;
+  fine_nx_ = static_cast<int>(std::ceil((b.Width() + 2 * p_.range_m) / fine_cell_m_)) + 1;
+  fine_ny_ = static_cast<int>(std::ceil((b.Height() + 2 * p_.range_m) / fine_cell_m_)) + 1;
+  fine_cells_.assign(static_cast<std::size_t>(fine_nx_) * fine_ny_, {});
   occluders_.resize(landmarks_.size());
   for (std::size_t i = 0; i < landmarks_.size(); ++i) {
     const Vec2& l = landmarks_[i].position;
     const int ix = std::clamp(static_cast<int>((l.x() - x0_) / cell_m_), 0, nx_ - 1);
     const int iy = std::clamp(static_cast<int>((l.y() - y0_) / cell_m_), 0, ny_ - 1);
     cells_[iy * nx_ + ix].push_back(static_cast<int>(i));
+    const int fx = std::clamp(static_cast<int>(std::floor((l.x() - fine_x0_) / fine_cell_m_)), 0, fine_nx_ - 1);
+    const int fy = std::clamp(static_cast<int>(std::floor((l.y() - fine_y0_) / fine_cell_m_)), 0, fine_ny_ - 1);
+    fine_cells_[static_cast<std::size_t>(fy) * fine_nx_ + fx].push_back(static_cast<int>(i));
     for (int e : map.EdgesWithin(l, p_.range_m + 2.0 * max_margin_m_)) {
       const Segment& sg = map.edges()[e];
       occluders_[i].push_back({sg.a, sg.b, sg.a.cwiseMin(sg.b), sg.a.cwiseMax(sg.b)});
@@ -102,10 +111,22 @@ bool LandmarkSensor::HasLandmarkNear(const Vec2& p, int id, double radius) const
 }
 
 void LandmarkSensor::VisibleLandmarks(const Pose& x, std::vector<int>* out) const {
+  // The fine grid (cells of the range) holds fewer candidates than the 3 x 3 block of the
+  // coarse one; every landmark within range lies in a cell overlapping the disk's bounding box.
   out->clear();
-  ForEachNear(Position(x), p_.range_m, [&](int i, double) {
-    if (IsVisible(x, i)) out->push_back(i);
-  });
+  const Vec2 p = Position(x);
+  const double r = p_.range_m;
+  const int ix0 = std::max(0, static_cast<int>(std::floor((p.x() - r - fine_x0_) / fine_cell_m_)));
+  const int ix1 = std::min(fine_nx_ - 1, static_cast<int>(std::floor((p.x() + r - fine_x0_) / fine_cell_m_)));
+  const int iy0 = std::max(0, static_cast<int>(std::floor((p.y() - r - fine_y0_) / fine_cell_m_)));
+  const int iy1 = std::min(fine_ny_ - 1, static_cast<int>(std::floor((p.y() + r - fine_y0_) / fine_cell_m_)));
+  for (int iy = iy0; iy <= iy1; ++iy)
+    for (int ix = ix0; ix <= ix1; ++ix)
+      for (int i : fine_cells_[static_cast<std::size_t>(iy) * fine_nx_ + ix]) {
+        const Vec2 d = landmarks_[i].position - p;
+        if (d.squaredNorm() > r * r) continue;
+        if (IsVisible(x, i)) out->push_back(i);
+      }
   std::sort(out->begin(), out->end());
 }
 

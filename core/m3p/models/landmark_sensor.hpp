@@ -108,6 +108,11 @@ class LandmarkSensor {
   int nx_ = 1, ny_ = 1;
   double x0_ = 0.0, y0_ = 0.0;
   std::vector<std::vector<int>> cells_;
+  // A finer hash (cells of the range, not range + margin) for exact visibility queries. Landmarks outside the
+  // bounds by more than the range are clamped into the border cells, which the query box then covers.
+  double fine_cell_m_ = 1.0, fine_x0_ = 0.0, fine_y0_ = 0.0;
+  int fine_nx_ = 1, fine_ny_ = 1;
+  std::vector<std::vector<int>> fine_cells_;
   // Obstacle edges that can occlude each landmark (within range + 2 x max margin of it), with their
   // bounding boxes for quick rejection.
   struct Occluder {

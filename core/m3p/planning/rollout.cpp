@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "m3p/belief/gaussian.hpp"
 
@@ -68,9 +69,13 @@ struct Tolerance {
   }
   bool Close(const FastObs& a, const FastObs& b, const LandmarkSensor& sensor) const {
     if (a.id != b.id) return false;
-    double tol_r, tol_b;
-    At(sensor, a.range_m, &tol_r, &tol_b);
-    return std::abs(a.range_m - b.range_m) <= tol_r && std::abs(WrapAngle(a.bearing_rad - b.bearing_rad)) <= tol_b;
+    const SensorParams& sp = sensor.params();
+    const double sr = sp.eta_range * a.range_m + sp.sigma_range_m;
+    const double sb = sp.eta_bearing * a.range_m + sp.sigma_bearing_rad;
+    const double dr = a.range_m - b.range_m, db = WrapAngle(a.bearing_rad - b.bearing_rad);
+    const double s2 = sigmas * sigmas;
+    return dr * dr <= s2 * (sr * sr + sigma_p2) &&
+           db * db <= s2 * (sb * sb + sigma_th2 + sigma_p2 / std::max(a.range_m * a.range_m, 1e-2));
   }
   // Would a mode with these margins count a landmark seen at o as only maybe visible (near the range
   // limit or the edge of the field of view)?
@@ -100,34 +105,43 @@ void Pair(const std::vector<FastObs>& a, const std::vector<FastObs>& b, const To
 bool SameObservation(const std::vector<FastObs>& a, const std::vector<FastObs>& b, const Tolerance& t,
                      const LandmarkSensor& sensor) {
   if (a.size() != b.size()) return false;
+  // Both lists are sorted by (ID, range): look-alike observations pair up in order.
+  bool in_order = true;
+  for (std::size_t i = 0; i < a.size() && in_order; ++i) in_order = t.Close(a[i], b[i], sensor);
+  if (in_order) return true;
   thread_local std::vector<char> used_a, used_b;
   Pair(a, b, t, sensor, &used_a, &used_b);
   return std::all_of(used_a.begin(), used_a.end(), [](char c) { return c != 0; });
 }
 
-// Does the mode at `pose` (own noise-free observation `mode_obs`, tolerances t) survive the
-// observation z of a hypothesis? The exact filter charges an unexplained measurement, which drops
-// the mode below delta_w, for an observation in z the mode cannot associate, unless the mode predicts
-// that landmark as maybe visible (it has a landmark with that ID where the observation puts it, near
-// the range limit or the edge of the field of view), and for a landmark the mode is certain to see
-// (not marginal) that z lacks; partnered observations cost at most a small innovation.
-bool Survives(const std::vector<FastObs>& mode_obs, const Pose& pose, const std::vector<FastObs>& z, const Tolerance& t,
-              const LandmarkSensor& sensor) {
+// How many unexplained measurements the exact filter charges the mode at `pose` (own noise-free
+// observation `mode_obs`, tolerances t) under the observation z of a hypothesis: an observation in z
+// the mode cannot associate, unless the mode predicts that landmark as maybe visible (it has a
+// landmark with that ID where the observation puts it, near the range limit or the edge of the field
+// of view), and a landmark the mode is certain to see (not marginal) that z lacks. Partnered
+// observations cost at most a small innovation, which the fast model neglects.
+int Unexplained(const std::vector<FastObs>& mode_obs, const Pose& pose, const std::vector<FastObs>& z,
+                const Tolerance& t, const LandmarkSensor& sensor) {
+  if (SameObservation(mode_obs, z, t, sensor)) return 0;  // the common case: a look-alike
   thread_local std::vector<char> used_z, used_m;
   Pair(z, mode_obs, t, sensor, &used_z, &used_m);
   const SensorParams& sp = sensor.params();
+  int count = 0;
   for (std::size_t j = 0; j < mode_obs.size(); ++j)
-    if (!used_m[j] && !t.Marginal(mode_obs[j], sp)) return false;  // certain to be seen, not observed
+    if (!used_m[j] && !t.Marginal(mode_obs[j], sp)) ++count;  // certain to be seen, not observed
   for (std::size_t i = 0; i < z.size(); ++i) {
     if (used_z[i]) continue;
-    if (!t.Marginal(z[i], sp)) return false;  // an observation the mode cannot explain
+    if (!t.Marginal(z[i], sp)) {  // an observation the mode cannot explain
+      ++count;
+      continue;
+    }
     double tol_r, tol_b;
     t.At(sensor, z[i].range_m, &tol_r, &tol_b);
     const double heading = pose[2] + z[i].bearing_rad;
     const Vec2 where = Position(pose) + z[i].range_m * Vec2(std::cos(heading), std::sin(heading));
-    if (!sensor.HasLandmarkNear(where, z[i].id, tol_r + z[i].range_m * tol_b)) return false;
+    if (!sensor.HasLandmarkNear(where, z[i].id, tol_r + z[i].range_m * tol_b)) ++count;
   }
-  return true;
+  return count;
 }
 
 // A covariance track: one EKF (predict, and update with its leader's own noise-free observation) that
@@ -142,10 +156,11 @@ struct Track {
 };
 
 // A group of hypotheses whose noise-free observations have been the same at every step so far, and
-// the modes that survive all of them (a superset of the group).
+// the modes that survive all of them (a superset of the group) with their log-weights.
 struct Group {
   std::vector<int> hypotheses;
   std::vector<int> survivors;
+  std::vector<double> log_weight;  // normalised: log of the survivor's weight in this group's belief
 };
 
 // Per-thread scratch of the fast model, reused across calls.
@@ -158,6 +173,7 @@ struct FastScratch {
   std::vector<std::vector<int>> visible;  // landmark indices seen by each mode, sensor order
   std::vector<Track> tracks;
   std::vector<int> alive, track_members, member_begin, leaders, cluster_of;
+  std::vector<double> weights;
   std::vector<Group> active, next_active;
 };
 
@@ -182,7 +198,8 @@ Gaussian Congruent(const Gaussian& g, const Pose& pose) {
 
 bool CongruentCovariance(const Gaussian& a, const Gaussian& b) {
   const Gaussian turned = Congruent(a, b.mean);
-  return (turned.cov - b.cov).norm() <= 1e-6 * std::max(b.cov.norm(), 1e-300);
+  // Margins need the covariance to a few per cent; modes from one Algorithm 1 agree far better.
+  return (turned.cov - b.cov).norm() <= 1e-3 * std::max(b.cov.norm(), 1e-300);
 }
 
 }  // namespace
@@ -233,6 +250,12 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
   s.active[0].hypotheses.resize(n);
   for (int m = 0; m < n; ++m) s.active[0].hypotheses[m] = m;
   s.active[0].survivors = s.active[0].hypotheses;
+  s.active[0].log_weight.resize(n);
+  {
+    double sum = 0.0;
+    for (int m = 0; m < n; ++m) sum += belief[m].weight;
+    for (int m = 0; m < n; ++m) s.active[0].log_weight[m] = std::log(belief[m].weight / sum);
+  }
 
   for (int k = 1; k <= horizon && !s.active.empty(); ++k) {
     const Control& u = controls[k - 1];
@@ -315,8 +338,38 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
         Group next;
         for (std::size_t p = 0; p < g.hypotheses.size(); ++p)
           if (s.cluster_of[p] == static_cast<int>(sub)) next.hypotheses.push_back(g.hypotheses[p]);
-        for (int m : g.survivors)
-          if (Survives(s.obs[m], s.pose[m], z, s.tracks[s.track_of[m]].tol, sensor)) next.survivors.push_back(m);
+        // Eq. 2 with the unexplained measurements' D^2 (the rest neglected), normalised, then the
+        // pruning of GaussianMixture::Update: below delta_w goes, never the heaviest.
+        s.weights.resize(g.survivors.size());
+        double max_log = -std::numeric_limits<double>::infinity();
+        bool any_charged = false;
+        for (std::size_t p = 0; p < g.survivors.size(); ++p) {
+          const int m = g.survivors[p];
+          const int charged = Unexplained(s.obs[m], s.pose[m], z, s.tracks[s.track_of[m]].tol, sensor);
+          any_charged = any_charged || charged > 0;
+          s.weights[p] = g.log_weight[p] - 0.5 * mp.unmatched_mahalanobis_sq * charged;
+          max_log = std::max(max_log, s.weights[p]);
+        }
+        if (!any_charged) {
+          // Nothing charged: the weights stay as they are (they are normalised and above delta_w).
+          next.survivors = g.survivors;
+          next.log_weight = g.log_weight;
+        } else {
+          double sum = 0.0;
+          std::size_t heaviest = 0;
+          for (std::size_t p = 0; p < g.survivors.size(); ++p) {
+            sum += std::exp(s.weights[p] - max_log);
+            if (s.weights[p] > s.weights[heaviest]) heaviest = p;
+          }
+          const double log_norm = max_log + std::log(sum);
+          for (std::size_t p = 0; p < g.survivors.size(); ++p) {
+            const double lw = s.weights[p] - log_norm;
+            if (p == heaviest || std::exp(lw) >= gmm.delta_w) {
+              next.survivors.push_back(g.survivors[p]);
+              next.log_weight.push_back(lw);
+            }
+          }
+        }
         const int size = static_cast<int>(next.survivors.size());
         bool collided = false;
         for (int m : next.survivors) collided = collided || !s.free[m];
@@ -326,6 +379,11 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
         } else if (size == 1 || k == horizon) {
           for (int h : next.hypotheses) finish(h, k, -1, size);
         } else {
+          if (next.survivors.size() != g.survivors.size()) {  // renormalise after pruning
+            double kept = 0.0;
+            for (double lw : next.log_weight) kept += std::exp(lw);
+            for (double& lw : next.log_weight) lw -= std::log(kept);
+          }
           s.next_active.push_back(std::move(next));
         }
       }

@@ -93,6 +93,17 @@ std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const Un
     hood[l] = graph.NodesWithin(mode_means[l].head<2>(), params.neighbourhood_radius_m);
     for (int p : hood[l]) in[l][p] = 1;
   }
+  // The weight of v's edges into the other modes' neighbourhoods, sum_{j != i} sum_{e in E(v)}
+  // [e.to in N_j] w_e, is sum_e w_e (count(e.to) - [e.to in N_i]) with count(p) the number of
+  // neighbourhoods holding p: one pass over the edges per node and one per (mode, node) instead of
+  // one per (mode, node, other mode). Integer sums, so the same numbers as the nested loops.
+  std::vector<int> count(n, 0);
+  for (std::size_t l = 0; l < m; ++l)
+    for (int p : hood[l]) ++count[p];
+  std::vector<long> into_all(n, 0);
+  for (std::size_t v = 0; v < n; ++v)
+    for (const UniquenessGraph::Edge& e : graph.edges(static_cast<int>(v)))
+      into_all[v] += static_cast<long>(e.weight) * count[e.to];
   std::vector<int> targets(m, -1);
   for (std::size_t i = 0; i < m; ++i) {
     long best_w = std::numeric_limits<long>::max();
@@ -104,12 +115,9 @@ std::vector<int> SelectTargetNodes(const std::vector<Pose>& mode_means, const Un
       if (seen < params.min_visible_landmarks) continue;
       const double d2 = (graph.node(v).head<2>() - mu).squaredNorm();
       if (d2 < params.min_target_distance_m * params.min_target_distance_m) continue;
-      long w = 0;
-      for (std::size_t j = 0; j < m; ++j) {
-        if (j == i) continue;
-        for (const UniquenessGraph::Edge& e : graph.edges(v))
-          if (in[j][e.to]) w += e.weight;
-      }
+      long w = into_all[v];
+      for (const UniquenessGraph::Edge& e : graph.edges(v))
+        if (in[i][e.to]) w -= e.weight;
       const bool better = w < best_w || (w == best_w && (seen > best_seen || (seen == best_seen && d2 < best_d2)));
       if (better) {
         best_w = w;
