@@ -17,6 +17,7 @@ m3p_add_test(gmm_test gmm_test.cpp)
 m3p_add_test(planning_test planning_test.cpp)
 m3p_add_test(lost_detector_test lost_detector_test.cpp)
 m3p_add_test(rooms_test rooms_test.cpp)
+m3p_add_test(scaling_test scaling_test.cpp)
 
 # The command-line tests run the real m3p binary.
 m3p_add_test(cli_test cli_test.cpp)

@@ -7,14 +7,32 @@
 // and draws randomness only from streams derived from i, never from shared state. Results are then
 // reduced by the caller in index order, which makes every result independent of the thread count.
 
+#include <chrono>
 #include <cstddef>
 #include <functional>
+#include <vector>
 
 namespace m3p {
+
+/// What Executor::Pipeline measured: per item, the seconds of its first stage and of each of its
+/// second-stage tasks (each task times itself; with several threads the times overlap).
+struct PipelineTimes {
+  std::vector<double> first_s;                ///< [item]
+  std::vector<std::vector<double>> second_s;  ///< [item][task]
+
+  double FirstWork() const;   ///< sum of the first stages
+  double SecondWork() const;  ///< sum of the second-stage tasks
+  /// The critical path: the longest first stage plus that item's longest task, over the items (a
+  /// lower bound of the pipeline's wall time at any thread count; the items are independent).
+  double Span() const;
+};
 
 class Executor {
  public:
   using RangeBody = std::function<void(std::size_t begin, std::size_t end)>;
+  /// Stage 1 of a pipeline item; returns how many stage-2 tasks the item has.
+  using FirstStage = std::function<std::size_t(std::size_t item)>;
+  using SecondStage = std::function<void(std::size_t item, std::size_t task)>;
 
   virtual ~Executor() = default;
 
@@ -24,6 +42,34 @@ class Executor {
   /// Calls body on sub-ranges that partition [0, n). `grain` is the smallest sub-range worth
   /// running as a task; implementations run everything on the calling thread when n <= grain.
   virtual void ForRange(std::size_t n, std::size_t grain, const RangeBody& body) const = 0;
+
+  /// A two-stage pipeline over n items with no barrier between the stages: first(j) runs once per
+  /// item (one RRT* per mode), and as soon as it returns c_j the item's tasks second(j, t), t in
+  /// [0, c_j) (the rollouts of that candidate), may run, while other items' first stages are still
+  /// running. Same contract as ForRange: each call writes only slots it owns, so results do not
+  /// depend on the schedule. `times` (optional) receives what each stage took. The reference (this
+  /// implementation, the serial executor's) runs first(0), second(0, 0..), first(1), ... in order.
+  virtual void Pipeline(std::size_t n, const FirstStage& first, const SecondStage& second,
+                        PipelineTimes* times = nullptr) const {
+    if (times) {
+      times->first_s.assign(n, 0.0);
+      times->second_s.assign(n, {});
+    }
+    using Clock = std::chrono::steady_clock;
+    for (std::size_t j = 0; j < n; ++j) {
+      const Clock::time_point t0 = Clock::now();
+      const std::size_t tasks = first(j);
+      if (times) {
+        times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
+        times->second_s[j].assign(tasks, 0.0);
+      }
+      for (std::size_t t = 0; t < tasks; ++t) {
+        const Clock::time_point t1 = Clock::now();
+        second(j, t);
+        if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
+      }
+    }
+  }
 
   /// Convenience: calls fn(i) for every i in [0, n).
   template <typename Fn>
@@ -42,6 +88,30 @@ class SerialExecutor final : public Executor {
     if (n > 0) body(0, n);
   }
 };
+
+inline double PipelineTimes::FirstWork() const {
+  double w = 0.0;
+  for (double t : first_s) w += t;
+  return w;
+}
+
+inline double PipelineTimes::SecondWork() const {
+  double w = 0.0;
+  for (const std::vector<double>& item : second_s)
+    for (double t : item) w += t;
+  return w;
+}
+
+inline double PipelineTimes::Span() const {
+  double span = 0.0;
+  for (std::size_t j = 0; j < first_s.size(); ++j) {
+    double longest = 0.0;
+    if (j < second_s.size())
+      for (double t : second_s[j]) longest = t > longest ? t : longest;
+    span = first_s[j] + longest > span ? first_s[j] + longest : span;
+  }
+  return span;
+}
 
 /// A process-wide serial executor for callers that do not care about parallelism.
 inline const Executor& Serial() {

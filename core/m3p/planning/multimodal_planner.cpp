@@ -1,5 +1,8 @@
 #include "m3p/planning/multimodal_planner.hpp"
 
+#include <algorithm>
+#include <chrono>
+
 #include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/planning/controls.hpp"
@@ -32,13 +35,16 @@ bool NominalTrajectoryValid(const UnicycleModel& model, const Pose& start, const
 }  // namespace
 
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
-                   const Nbm3pParams& params, CandidatePolicy* out) {
+                   const Nbm3pParams& params, CandidatePolicy* out, int variant) {
   const Mode& m = belief[mode];
   const Pose start = m.g.mean;
   const Pose goal = ctx.graph->node(target_node);
   const std::uint64_t key =
-      StreamKey(ctx.seed, StreamPurpose::kCandidate,
-                {static_cast<std::uint64_t>(ctx.replan_index), static_cast<std::uint64_t>(m.label)});
+      variant == 0 ? StreamKey(ctx.seed, StreamPurpose::kCandidate,
+                               {static_cast<std::uint64_t>(ctx.replan_index), static_cast<std::uint64_t>(m.label)})
+                   : StreamKey(ctx.seed, StreamPurpose::kCandidate,
+                               {static_cast<std::uint64_t>(ctx.replan_index), static_cast<std::uint64_t>(m.label),
+                                static_cast<std::uint64_t>(variant)});
   const PlannedPath path = PlanRrtStar(*ctx.models.map, ctx.models.robot_radius_m, start, goal, params.rrt, key);
   if (!path.solved) return false;
   const PlanValidity validity = MakePlanValidity(*ctx.models.map, ctx.models.robot_radius_m, start, params.rrt);
@@ -106,31 +112,98 @@ std::vector<int> Nbm3pPlanner::SelectTargets(const GaussianMixture& belief, cons
 std::vector<CandidatePolicy> Nbm3pPlanner::GenerateCandidates(const GaussianMixture& belief,
                                                               const std::vector<int>& targets,
                                                               const PlanningContext& ctx) const {
-  const std::size_t m = belief.size();
-  std::vector<CandidatePolicy> slots(m);
-  std::vector<char> ok(m, 0);
-  ctx.executor->ForEach(m, 1, [&](std::size_t i) {
-    if (targets[i] >= 0) ok[i] = PlanCandidate(belief, i, targets[i], ctx, p_, &slots[i]) ? 1 : 0;
+  const std::size_t per = static_cast<std::size_t>(std::max(1, p_.candidates_per_mode));
+  const std::size_t items = belief.size() * per;  // mode-major: mode i's variants are i * per + v
+  std::vector<CandidatePolicy> slots(items);
+  std::vector<char> ok(items, 0);
+  ctx.executor->ForEach(items, 1, [&](std::size_t j) {
+    const std::size_t i = j / per;
+    if (targets[i] >= 0)
+      ok[j] = PlanCandidate(belief, i, targets[i], ctx, p_, &slots[j], static_cast<int>(j % per)) ? 1 : 0;
   });
   std::vector<CandidatePolicy> out;
-  for (std::size_t i = 0; i < m; ++i)
-    if (ok[i]) out.push_back(std::move(slots[i]));
+  for (std::size_t j = 0; j < items; ++j)
+    if (ok[j]) out.push_back(std::move(slots[j]));
   return out;
 }
 
-PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
-                                        const PlanningContext& ctx) const {
+PolicyChoice ScorePolicies(const GaussianMixture& belief, std::size_t candidates, std::vector<RolloutResult> rollouts) {
   PolicyChoice c;
   c.modes = static_cast<int>(belief.size());
-  if (candidates.empty()) return c;
-  c.rollouts = RolloutMatrix(belief, candidates, ctx, p_.rollout);
-  c.scores.assign(candidates.size(), 0.0);
-  for (std::size_t j = 0; j < candidates.size(); ++j) {
+  if (candidates == 0) return c;
+  c.rollouts = std::move(rollouts);
+  c.scores.assign(candidates, 0.0);
+  for (std::size_t j = 0; j < candidates; ++j) {
     for (std::size_t i = 0; i < belief.size(); ++i)
       c.scores[j] += belief[i].weight * c.rollouts[j * belief.size() + i].gain;
     if (c.best < 0 || c.scores[j] > c.scores[c.best]) c.best = static_cast<int>(j);
   }
   return c;
+}
+
+PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
+                                        const PlanningContext& ctx) const {
+  if (candidates.empty()) return ScorePolicies(belief, 0, {});
+  return ScorePolicies(belief, candidates.size(), RolloutMatrix(belief, candidates, ctx, p_.rollout));
+}
+
+PlanResult MultiModalPlanner::PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                                            const PlanningContext& ctx) const {
+  using Clock = std::chrono::steady_clock;
+  PlanResult r;
+  const Clock::time_point t0 = Clock::now();
+  r.candidates = GenerateCandidates(belief, targets, ctx);
+  const Clock::time_point t1 = Clock::now();
+  r.choice = ChoosePolicy(belief, r.candidates, ctx);
+  const Clock::time_point t2 = Clock::now();
+  r.candidates_work_s = std::chrono::duration<double>(t1 - t0).count();
+  r.rollouts_work_s = std::chrono::duration<double>(t2 - t1).count();
+  r.span_s = r.candidates_work_s + r.rollouts_work_s;
+  return r;
+}
+
+PlanResult Nbm3pPlanner::PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                                       const PlanningContext& ctx) const {
+  const RolloutParams& rp = p_.rollout;
+  const bool fast = rp.model == "fast";
+  if (!fast && rp.model != "exact")
+    throw InputError("planner configuration", "rollout.model", "expected exact or fast, got '" + rp.model + "'");
+  const std::size_t m = belief.size();
+  const std::size_t per = static_cast<std::size_t>(std::max(1, p_.candidates_per_mode));
+  const std::size_t items = m * per;  // the order of GenerateCandidates
+  std::vector<CandidatePolicy> slots(items);
+  std::vector<char> ok(items, 0);
+  std::vector<std::vector<RolloutResult>> rollouts(items);
+  PipelineTimes times;
+  ctx.executor->Pipeline(
+      items,
+      [&](std::size_t j) -> std::size_t {
+        const std::size_t i = j / per;
+        if (targets[i] < 0) return 0;
+        ok[j] = PlanCandidate(belief, i, targets[i], ctx, p_, &slots[j], static_cast<int>(j % per)) ? 1 : 0;
+        if (!ok[j]) return 0;
+        rollouts[j].resize(m);
+        return fast ? 1 : m;
+      },
+      [&](std::size_t j, std::size_t t) {
+        if (fast)
+          RolloutAllHypotheses(belief, slots[j].controls, ctx.models, *ctx.gmm, rp, rollouts[j].data());
+        else
+          rollouts[j][t] = RolloutPolicy(belief, slots[j].controls, t, ctx.models, *ctx.gmm, rp);
+      },
+      &times);
+  PlanResult r;
+  std::vector<RolloutResult> matrix;
+  for (std::size_t j = 0; j < items; ++j) {
+    if (!ok[j]) continue;
+    r.candidates.push_back(std::move(slots[j]));
+    matrix.insert(matrix.end(), rollouts[j].begin(), rollouts[j].end());
+  }
+  r.choice = ScorePolicies(belief, r.candidates.size(), std::move(matrix));
+  r.candidates_work_s = times.FirstWork();
+  r.rollouts_work_s = times.SecondWork();
+  r.span_s = times.Span();
+  return r;
 }
 
 PolicyChoice RandomPolicyPlanner::ChoosePolicy(const GaussianMixture& belief,

@@ -43,6 +43,15 @@ struct PolicyChoice {
   int modes = 0;
 };
 
+/// The candidate and rollout phases of one replan, with what they cost.
+struct PlanResult {
+  std::vector<CandidatePolicy> candidates;
+  PolicyChoice choice;
+  double candidates_work_s = 0.0;  ///< compute of the candidate tasks (summed over threads)
+  double rollouts_work_s = 0.0;    ///< compute of the rollout tasks (summed over threads)
+  double span_s = 0.0;             ///< critical path of the two phases (their wall time on unlimited threads)
+};
+
 class MultiModalPlanner {
  public:
   virtual ~MultiModalPlanner() = default;
@@ -53,6 +62,11 @@ class MultiModalPlanner {
                                                           const PlanningContext& ctx) const = 0;
   virtual PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                                     const PlanningContext& ctx) const = 0;
+  /// GenerateCandidates then ChoosePolicy, as one step (Algorithm 3, lines 3-4 after the targets),
+  /// with the same result. This default runs them one after the other (the work of each is its wall
+  /// time); NBM3P pipelines them with no barrier between the phases.
+  virtual PlanResult PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                                   const PlanningContext& ctx) const;
 };
 
 struct Nbm3pParams {
@@ -64,6 +78,10 @@ struct Nbm3pParams {
   /// controls), or "auto": track when the post-processor is "ceres", turn-and-drive otherwise.
   std::string controls = "auto";
   PathTrackingParams tracking;
+  /// RRT* runs per mode, each from its own stream (variant 0 is the paper's single candidate): more
+  /// candidates to choose from, and more tasks to keep many threads busy when there are few modes.
+  /// Every variant is planned and rolled out whatever the thread count, so results do not depend on it.
+  int candidates_per_mode = 1;
 };
 
 /// The names Nbm3pParams::controls accepts.
@@ -81,8 +99,13 @@ std::string ResolveControlsKind(const std::string& controls, const PathPostProce
 /// motion with the RRT* validity rule; if any check fails the candidate falls back to turn-and-drive
 /// controls on the post-processor's coarse path (CandidatePolicy::tracking_fallback).
 /// Returns false when RRT* finds no exact solution. Pure; safe to call concurrently.
+/// `variant` > 0 selects another RRT* stream for the same mode (Nbm3pParams::candidates_per_mode).
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
-                   const Nbm3pParams& params, CandidatePolicy* out);
+                   const Nbm3pParams& params, CandidatePolicy* out, int variant = 0);
+
+/// Algorithm 5 (typo fixed) over a rollout matrix (rollouts[j * modes + i] for candidate j under
+/// hypothesis i): score_j = sum_i w_i Delta I_ij, the highest score wins (ties: the lowest index).
+PolicyChoice ScorePolicies(const GaussianMixture& belief, std::size_t candidates, std::vector<RolloutResult> rollouts);
 
 /// The candidate x mode rollout matrix (Algorithm 6 for every pair), in parallel over pairs.
 std::vector<RolloutResult> RolloutMatrix(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
@@ -101,6 +124,11 @@ class Nbm3pPlanner final : public MultiModalPlanner {
   /// lowest candidate index).
   PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                             const PlanningContext& ctx) const override;
+  /// The same candidates and choice as GenerateCandidates + ChoosePolicy, pipelined on the context's
+  /// executor (Executor::Pipeline): the rollouts of a candidate start as soon as its RRT* is done
+  /// (one task per hypothesis with the exact model, one per candidate with the fast one).
+  PlanResult PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                           const PlanningContext& ctx) const override;
 
  private:
   Nbm3pParams p_;

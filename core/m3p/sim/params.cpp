@@ -234,6 +234,9 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.nbm3p.rrt.escape_radius_m; }));
   v.push_back(Int("rrt.attempts", "", 1, 20, "RRT* runs on failure (each with twice the iterations)",
                   [](C& c) -> int& { return c.nbm3p.rrt.attempts; }));
+  v.push_back(Int("nbm3p.candidates_per_mode", "", 1, 64,
+                  "RRT* candidates per mode, each from its own stream (1: the paper's one per mode)",
+                  [](C& c) -> int& { return c.nbm3p.candidates_per_mode; }));
   v.push_back(Choice("rrt.backend", {"ompl", "native"},
                      "RRT* implementation: OMPL's RRTstar, or m3p's own (the same algorithm, several times faster)",
                      [](C& c) -> std::string& { return c.nbm3p.rrt.backend; }));

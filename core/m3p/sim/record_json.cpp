@@ -61,6 +61,8 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
                        {"targets_s", p.targets_s},
                        {"candidates_s", p.candidates_s},
                        {"rollouts_s", p.rollouts_s},
+                       {"pipeline_s", p.pipeline_s},
+                       {"span_s", p.span_s},
                        {"compute_s", p.compute_s},
                        {"refinements", p.refinements},
                        {"refinements_rejected", p.refinements_rejected},

@@ -162,14 +162,17 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       t0 = Clock::now();
       const std::vector<int> targets = planner->SelectTargets(belief, ctx);
       const Clock::time_point t1 = Clock::now();
-      std::vector<CandidatePolicy> candidates = planner->GenerateCandidates(belief, targets, ctx);
+      // Candidates and rollouts as one pipelined step (no barrier between them).
+      PlanResult planned = planner->PlanAndChoose(belief, targets, ctx);
       const Clock::time_point t2 = Clock::now();
-      const PolicyChoice choice = planner->ChoosePolicy(belief, candidates, ctx);
-      const Clock::time_point t3 = Clock::now();
+      std::vector<CandidatePolicy>& candidates = planned.candidates;
+      const PolicyChoice& choice = planned.choice;
       r.targets_s = Seconds(t0, t1);
-      r.candidates_s = Seconds(t1, t2);
-      r.rollouts_s = Seconds(t2, t3);
-      r.compute_s = Seconds(t0, t3);
+      r.candidates_s = planned.candidates_work_s;
+      r.rollouts_s = planned.rollouts_work_s;
+      r.pipeline_s = Seconds(t1, t2);
+      r.span_s = planned.span_s;
+      r.compute_s = Seconds(t0, t2);
       planning_s += r.compute_s;
       for (const Mode& m : belief.modes()) r.mode_labels.push_back(m.label);
       r.targets = targets;

@@ -37,9 +37,13 @@ struct ReplanRecord {
   double best_score = 0.0;
   std::vector<double> scores;
   double targets_s = 0.0;
+  /// Compute of the candidate (RRT*, post-processing, controls) and rollout tasks, each summed over
+  /// threads: the two phases run as one pipeline (MultiModalPlanner::PlanAndChoose) and overlap.
   double candidates_s = 0.0;
   double rollouts_s = 0.0;
-  double compute_s = 0.0;  ///< the three phases together
+  double pipeline_s = 0.0;  ///< wall time of candidates and rollouts together
+  double span_s = 0.0;      ///< their critical path (wall time with unlimited threads)
+  double compute_s = 0.0;   ///< wall time of the replan: targets + pipeline
   // Path post-processing and controls, one entry per candidate (in candidate order).
   std::vector<PathRefinementStats> candidate_paths;
   std::vector<std::string> candidate_controls;  ///< "track" or "turn_and_drive"

@@ -6,7 +6,9 @@
 #include <tbb/parallel_for.h>
 #include <tbb/partitioner.h>
 #include <tbb/task_arena.h>
+#include <tbb/task_group.h>
 #include <algorithm>
+#include <chrono>
 
 namespace m3p {
 
@@ -40,6 +42,40 @@ void TbbExecutor::ForRange(std::size_t n, std::size_t grain, const RangeBody& bo
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, n, grain),
         [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); }, tbb::simple_partitioner());
+  });
+}
+
+void TbbExecutor::Pipeline(std::size_t n, const FirstStage& first, const SecondStage& second,
+                           PipelineTimes* times) const {
+  if (threads_ == 1 || n == 0) {
+    Executor::Pipeline(n, first, second, times);
+    return;
+  }
+  if (times) {
+    times->first_s.assign(n, 0.0);
+    times->second_s.assign(n, {});
+  }
+  using Clock = std::chrono::steady_clock;
+  impl_->arena.execute([&] {
+    tbb::task_group group;
+    for (std::size_t j = 0; j < n; ++j) {
+      group.run([&, j] {
+        const Clock::time_point t0 = Clock::now();
+        const std::size_t tasks = first(j);
+        if (times) {
+          times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
+          times->second_s[j].assign(tasks, 0.0);  // item j's own slots, before its tasks exist
+        }
+        for (std::size_t t = 0; t < tasks; ++t) {
+          group.run([&, j, t] {
+            const Clock::time_point t1 = Clock::now();
+            second(j, t);
+            if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
+          });
+        }
+      });
+    }
+    group.wait();
   });
 }
 

@@ -23,6 +23,11 @@ class TbbExecutor final : public Executor {
 
   int NumThreads() const override { return threads_; }
   void ForRange(std::size_t n, std::size_t grain, const RangeBody& body) const override;
+  /// A tbb::task_group in the arena: every item's first stage is a task; when one returns, its
+  /// second-stage tasks join the same group, so idle threads take them (or other items' first
+  /// stages) at once. One thread: the serial reference.
+  void Pipeline(std::size_t n, const FirstStage& first, const SecondStage& second,
+                PipelineTimes* times = nullptr) const override;
 
  private:
   struct Impl;
