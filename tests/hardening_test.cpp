@@ -14,6 +14,7 @@
 #include <string>
 #include <vector>
 
+#include "fuzz_entries.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/output_file.hpp"
@@ -21,6 +22,7 @@
 #include "m3p/firm/firm.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/mission.hpp"
+#include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
 
@@ -208,6 +210,16 @@ TEST(SetupFootprint, SixCorridorFiguresReplayTheConstructors) {
   EXPECT_LT(f.collision_tests + f.occluder_tests, 0.03 * limits::kMaxSetupTests);
 }
 
+// The limits must admit every world m3p itself generates: the largest rooms world (rooms:1024,room_m=7).
+TEST(SetupFootprint, TheLargestGeneratedWorldFitsTheLimits) {
+  const Scenario s = LoadScenario("rooms:1024,room_m=7");
+  const SetupFootprint f = EstimateSetupFootprint(s, DefaultFootprintParams());
+  EXPECT_GT(f.lattice_poses, 3e6);
+  EXPECT_LT(f.lattice_poses, limits::kMaxLatticePoses);
+  EXPECT_LT(f.collision_tests + f.occluder_tests, 0.1 * limits::kMaxSetupTests);
+  EXPECT_LT(f.collision_list_entries, 0.1 * limits::kMaxGridListEntries);
+}
+
 Scenario Room(double size_m) {
   Scenario s;
   s.name = "room";
@@ -221,13 +233,32 @@ Polygon Square(double x, double y, double side) {
   return Polygon{"square", {Vec2(x, y), Vec2(x + side, y), Vec2(x + side, y + side), Vec2(x, y + side)}};
 }
 
-TEST(SetupFootprint, ManyObstaclesInALargeWorldAreRefusedByTheirSetupWork) {
+TEST(SetupFootprint, LargeOverlappingPolygonsAreRefusedByTheirSetupWork) {
   Scenario s = Room(200.0);  // 160,000 cells: within the grid and lattice limits
+  // Many small obstacles are cheap: each is tested only in the cells of its bounding box.
   for (int i = 0; i < 60; ++i)
     for (int j = 0; j < 60; ++j) s.world.obstacles.push_back(Square(2.0 + 3.2 * i, 2.0 + 3.2 * j, 1.0));
+  EXPECT_NO_THROW(CheckSetupFootprint(s, DefaultFootprintParams()));
+  // 25 circles of 4,000 vertices over the whole world: every cell centre against 100,000 vertices.
+  s.world.obstacles.clear();
+  Polygon circle{"circle", {}};
+  for (int k = 0; k < 4000; ++k)
+    circle.vertices.emplace_back(100.0 + 90.0 * std::cos(2 * kPi * k / 4000),
+                                 100.0 + 90.0 * std::sin(2 * kPi * k / 4000));
+  for (int copy = 0; copy < 25; ++copy) s.world.obstacles.push_back(circle);
   const InputError e = ExpectInputError([&] { CheckSetupFootprint(s, DefaultFootprintParams()); });
   EXPECT_EQ(e.field(), "world.obstacles");
-  ExpectContains(e.what(), "expected a world whose setup costs at most 2e+09 elementary tests, got 2.3");
+  ExpectContains(e.what(), "expected a world whose setup costs at most 2e+09 elementary tests, got 1.3e+10");
+}
+
+TEST(SetupFootprint, LongEdgesAcrossTheWorldAreRefusedByTheGridLists) {
+  Scenario s = Room(200.0);
+  for (int i = 0; i < 150; ++i)  // thin triangles from corner to corner: every edge reaches every cell
+    s.world.obstacles.push_back(
+        Polygon{"sliver", {Vec2(1.0, 1.0 + 0.01 * i), Vec2(199.0, 199.0 - 0.01 * i), Vec2(1.0, 2.0 + 0.01 * i)}});
+  const InputError e = ExpectInputError([&] { CheckSetupFootprint(s, DefaultFootprintParams()); });
+  EXPECT_EQ(e.field(), "world.obstacles");
+  ExpectContains(e.what(), "hold at most 5e+07 entries, got");
 }
 
 TEST(SetupFootprint, ATinySensorRangeWithoutMarginOverflowsTheLandmarkHash) {
@@ -421,6 +452,27 @@ TEST(RoadmapFiles, SizesAndValuesAreChecked) {
 
 // ---- Silent changes of meaning -----------------------------------------------------------------------
 
+TEST(SilentChanges, GraphSizesArePlannerParametersWithBoundedRanges) {
+  // The uniqueness graph may join every pair of its nodes, FIRM every node to its neighbours: refused at
+  // --set time, naming the parameter, instead of running out of memory.
+  for (const char* set : {"roadmap.count=100000", "firm.max_nodes=5001", "firm.max_neighbours=1000"}) {
+    SCOPED_TRACE(set);
+    const std::string s = set;
+    const std::string name = s.substr(0, s.find('='));
+    const InputError e = ExpectInputError([&] {
+      MakePlannerConfig("nbm3p", {{name, s.substr(s.find('=') + 1)}}, "command line", "--planner", "--set");
+    });
+    EXPECT_EQ(e.field(), "--set " + name);
+  }
+  FirmParams firm;
+  firm.min_nodes = 700;  // above max_nodes (600): would silently become 600
+  const PlannerConfig config;
+  const RecoveryWorld world(test::SixCorridor(), config, 1);
+  const InputError e = ExpectInputError([&] { BuildMissionRoadmap(world, config, firm, 1, Serial()); });
+  EXPECT_EQ(e.field(), "firm.min_nodes");
+  ExpectContains(e.what(), "expected at most firm.max_nodes (600), got 700");
+}
+
 TEST(SilentChanges, AMissionRefusesAMinimumAboveFirmsMaximum) {
   Scenario s = test::SixCorridor();  // validated with the default FIRM maximum (600) ...
   FirmParams firm;
@@ -473,6 +525,35 @@ TEST(OutputFiles, ChecksNameTheOptionAndTheProblem) {
   ExpectContains(e.what(), "does not exist");
   EXPECT_FALSE(fs::exists(dir / "new.json"));
   fs::remove_all(dir);
+}
+
+// ---- Fuzzing: seeds and regressions ------------------------------------------------------------------
+
+// Every seed and every regression of tests/fuzz, through the fuzz targets' entry points: each either
+// loads or throws InputError (anything else escapes and fails the test). The sanitizer build replays the
+// same files through the instrumented targets (ctest -R fuzz_replay).
+TEST(FuzzRegressions, EveryStoredInputLoadsOrIsABadInput) {
+  fuzz::SilenceWarnings();
+  const struct {
+    const char* target;
+    void (*entry)(const std::string&);
+  } targets[] = {{"scenario_yaml", fuzz::ScenarioYaml}, {"setup_xml", fuzz::SetupXml},
+                 {"obj_world", fuzz::ObjWorld},         {"roadmap_json", fuzz::RoadmapJson},
+                 {"roadmap_xml", fuzz::RoadmapXml},     {"study_profile", fuzz::StudyProfile}};
+  int replayed = 0;
+  for (const auto& t : targets) {
+    for (const char* kind : {"seeds", "regressions"}) {
+      const fs::path dir = fs::path(M3P_SOURCE_DIR) / "tests/fuzz" / kind / t.target;
+      if (!fs::is_directory(dir)) continue;
+      for (const auto& entry : fs::directory_iterator(dir)) {
+        SCOPED_TRACE(entry.path().string());
+        EXPECT_NO_THROW(t.entry(ReadText(entry.path())));
+        ++replayed;
+      }
+    }
+  }
+  SetInputWarningSink(nullptr);
+  EXPECT_GT(replayed, 40);
 }
 
 }  // namespace

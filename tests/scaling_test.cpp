@@ -7,12 +7,14 @@
 
 #include <atomic>
 #include <cmath>
+#include <cstdio>
 #include <memory>
 #include <set>
 #include <utility>
 #include <vector>
 
 #include "m3p/belief/initial_belief.hpp"
+#include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
@@ -55,7 +57,30 @@ void ExpectSameRollouts(const std::vector<RolloutResult>& a, const std::vector<R
     EXPECT_EQ(a[k].modes_after, b[k].modes_after) << "pair " << k;
     EXPECT_EQ(a[k].steps, b[k].steps) << "pair " << k;
     EXPECT_EQ(a[k].collision_step, b[k].collision_step) << "pair " << k;
+    EXPECT_EQ(a[k].entropy_before, b[k].entropy_before) << "pair " << k;
+    EXPECT_EQ(a[k].entropy_after, b[k].entropy_after) << "pair " << k;
+    EXPECT_EQ(a[k].robot_collided, b[k].robot_collided) << "pair " << k;
+    EXPECT_EQ(a[k].risk_collision, b[k].risk_collision) << "pair " << k;
+    EXPECT_EQ(a[k].first_change_step, b[k].first_change_step) << "pair " << k;
   }
+}
+
+// Fast against exact: every integer field the same, the entropies within `entropy_tol` nats (the fast
+// model neglects the small innovations of agreeing observations). Returns the pairs that differ.
+int CountDifferentRollouts(const std::vector<RolloutResult>& exact, const std::vector<RolloutResult>& fast,
+                           double entropy_tol) {
+  EXPECT_EQ(exact.size(), fast.size());
+  int differ = 0;
+  for (std::size_t k = 0; k < exact.size() && k < fast.size(); ++k) {
+    const RolloutResult &e = exact[k], &f = fast[k];
+    const bool same = e.gain == f.gain && e.modes_before == f.modes_before && e.modes_after == f.modes_after &&
+                      e.steps == f.steps && e.collision_step == f.collision_step &&
+                      e.robot_collided == f.robot_collided && e.risk_collision == f.risk_collision &&
+                      e.first_change_step == f.first_change_step && e.entropy_before == f.entropy_before &&
+                      std::abs(e.entropy_after - f.entropy_after) <= entropy_tol;
+    if (!same) ++differ;
+  }
+  return differ;
 }
 
 // Records every replan's belief and candidates of a recovery, to build the corpus.
@@ -68,19 +93,21 @@ struct Corpus final : EpisodeObserver {
 };
 
 // The fast model against the exact one (RolloutPolicy, the reference) on every replan of real
-// recoveries in look-alike worlds: the six corridors of the paper (seeds 1-2) and eight rooms. On
-// these beliefs the fast model's rules hold (a mode that sees what the hypothesis sees keeps its
-// weight, one that is charged an unexplained measurement drops below delta_w) and every field of
-// every (candidate, hypothesis) pair is the same. profiles/ALGORITHMS.md gives the measured
-// differences on other beliefs (random kidnaps, delta_w = 1e-4).
+// recoveries in look-alike worlds: the six corridors of the paper (seeds 1-2) and eight rooms, under
+// the default rules (avoidable collisions, chance-constrained selection, modes then entropy). On these
+// beliefs the fast model's rules hold (a mode that sees what the hypothesis sees keeps its weight, one
+// that is charged an unexplained measurement drops below delta_w): every integer field of every
+// (candidate, hypothesis) pair is the same, the entropies agree to kEntropyTol nats, and the choice is
+// the same. profiles/ALGORITHMS.md gives the measured agreement.
 TEST(FastRollout, AgreesWithExactOnLookAlikeCorpus) {
+  constexpr double kEntropyTol = 1e-2;
   PlannerConfig config;
   config.nbm3p.rrt.backend = "native";
   struct Case {
     const char* scenario;
     std::uint64_t seed;
   };
-  int replans = 0;
+  int replans = 0, pairs = 0, differ = 0, same_choice = 0;
   for (const Case& c : {Case{"six_corridor", 1}, Case{"six_corridor", 2}, Case{"rooms:8", 1}}) {
     SCOPED_TRACE(std::string(c.scenario) + " seed " + std::to_string(c.seed));
     const Scenario sc = LoadScenario(c.scenario);
@@ -96,12 +123,19 @@ TEST(FastRollout, AgreesWithExactOnLookAlikeCorpus) {
       fast.model = "fast";
       const std::vector<RolloutResult> e = RolloutMatrix(belief, candidates, ctx, exact);
       const std::vector<RolloutResult> f = RolloutMatrix(belief, candidates, ctx, fast);
-      ExpectSameRollouts(e, f);
-      EXPECT_EQ(ScorePolicies(belief, candidates.size(), e).best, ScorePolicies(belief, candidates.size(), f).best);
+      pairs += static_cast<int>(e.size());
+      differ += CountDifferentRollouts(e, f, kEntropyTol);
+      const PolicyChoice ce = ScorePolicies(belief, candidates, e, config.nbm3p);
+      const PolicyChoice cf = ScorePolicies(belief, candidates, f, config.nbm3p);
+      same_choice += ce.best == cf.best && ce.informative == cf.informative ? 1 : 0;
       ++replans;
     }
   }
+  std::printf("fast vs exact: %d of %d pairs differ, the same choice in %d of %d replans\n", differ, pairs, same_choice,
+              replans);
   EXPECT_GE(replans, 8);
+  EXPECT_EQ(differ, 0);
+  EXPECT_EQ(same_choice, replans);
 }
 
 // Known answers of the fast model on a hand-made belief, each also checked against the exact model.
@@ -119,18 +153,13 @@ TEST(FastRollout, KnownAnswersMatchExact) {
   const GaussianMixture belief({Mode{{Pose(2, 2, 0), cov}, 0.4, 0, 0}, Mode{{Pose(12, 2, 0), cov}, 0.4, 0, 1},
                                 Mode{{Pose(6.5, 1, 0), cov}, 0.2, 0, 2}});
   const GmmParams gmm;
-  const RolloutParams params;
+  RolloutParams params;
+  params.collision_model = CollisionModel::kPaper;
   auto check = [&](const std::vector<Control>& controls) {
-    std::vector<RolloutResult> fast(3);
+    std::vector<RolloutResult> fast(3), exact(3);
     RolloutAllHypotheses(belief, controls, models, gmm, params, fast.data());
-    for (std::size_t i = 0; i < 3; ++i) {
-      SCOPED_TRACE(i);
-      const RolloutResult e = RolloutPolicy(belief, controls, i, models, gmm, params);
-      EXPECT_EQ(fast[i].gain, e.gain);
-      EXPECT_EQ(fast[i].modes_after, e.modes_after);
-      EXPECT_EQ(fast[i].steps, e.steps);
-      EXPECT_EQ(fast[i].collision_step, e.collision_step);
-    }
+    for (std::size_t i = 0; i < 3; ++i) exact[i] = RolloutPolicy(belief, controls, i, models, gmm, params);
+    EXPECT_EQ(CountDifferentRollouts(exact, fast, 1e-3), 0);
     return fast;
   };
   // 4 m along x. Under m0 or m1, m2 (which sees no landmark 1) goes at the first step; the twins then
@@ -156,44 +185,108 @@ TEST(FastRollout, KnownAnswersMatchExact) {
   EXPECT_EQ(wall[0].collision_step, wall[1].collision_step);
   EXPECT_EQ(wall[0].modes_after, 2);
   EXPECT_EQ(wall[0].gain, -params.c_fail / wall[0].collision_step + 1.0);
+  EXPECT_TRUE(wall[0].robot_collided);
+  EXPECT_TRUE(wall[0].risk_collision);
+  EXPECT_EQ(wall[0].first_change_step, 1);
+  EXPECT_NEAR(wall[0].entropy_after, std::log(2.0), 1e-3);  // the twins, equal weights
+  // The default model (kAvoidable): the collision comes long after the unprotected steps, so it is
+  // neither charged nor a risk, and the rollout reports the belief 10 steps before it (the twins).
+  params.collision_model = CollisionModel::kAvoidable;
+  const std::vector<RolloutResult> avoidable = check(up);
+  EXPECT_EQ(avoidable[0].collision_step, wall[0].collision_step);
+  EXPECT_TRUE(avoidable[0].robot_collided);
+  EXPECT_FALSE(avoidable[0].risk_collision);
+  EXPECT_EQ(avoidable[0].modes_after, 2);
+  EXPECT_EQ(avoidable[0].gain, 1.0);
+  // kHypothesis needs the exact model: the fast one refuses it, at configuration time too.
+  params.collision_model = CollisionModel::kHypothesis;
+  std::vector<RolloutResult> out(3);
+  EXPECT_THROW(RolloutAllHypotheses(belief, up, models, gmm, params, out.data()), InputError);
+  Nbm3pParams nbm3p;
+  nbm3p.rollout = params;
+  nbm3p.rollout.model = "fast";
+  try {
+    const Nbm3pPlanner planner(nbm3p);
+    ADD_FAILURE() << "fast + hypothesis accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("rollout.collision_model"), std::string::npos) << e.what();
+  }
+  nbm3p.rollout.model = "exact";
+  EXPECT_NO_THROW(Nbm3pPlanner{nbm3p});
 }
 
-// The pipelined replan (PlanAndChoose) is the same as the two phases one after the other, for both
-// rollout models and several candidates per mode, whatever the executor.
+// The pipelined replan (PlanAndChoose) is the same as the two phases one after the other (one
+// scoring function, ScorePolicies), for both rollout models, several RRT* variants and several
+// targets per mode, fewer candidate source modes than modes, and both selection rules, whatever the
+// executor. Jobs are (source mode, target rank, variant): rank 0 variant 0 keeps the paper's stream,
+// so its candidate is the one a single-candidate planner plans.
 TEST(Pipeline, SameAsPhasesOneAfterTheOther) {
-  for (const char* model : {"exact", "fast"}) {
-    SCOPED_TRACE(model);
+  struct Rules {
+    const char* model;
+    int targets_per_mode;
+    int max_candidate_modes;
+    PolicySelection selection;
+  };
+  for (const Rules& rules :
+       {Rules{"exact", 1, 16, PolicySelection::kChanceConstrained},
+        Rules{"fast", 2, 3, PolicySelection::kChanceConstrained}, Rules{"fast", 1, 0, PolicySelection::kPaper}}) {
+    SCOPED_TRACE(std::string(rules.model) + " targets " + std::to_string(rules.targets_per_mode));
     PlannerConfig config;
     config.nbm3p.rrt.backend = "native";
-    config.nbm3p.rollout.model = model;
+    config.nbm3p.rollout.model = rules.model;
     config.nbm3p.candidates_per_mode = 2;
+    config.nbm3p.max_candidate_modes = rules.max_candidate_modes;
+    config.nbm3p.selection = rules.selection;
     const Scenario& sc = test::SixCorridor();
     const RecoveryWorld world(sc, config, 3);
     const GaussianMixture belief = KidnapBelief(world, config, 3);
     const Nbm3pPlanner planner(config.nbm3p);
-    const PlanningContext serial = Context(world, config, Serial(), 3, 0);
+    PlanningContext serial = Context(world, config, Serial(), 3, 0);
+    serial.targets_per_mode = rules.targets_per_mode;
     const std::vector<int> targets = planner.SelectTargets(belief, serial);
     const std::vector<CandidatePolicy> candidates = planner.GenerateCandidates(belief, targets, serial);
     const PolicyChoice choice = planner.ChoosePolicy(belief, candidates, serial);
-    ASSERT_EQ(candidates.size(), 2 * belief.size());
+    const std::vector<CandidateJob> jobs = CandidateJobs(belief, targets, serial, config.nbm3p);
+    const std::size_t sources = CandidateSourceModes(belief, config.nbm3p).size();
+    ASSERT_GE(jobs.size(), 2 * sources);
+    if (rules.targets_per_mode == 1) ASSERT_EQ(jobs.size(), 2 * sources);
+    if (rules.max_candidate_modes > 0 && belief.size() > static_cast<std::size_t>(rules.max_candidate_modes))
+      EXPECT_EQ(sources, static_cast<std::size_t>(rules.max_candidate_modes));
+    ASSERT_GE(candidates.size(), 2u);
     for (int threads : {1, 2, 8}) {
       SCOPED_TRACE(threads);
       const TbbExecutor ex(threads);
-      const PlanResult r = planner.PlanAndChoose(belief, targets, Context(world, config, ex, 3, 0));
+      PlanningContext ctx = Context(world, config, ex, 3, 0);
+      ctx.targets_per_mode = rules.targets_per_mode;
+      const PlanResult r = planner.PlanAndChoose(belief, targets, ctx);
       ASSERT_EQ(r.candidates.size(), candidates.size());
       for (std::size_t j = 0; j < candidates.size(); ++j) {
         EXPECT_EQ(r.candidates[j].source_label, candidates[j].source_label);
+        EXPECT_EQ(r.candidates[j].target_node, candidates[j].target_node);
         EXPECT_EQ(r.candidates[j].controls, candidates[j].controls);
       }
       EXPECT_EQ(r.choice.best, choice.best);
+      EXPECT_EQ(r.choice.informative, choice.informative);
       EXPECT_EQ(r.choice.scores, choice.scores);
+      EXPECT_EQ(r.choice.information, choice.information);
+      EXPECT_EQ(r.choice.risk, choice.risk);
       ExpectSameRollouts(r.choice.rollouts, choice.rollouts);
       EXPECT_GT(r.candidates_work_s, 0.0);
       EXPECT_GT(r.rollouts_work_s, 0.0);
       EXPECT_LE(r.span_s, r.candidates_work_s + r.rollouts_work_s + 1e-12);
     }
-    // The two variants of a mode are different RRT* runs.
-    EXPECT_NE(candidates[0].controls, candidates[1].controls);
+    // The two variants of a (mode, target) are different RRT* runs; variant 0 is the single planner's.
+    EXPECT_EQ(jobs[0].variant, 0);
+    EXPECT_EQ(jobs[1].variant, 1);
+    CandidatePolicy v0, v1, single;
+    ASSERT_TRUE(PlanCandidate(belief, jobs[0].mode, jobs[0].target_node, serial, config.nbm3p, &v0, 0, 0));
+    ASSERT_TRUE(PlanCandidate(belief, jobs[0].mode, jobs[0].target_node, serial, config.nbm3p, &v1, 0, 1));
+    EXPECT_NE(v0.controls, v1.controls);
+    Nbm3pParams one = config.nbm3p;
+    one.candidates_per_mode = 1;
+    const std::vector<CandidatePolicy> paper = Nbm3pPlanner(one).GenerateCandidates(belief, targets, serial);
+    ASSERT_FALSE(paper.empty());
+    EXPECT_EQ(paper[0].controls, v0.controls);
   }
 }
 

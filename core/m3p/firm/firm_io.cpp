@@ -221,6 +221,7 @@ std::string FirmRoadmapToJson(const FirmRoadmap& roadmap, const Scenario& scenar
                      {"to", e.to},
                      {"cost", e.cost},
                      {"success_prob", e.success_prob},
+                     {"collision_prob", e.collision_prob},
                      {"runs", e.runs},
                      {"length_m", e.length_m},
                      {"nominal_steps", e.nominal_steps}});
@@ -236,7 +237,10 @@ void SaveFirmRoadmap(const FirmRoadmap& roadmap, const std::string& path, const 
 }
 
 FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
-  const std::string text = ReadTextFile(path, limits::kMaxDataFileBytes);
+  return ParseFirmRoadmapJson(ReadTextFile(path, limits::kMaxDataFileBytes), path, info);
+}
+
+FirmRoadmap ParseFirmRoadmapJson(const std::string& text, const std::string& path, RoadmapFileInfo* info) {
   json j;
   try {
     j = json::parse(text);
@@ -294,6 +298,13 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
     if (edge.cost < 0.0) r.Fail(field + "cost", "a cost >= 0");
     edge.success_prob = r.Number(e, "success_prob", field);
     if (edge.success_prob < 0.0 || edge.success_prob > 1.0) r.Fail(field + "success_prob", "a probability in [0, 1]");
+    // Optional (files written before it existed): unknown, every failure counts as a collision.
+    edge.collision_prob = 1.0 - edge.success_prob;
+    if (e.contains("collision_prob")) {
+      edge.collision_prob = r.Number(e, "collision_prob", field);
+      if (edge.collision_prob < 0.0 || edge.collision_prob > 1.0 - edge.success_prob + 1e-12)
+        r.Fail(field + "collision_prob", "a probability in [0, 1 - success_prob]");
+    }
     edge.runs = r.Integer(e, "runs", field, 0);
     edge.length_m = r.Number(e, "length_m", field);
     if (edge.length_m < 0.0) r.Fail(field + "length_m", "a length >= 0");
@@ -314,7 +325,11 @@ FirmRoadmap LoadFirmRoadmap(const std::string& path, RoadmapFileInfo* info) {
 // stationary covariance); visible_landmarks is not in the file (0). Edges: successProb and cost as
 // stored, runs = 0 and nominal_steps = 0 (unknown), length_m = the straight-line distance of the nodes.
 FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
-  const std::vector<XmlTag> tags = ScanXmlTags(ReadTextFile(path, limits::kMaxDataFileBytes), path);
+  return ParseAuthorsFirmRoadmap(ReadTextFile(path, limits::kMaxDataFileBytes), path);
+}
+
+FirmRoadmap ParseAuthorsFirmRoadmap(const std::string& text, const std::string& path) {
+  const std::vector<XmlTag> tags = ScanXmlTags(text, path);
   std::size_t node_tags = 0, edge_tags = 0;
   for (const XmlTag& tag : tags) {
     node_tags += tag.name == "node" ? 1 : 0;
@@ -356,6 +371,7 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
     if (edge.success_prob < 0.0 || edge.success_prob > 1.0) r.Fail("successProb", "a probability in [0, 1]");
     edge.cost = r.Number("cost");
     if (edge.cost < 0.0) r.Fail("cost", "a cost >= 0");
+    edge.collision_prob = 1.0 - edge.success_prob;  // the authors' files do not say why an edge failed
     edge.runs = 0;
     edge.length_m = (Position(rm.nodes[edge.from].pose) - Position(rm.nodes[edge.to].pose)).norm();
     edge.nominal_steps = 0;
@@ -367,18 +383,23 @@ FirmRoadmap ImportAuthorsFirmRoadmap(const std::string& path) {
 
 FirmRoadmap LoadFirmRoadmapFor(const std::string& path, const Scenario& scenario) {
   const bool authors = std::filesystem::path(path).extension() == ".xml";
+  return ParseFirmRoadmapFor(ReadTextFile(path, limits::kMaxDataFileBytes), path, authors, scenario);
+}
+
+FirmRoadmap ParseFirmRoadmapFor(const std::string& text, const std::string& path, bool authors,
+                                const Scenario& scenario) {
   std::vector<std::string> node_names;
   FirmRoadmap rm;
   if (authors) {
-    rm = ImportAuthorsFirmRoadmap(path);
+    rm = ParseAuthorsFirmRoadmap(text, path);
     // Name nodes as the file does: by id and line.
-    for (const XmlTag& tag : ScanXmlTags(ReadTextFile(path, limits::kMaxDataFileBytes), path))
+    for (const XmlTag& tag : ScanXmlTags(text, path))
       if (tag.name == "node")
         node_names.push_back("line " + std::to_string(tag.line) + ": node " +
                              (tag.Find("id") ? "id=" + *tag.Find("id") : std::string("without id")));
   } else {
     RoadmapFileInfo info;
-    rm = LoadFirmRoadmap(path, &info);
+    rm = ParseFirmRoadmapJson(text, path, &info);
     if (info.scenario != scenario.name)
       throw InputError(path, "scenario",
                        "a roadmap saved for the scenario '" + scenario.name + "' (" + scenario.source +

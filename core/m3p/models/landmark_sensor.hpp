@@ -15,6 +15,7 @@
 // Thread safety: all methods are const and touch only immutable data.
 
 #include <Eigen/Core>
+#include <cstdint>
 #include <vector>
 
 #include "m3p/common/rng.hpp"
@@ -103,16 +104,13 @@ class LandmarkSensor {
   SensorParams p_;
   const CollisionMap* map_;
   double max_margin_m_;
-  // Spatial hash of landmarks: uniform grid with cell size = range + max margin.
-  double cell_m_ = 1.0;
+  // Landmark lookup grid (see the constructor): CSR lists of the landmarks within reach of each cell.
+  static constexpr double kLookupCellM = 0.5;
+  double reach_m_ = 1.0;
   int nx_ = 1, ny_ = 1;
   double x0_ = 0.0, y0_ = 0.0;
-  std::vector<std::vector<int>> cells_;
-  // A finer hash (cells of the range, not range + margin) for exact visibility queries. Landmarks outside the
-  // bounds by more than the range are clamped into the border cells, which the query box then covers.
-  double fine_cell_m_ = 1.0, fine_x0_ = 0.0, fine_y0_ = 0.0;
-  int fine_nx_ = 1, fine_ny_ = 1;
-  std::vector<std::vector<int>> fine_cells_;
+  std::vector<std::uint32_t> cell_begin_;
+  std::vector<std::uint32_t> cell_landmarks_;
   // Obstacle edges that can occlude each landmark (within range + 2 x max margin of it), with their
   // bounding boxes for quick rejection.
   struct Occluder {

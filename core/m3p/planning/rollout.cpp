@@ -5,35 +5,82 @@
 #include <limits>
 
 #include "m3p/belief/gaussian.hpp"
+#include "m3p/common/error.hpp"
 
 namespace m3p {
+
+double WeightEntropy(const GaussianMixture& belief) {
+  double sum = 0.0;
+  for (const Mode& m : belief.modes()) sum += m.weight;
+  if (!(sum > 0.0)) return 0.0;
+  double h = 0.0;
+  for (const Mode& m : belief.modes()) {
+    const double w = m.weight / sum;
+    if (w > 0.0) h -= w * std::log(w);
+  }
+  return h;
+}
 
 RolloutResult RolloutPolicy(const GaussianMixture& belief, const std::vector<Control>& controls, std::size_t hypothesis,
                             const Models& models, const GmmParams& gmm, const RolloutParams& params) {
   RolloutResult r;
   r.modes_before = static_cast<int>(belief.size());
+  r.entropy_before = WeightEntropy(belief);
   GaussianMixture b = belief;
   Pose x = belief[hypothesis].g.mean;
   thread_local std::vector<LandmarkObservation> z;
   const double dt = models.motion->params().dt_s;
   const std::size_t n =
       params.max_steps > 0 ? std::min<std::size_t>(controls.size(), params.max_steps) : controls.size();
+  const bool paper = params.collision_model == CollisionModel::kPaper;
+  const bool avoidable = params.collision_model == CollisionModel::kAvoidable;
+  // kAvoidable: the mode count and entropy after every step, to report them where execution replans.
+  thread_local std::vector<int> counts;
+  thread_local std::vector<double> entropies;
+  if (avoidable) {
+    counts.assign(1, r.modes_before);
+    entropies.assign(1, r.entropy_before);
+  }
   for (std::size_t k = 1; k <= n && b.size() > 1; ++k) {
     const Control& u = controls[k - 1];
+    const std::size_t before = b.size();
     x = models.motion->Propagate(x, u);
     models.sensor->Observe(x, &z);
     b.Predict(*models.motion, u);
     b.Update(*models.sensor, z, gmm, dt);
     r.steps = static_cast<int>(k);
-    bool collided = !models.IsFree(x);
-    for (std::size_t m = 0; m < b.size() && !collided; ++m) collided = !models.IsFree(b[m].g.mean);
+    const bool robot_collided = !models.IsFree(x);
+    bool collided = robot_collided;
+    if (paper || avoidable) {
+      for (std::size_t m = 0; m < b.size() && !collided; ++m) collided = !models.IsFree(b[m].g.mean);
+    } else if (!robot_collided && params.remove_impossible_modes) {
+      b.RemoveImpossibleWith(*models.map, models.robot_radius_m, gmm);
+    }
+    if (r.first_change_step < 0 && b.size() != before) r.first_change_step = static_cast<int>(k);
+    if (avoidable) {
+      counts.push_back(static_cast<int>(b.size()));
+      entropies.push_back(WeightEntropy(b));
+    }
     if (collided) {
       r.collision_step = static_cast<int>(k);
+      r.robot_collided = robot_collided;
+      if (avoidable) {
+        // Execution replans `lookahead_steps` before the collision: report the belief of that step.
+        const std::size_t seen = k > static_cast<std::size_t>(params.lookahead_steps) ? k - params.lookahead_steps : 0;
+        r.modes_after = counts[seen];
+        r.entropy_after = entropies[seen];
+        r.risk_collision = robot_collided && static_cast<int>(k) <= params.unprotected_steps;
+        if (r.risk_collision) r.gain -= params.c_fail / static_cast<double>(k);
+        r.gain += r.modes_before - r.modes_after;
+        return r;
+      }
+      r.risk_collision = robot_collided;
       r.gain -= params.c_fail / static_cast<double>(k);
       break;
     }
   }
   r.modes_after = static_cast<int>(b.size());
+  r.entropy_after = WeightEntropy(b);
   r.gain += r.modes_before - r.modes_after;
   return r;
 }
@@ -161,7 +208,28 @@ struct Group {
   std::vector<int> hypotheses;
   std::vector<int> survivors;
   std::vector<double> log_weight;  // normalised: log of the survivor's weight in this group's belief
+  double entropy = 0.0;            // of log_weight [nats]
+  int first_change = -1;           // first step the group's survivors changed in number (-1: never)
+  // kAvoidable: the survivor count and entropy of steps k - lookahead .. k, at index step % size.
+  std::vector<int> count_ring;
+  std::vector<double> entropy_ring;
 };
+
+// -sum p log p of normalised exp(log_weight) [nats] (log_weight need not be normalised).
+double LogWeightEntropy(const std::vector<double>& log_weight) {
+  if (log_weight.empty()) return 0.0;
+  const double max_log = *std::max_element(log_weight.begin(), log_weight.end());
+  double sum = 0.0;
+  for (double lw : log_weight) sum += std::exp(lw - max_log);
+  const double log_norm = max_log + std::log(sum);
+  double h = 0.0;
+  for (double lw : log_weight) {
+    const double l = lw - log_norm;
+    const double w = std::exp(l);
+    if (w > 0.0) h -= w * l;
+  }
+  return h;
+}
 
 // Per-thread scratch of the fast model, reused across calls.
 struct FastScratch {
@@ -174,8 +242,52 @@ struct FastScratch {
   std::vector<Track> tracks;
   std::vector<int> alive, track_members, member_begin, leaders, cluster_of;
   std::vector<double> weights;
+  std::vector<char> keep;
   std::vector<Group> active, next_active;
 };
+
+// Which of the normalised log-weights `lw` (modes in belief order) survive GaussianMixture's pruning
+// step under gmm.prune_rule: kPaper, below delta_w goes but never the heaviest (Prune); kNegligible,
+// below min(delta_w, prune_relative x w_max), lightest first (ties: the later mode first) while the
+// removed mass stays within prune_mass_budget (PruneNegligible).
+void PruneKeep(const std::vector<double>& lw, const GmmParams& gmm, std::vector<char>* keep) {
+  const std::size_t n = lw.size();
+  keep->assign(n, 1);
+  if (n <= 1) return;
+  std::size_t heaviest = 0;
+  for (std::size_t p = 1; p < n; ++p)
+    if (lw[p] > lw[heaviest]) heaviest = p;
+  if (gmm.prune_rule == PruneRule::kPaper) {
+    for (std::size_t p = 0; p < n; ++p) (*keep)[p] = p == heaviest || std::exp(lw[p]) >= gmm.delta_w ? 1 : 0;
+    return;
+  }
+  const double limit = std::min(gmm.delta_w, gmm.prune_relative * std::exp(lw[heaviest]));
+  thread_local std::vector<std::size_t> light;
+  light.clear();
+  for (std::size_t p = 0; p < n; ++p)
+    if (std::exp(lw[p]) < limit) light.push_back(p);
+  std::stable_sort(light.begin(), light.end(), [&](std::size_t a, std::size_t b) {
+    if (lw[a] != lw[b]) return lw[a] < lw[b];
+    return a > b;
+  });
+  double removed = 0.0;
+  for (std::size_t p : light) {
+    const double w = std::exp(lw[p]);
+    if (removed + w > gmm.prune_mass_budget) break;
+    removed += w;
+    (*keep)[p] = 0;
+  }
+}
+
+// kNegligible: is any weight below the pruning limit (so that an update without charges may still
+// prune)? `max_log` is the largest of the log-weights.
+bool AnyBelowNegligibleLimit(const std::vector<double>& lw, double max_log, const GmmParams& gmm) {
+  if (lw.size() <= 1) return false;
+  const double log_limit = std::log(std::min(gmm.delta_w, gmm.prune_relative * std::exp(max_log)));
+  for (double l : lw)
+    if (l < log_limit) return true;
+  return false;
+}
 
 Mat3 Turn(double angle) {
   Mat3 rot = Mat3::Identity();
@@ -209,18 +321,40 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
   const int n = static_cast<int>(belief.size());
   const int horizon = static_cast<int>(params.max_steps > 0 ? std::min<std::size_t>(controls.size(), params.max_steps)
                                                             : controls.size());
-  auto finish = [&](int mode, int steps, int collision_step, int modes_after) {
+  if (params.collision_model == CollisionModel::kHypothesis)
+    throw InputError("planner configuration", "rollout.collision_model",
+                     "paper or avoidable with rollout.model = fast (hypothesis needs the exact model)");
+  const bool avoidable = params.collision_model == CollisionModel::kAvoidable;
+  const double entropy_before = WeightEntropy(belief);
+  // Closes hypothesis `mode` at step `steps` with the group g's survivors, as RolloutPolicy ends.
+  auto finish = [&](int mode, int steps, const Group* g, bool collided, bool robot_collided) {
     RolloutResult& r = out[mode];
     r = RolloutResult{};
     r.modes_before = n;
+    r.entropy_before = entropy_before;
     r.steps = steps;
-    r.collision_step = collision_step;
-    if (collision_step > 0) r.gain -= params.c_fail / static_cast<double>(collision_step);
-    r.modes_after = modes_after;
+    r.modes_after = g ? static_cast<int>(g->survivors.size()) : n;
+    r.entropy_after = g ? g->entropy : entropy_before;
+    r.first_change_step = g ? g->first_change : -1;
+    if (collided) {
+      r.collision_step = steps;
+      r.robot_collided = robot_collided;
+      if (avoidable) {
+        // Execution replans `lookahead_steps` before the collision: report the group of that step.
+        const int seen = steps > params.lookahead_steps ? steps - params.lookahead_steps : 0;
+        const std::size_t at = static_cast<std::size_t>(seen) % g->count_ring.size();
+        r.modes_after = g->count_ring[at];
+        r.entropy_after = g->entropy_ring[at];
+        r.risk_collision = robot_collided && steps <= params.unprotected_steps;
+      } else {
+        r.risk_collision = robot_collided;
+      }
+      if (r.risk_collision || !avoidable) r.gain -= params.c_fail / static_cast<double>(steps);
+    }
     r.gain += r.modes_before - r.modes_after;  // the exact rollout's order of operations
   };
   if (n <= 1 || horizon == 0) {
-    for (int m = 0; m < n; ++m) finish(m, 0, -1, n);
+    for (int m = 0; m < n; ++m) finish(m, 0, nullptr, false, false);
     return;
   }
 
@@ -256,6 +390,12 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
     for (int m = 0; m < n; ++m) sum += belief[m].weight;
     for (int m = 0; m < n; ++m) s.active[0].log_weight[m] = std::log(belief[m].weight / sum);
   }
+  s.active[0].entropy = entropy_before;
+  // The ring holds steps k - lookahead .. k (step 0 included while k <= lookahead).
+  const std::size_t ring =
+      avoidable ? static_cast<std::size_t>(std::min(std::max(params.lookahead_steps, 0), horizon)) + 1 : 0;
+  s.active[0].count_ring.assign(ring, n);
+  s.active[0].entropy_ring.assign(ring, entropy_before);
 
   for (int k = 1; k <= horizon && !s.active.empty(); ++k) {
     const Control& u = controls[k - 1];
@@ -339,7 +479,7 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
         for (std::size_t p = 0; p < g.hypotheses.size(); ++p)
           if (s.cluster_of[p] == static_cast<int>(sub)) next.hypotheses.push_back(g.hypotheses[p]);
         // Eq. 2 with the unexplained measurements' D^2 (the rest neglected), normalised, then the
-        // pruning of GaussianMixture::Update: below delta_w goes, never the heaviest.
+        // pruning of GaussianMixture::Update by GmmParams::prune_rule (PruneKeep).
         s.weights.resize(g.survivors.size());
         double max_log = -std::numeric_limits<double>::infinity();
         bool any_charged = false;
@@ -350,40 +490,48 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
           s.weights[p] = g.log_weight[p] - 0.5 * mp.unmatched_mahalanobis_sq * charged;
           max_log = std::max(max_log, s.weights[p]);
         }
-        if (!any_charged) {
-          // Nothing charged: the weights stay as they are (they are normalised and above delta_w).
+        // Nothing charged: the weights stay as they are, and so do the survivors unless a light
+        // mode that the negligible rule's mass budget kept last step may go now.
+        const bool prune = any_charged || (gmm.prune_rule == PruneRule::kNegligible &&
+                                           AnyBelowNegligibleLimit(g.log_weight, max_log, gmm));
+        if (!prune) {
           next.survivors = g.survivors;
           next.log_weight = g.log_weight;
         } else {
           double sum = 0.0;
-          std::size_t heaviest = 0;
-          for (std::size_t p = 0; p < g.survivors.size(); ++p) {
-            sum += std::exp(s.weights[p] - max_log);
-            if (s.weights[p] > s.weights[heaviest]) heaviest = p;
-          }
+          for (std::size_t p = 0; p < g.survivors.size(); ++p) sum += std::exp(s.weights[p] - max_log);
           const double log_norm = max_log + std::log(sum);
-          for (std::size_t p = 0; p < g.survivors.size(); ++p) {
-            const double lw = s.weights[p] - log_norm;
-            if (p == heaviest || std::exp(lw) >= gmm.delta_w) {
+          for (double& lw : s.weights) lw -= log_norm;
+          PruneKeep(s.weights, gmm, &s.keep);
+          for (std::size_t p = 0; p < g.survivors.size(); ++p)
+            if (s.keep[p]) {
               next.survivors.push_back(g.survivors[p]);
-              next.log_weight.push_back(lw);
+              next.log_weight.push_back(s.weights[p]);
             }
-          }
         }
         const int size = static_cast<int>(next.survivors.size());
+        const bool changed = next.survivors.size() != g.survivors.size();
+        if (changed) {  // renormalise after pruning
+          double kept = 0.0;
+          for (double lw : next.log_weight) kept += std::exp(lw);
+          for (double& lw : next.log_weight) lw -= std::log(kept);
+        }
+        next.entropy = prune ? LogWeightEntropy(next.log_weight) : g.entropy;
+        next.first_change = g.first_change < 0 && changed ? k : g.first_change;
+        if (avoidable) {
+          next.count_ring = g.count_ring;
+          next.entropy_ring = g.entropy_ring;
+          next.count_ring[static_cast<std::size_t>(k) % ring] = size;
+          next.entropy_ring[static_cast<std::size_t>(k) % ring] = next.entropy;
+        }
         bool collided = false;
         for (int m : next.survivors) collided = collided || !s.free[m];
         for (int h : next.hypotheses) collided = collided || !s.free[h];
         if (collided) {
-          for (int h : next.hypotheses) finish(h, k, k, size);
+          for (int h : next.hypotheses) finish(h, k, &next, true, !s.free[h]);
         } else if (size == 1 || k == horizon) {
-          for (int h : next.hypotheses) finish(h, k, -1, size);
+          for (int h : next.hypotheses) finish(h, k, &next, false, false);
         } else {
-          if (next.survivors.size() != g.survivors.size()) {  // renormalise after pruning
-            double kept = 0.0;
-            for (double lw : next.log_weight) kept += std::exp(lw);
-            for (double& lw : next.log_weight) lw -= std::log(kept);
-          }
           s.next_active.push_back(std::move(next));
         }
       }
@@ -404,6 +552,14 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
       track.g.mean = s.pose[track.leader];
     }
   }
+}
+
+void ValidateRolloutParams(const RolloutParams& params) {
+  if (params.model != "exact" && params.model != "fast")
+    throw InputError("planner configuration", "rollout.model", "expected exact or fast, got '" + params.model + "'");
+  if (params.model == "fast" && params.collision_model == CollisionModel::kHypothesis)
+    throw InputError("planner configuration", "rollout.collision_model",
+                     "paper or avoidable with rollout.model = fast (hypothesis needs the exact model)");
 }
 
 }  // namespace m3p

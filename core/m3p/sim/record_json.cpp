@@ -12,15 +12,20 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   nlohmann::json j;
   j["scenario"] = r.scenario;
   j["planner"] = r.planner;
+  j["belief"] = r.belief;
   j["seed"] = r.seed;
   j["threads"] = r.threads;
   j["localized"] = r.localized;
   j["correct"] = r.correct;
+  j["wrong_localization"] = r.wrong_localization;
   j["collided"] = r.collided;
   j["termination"] = r.termination;
+  j["unsolvable_reason"] = r.unsolvable_reason;
   j["steps"] = r.steps;
   j["distance_m"] = r.distance_m;
   j["belief_generation_s"] = r.belief_generation_s;
+  j["belief_update_s"] = r.belief_update_s;
+  j["belief_update_per_step_s"] = r.steps > 0 ? r.belief_update_s / r.steps : 0.0;
   j["planning_compute_s"] = r.planning_compute_s;
   j["wall_s"] = r.wall_s;
   j["initial_belief"] = {{"samples", r.initial_samples},
@@ -48,6 +53,7 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
     }
     replans.push_back({{"step", p.step},
                        {"reason", p.reason},
+                       {"kind", p.kind},
                        {"modes_before", p.modes_before},
                        {"mode_labels", p.mode_labels},
                        {"targets", p.targets},
@@ -58,6 +64,11 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
                        {"chosen_steps", p.chosen_steps},
                        {"best_score", p.best_score},
                        {"scores", p.scores},
+                       {"risks", p.risks},
+                       {"chosen_risk", p.chosen_risk},
+                       {"chosen_information", p.chosen_information},
+                       {"informative", p.informative},
+                       {"targets_per_mode", p.targets_per_mode},
                        {"targets_s", p.targets_s},
                        {"candidates_s", p.candidates_s},
                        {"rollouts_s", p.rollouts_s},
@@ -76,12 +87,39 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["tracking_fallbacks"] = r.tracking_fallbacks;
   j["refine_s"] = r.refine_s;
   j["mode_history"] = r.mode_history;
+  if (r.belief == "particles") j["particle_history"] = r.particle_history;
+  if (r.shadow_enabled) {
+    const ShadowFilterRecord& s = r.shadow_pf;
+    const int executed = s.updates - r.initial_iterations;
+    j["shadow_pf"] = {{"initial_particles", s.initial_particles},
+                      {"localized", s.localized},
+                      {"localized_step", s.localized_step},
+                      {"correct", s.correct},
+                      {"wrong", s.localized && !s.correct},
+                      {"converged_at_end", s.converged_at_end},
+                      {"correct_at_end", s.correct_at_end},
+                      {"final_estimate", PoseJson(s.final_estimate)},
+                      {"final_error_m", s.final_error_m},
+                      {"final_error_rad", s.final_error_rad},
+                      {"clusters_at_end", s.clusters_at_end},
+                      {"updates", s.updates},
+                      {"initial_compute_s", s.initial_compute_s},
+                      {"step_compute_s", s.step_compute_s},
+                      {"step_compute_per_step_s", executed > 0 ? s.step_compute_s / executed : 0.0},
+                      {"particle_history", s.particle_history},
+                      {"cluster_history", s.cluster_history}};
+  }
   j["kidnap_pose"] = PoseJson(r.kidnap_pose);
   j["final_true_pose"] = PoseJson(r.final_true_pose);
   j["final_estimate"] = PoseJson(r.final_estimate);
   j["final_error_m"] = r.final_error_m;
   j["final_error_rad"] = r.final_error_rad;
   j["uniqueness_graph"] = {{"nodes", r.uniqueness_nodes}, {"edges", r.uniqueness_edges}};
+  j["exploration"] = {{"motions", r.exploration_motions}, {"steps", r.exploration_steps}};
+  j["accepted_risk"] = r.accepted_risk;
+  j["required_risk"] = r.required_risk;
+  j["true_mode_lost_step"] = r.true_mode_lost_step;
+  j["true_mode_lost_cause"] = r.true_mode_lost_cause;
   return j;
 }
 
@@ -110,6 +148,7 @@ std::string MissionRecordToJson(const MissionRecord& m, int indent) {
   j["roadmap"] = {
       {"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}, {"unobservable_nodes", m.roadmap_unobservable_nodes}};
   j["policy_solve_s"] = m.policy_solve_s;
+  j["stabilizer_timeouts"] = m.stabilizer_timeouts;
   j["rejoin_s"] = m.rejoin_s;
   nlohmann::json timeline = nlohmann::json::array();
   for (const MissionPhase& p : m.timeline)
