@@ -282,7 +282,7 @@ TEST_F(StudyTest, BadProfilesExitTwoBeforeAnyTrialRuns) {
   }
   const Result r = Run("study no_such_study --no-report");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("expected a built-in study (ablation, ceres, paper, robust, threads"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("expected a built-in study (ablation, ceres, paper, robust, scaling, threads"), std::string::npos) << r.err;
 }
 
 TEST_F(StudyTest, FailedTrialsAreRowsNotTheEndOfTheStudy) {
