@@ -19,6 +19,7 @@
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/scenario/scenario.hpp"
+#include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
 
@@ -213,6 +214,15 @@ TEST(FastRollout, KnownAnswersMatchExact) {
   }
   nbm3p.rollout.model = "exact";
   EXPECT_NO_THROW(Nbm3pPlanner{nbm3p});
+  // ... and a configuration that sets both is refused where the parameters are read (CLI, studies).
+  try {
+    (void)MakePlannerConfig("nbm3p", {{"rollout.model", "fast"}, {"rollout.collision_model", "hypothesis"}}, "--set",
+                            "planner", "--set");
+    ADD_FAILURE() << "fast + hypothesis accepted";
+  } catch (const InputError& e) {
+    EXPECT_NE(std::string(e.what()).find("rollout.collision_model"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW((void)MakePlannerConfig("nbm3p", {{"rollout.model", "fast"}}, "--set"));
 }
 
 // The pipelined replan (PlanAndChoose) is the same as the two phases one after the other (one

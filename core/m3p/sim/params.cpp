@@ -358,10 +358,11 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.nbm3p.rollout.c_fail; }));
   v.push_back(Int("rollout.max_steps", "steps", 0, 10000000, "rollout horizon (0: the whole policy)",
                   [](C& c) -> int& { return c.nbm3p.rollout.max_steps; }));
-  v.push_back(Choice("rollout.model", {"exact", "fast"},
-                     "exact: every mode's filter per (policy, hypothesis); fast: observation agreement classes per "
-                     "policy, modes^2 instead of modes^3 (planning/rollout.hpp)",
-                     [](C& c) -> std::string& { return c.nbm3p.rollout.model; }));
+  v.push_back(
+      Choice("rollout.model", {"exact", "fast"},
+             "exact: every mode's filter per (policy, hypothesis); fast: observation agreement classes per "
+             "policy, modes^2 instead of modes^3, with collision_model paper or avoidable (planning/rollout.hpp)",
+             [](C& c) -> std::string& { return c.nbm3p.rollout.model; }));
   v.push_back(Real("rollout.agreement_sigmas", "", 0, 1e3,
                    "fast model: observations agree within this many sensor sigmas in range and bearing",
                    [](C& c) -> double& { return c.nbm3p.rollout.agreement_sigmas; }));
@@ -673,6 +674,10 @@ PlannerConfig MakePlannerConfig(const std::string& preset,
   const std::string prefix = overrides_field.empty() ? field + ".set" : overrides_field;
   const std::string join = prefix.rfind("--", 0) == 0 ? " " : ".";
   for (const auto& [name, value] : overrides) SetPlannerParam(&config, name, value, source, prefix + join + name);
+  // Combinations no single parameter's range can refuse (planning/rollout.hpp).
+  if (config.nbm3p.rollout.model == "fast" && config.nbm3p.rollout.collision_model == CollisionModel::kHypothesis)
+    throw InputError(source, prefix + join + "rollout.collision_model",
+                     "paper or avoidable with rollout.model = fast (hypothesis needs the exact model)");
   return config;
 }
 
