@@ -12,16 +12,26 @@
 //   BM_RoomsRolloutsExact/modes:K           ... with the exact model (K <= 32: it is modes^3)
 //   BM_RoomsInitialBelief/modes:K/threads:T Algorithm 1 at the kidnap pose
 //   BM_SixCorridorPipeline/threads:T        PlanAndChoose of the paper's first replan, default planner
+//   BM_RecoveryScheduleModel                the replans of real recoveries (six_corridor, paper pose,
+//                                           seeds 1-3, default planner): every RRT* job and rollout timed
+//                                           serially, then greedy schedules of those tasks on P workers
+//                                           (a model of the pipeline on an idle P-core machine)
 // Counters report the work: candidates, rollouts (pairs), rollout-steps, and for the replan rows the
 // compute of the candidate and rollout tasks summed over threads (work) and the critical path (span).
 
 #include <benchmark/benchmark.h>
 
+#include <algorithm>
+#include <chrono>
 #include <cstdint>
+#include <deque>
+#include <functional>
 #include <map>
 #include <memory>
 #include <mutex>
+#include <queue>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "bench_support.hpp"
@@ -235,5 +245,132 @@ BENCHMARK(BM_SixCorridorPipeline)
     ->UseRealTime()
     ->MeasureProcessCPUTime()
     ->Unit(benchmark::kMillisecond);
+
+// --- A schedule model of the pipeline (BM_RecoveryScheduleModel) ---
+
+// One pipeline item: its RRT* job's seconds and its rollouts' seconds.
+struct TimedItem {
+  double first_s = 0.0;
+  std::vector<double> tasks_s;
+};
+
+// The makespan of a greedy schedule of one replan's pipeline on `workers` workers: the items' first
+// stages are ready at once, in order; when one finishes its tasks are ready at the front (the
+// finishing worker takes them, as a tbb::task_group's owner does); an idle worker takes the front.
+double GreedyMakespan(const std::vector<TimedItem>& items, int workers) {
+  std::deque<std::pair<std::size_t, int>> ready;  // (item, task; -1: the first stage)
+  for (std::size_t j = 0; j < items.size(); ++j) ready.emplace_back(j, -1);
+  using Running = std::pair<double, std::pair<std::size_t, int>>;
+  std::priority_queue<Running, std::vector<Running>, std::greater<>> running;
+  double now = 0.0, end = 0.0;
+  int idle = workers;
+  while (!ready.empty() || !running.empty()) {
+    while (idle > 0 && !ready.empty()) {
+      const auto [j, t] = ready.front();
+      ready.pop_front();
+      running.push({now + (t < 0 ? items[j].first_s : items[j].tasks_s[t]), {j, t}});
+      --idle;
+    }
+    const Running done = running.top();
+    running.pop();
+    now = done.first;
+    end = std::max(end, now);
+    ++idle;
+    const auto [j, t] = done.second;
+    if (t < 0)
+      for (int k = static_cast<int>(items[j].tasks_s.size()) - 1; k >= 0; --k) ready.emplace_front(j, k);
+  }
+  return end;
+}
+
+// Records each NBM3P replan's belief and context of a recovery.
+struct ReplanInputs final : m3p::EpisodeObserver {
+  struct Replan {
+    m3p::GaussianMixture belief;
+    std::vector<int> targets;
+    int replan_index = 0;
+    int targets_per_mode = 1;
+  };
+  std::vector<Replan> replans;
+  int calls = 0;  // every replan counts in the RRT* stream key (ctx.replan_index)
+  void OnReplan(const m3p::GaussianMixture& b, const std::vector<int>& targets,
+                const std::vector<m3p::CandidatePolicy>& c, const m3p::PolicyChoice&,
+                const m3p::ReplanRecord& r) override {
+    if (r.kind == "nbm3p" && !c.empty()) replans.push_back({b, targets, calls, r.targets_per_mode});
+    ++calls;
+  }
+};
+
+// The replans of the recoveries of seeds 1-3 at the paper's pose with the default planner (what the
+// issue's 2-thread target is about): each replan's jobs (CandidateJobs) timed serially, RRT* then
+// each exact rollout, as PlanAndChoose runs them. Counters: work, span (the longest RRT* plus its
+// longest rollout, per replan, summed), and the greedy makespan and speed-up at 2, 4 and 16 workers.
+// The task times come from one serial run (on a busy machine they are inflated, not their ratios);
+// the model leaves out scheduling overhead and memory contention, so it is an upper bound of the
+// speed-up an idle machine would show, and Graham's bound S + (W - S) / P a lower one.
+void BM_RecoveryScheduleModel(benchmark::State& state) {
+  using Clock = std::chrono::steady_clock;
+  const m3p::PlannerConfig config;  // the defaults: OMPL RRT*, exact rollouts, m3p's rules
+  const m3p::Scenario scenario = m3p::LoadScenario("six_corridor");
+  const m3p::Nbm3pPlanner planner(config.nbm3p);
+  double work = 0.0, span = 0.0, t2 = 0.0, t4 = 0.0, t16 = 0.0;
+  int replans = 0, jobs_total = 0;
+  for (auto _ : state) {
+    work = span = t2 = t4 = t16 = 0.0;
+    replans = jobs_total = 0;
+    for (std::uint64_t seed : {1, 2, 3}) {
+      const m3p::RecoveryWorld world(scenario, config, seed);
+      ReplanInputs inputs;
+      (void)m3p::RunRecovery(world, config, seed, m3p::Serial(), &inputs);
+      for (const ReplanInputs::Replan& rp : inputs.replans) {
+        m3p::PlanningContext ctx;
+        ctx.models = world.models();
+        ctx.graph = &world.graph();
+        ctx.gmm = &config.gmm;
+        ctx.executor = &m3p::Serial();
+        ctx.seed = seed;
+        ctx.replan_index = rp.replan_index;
+        ctx.targets_per_mode = rp.targets_per_mode > 1 ? rp.targets_per_mode : 0;
+        const std::vector<m3p::CandidateJob> jobs = m3p::CandidateJobs(rp.belief, rp.targets, ctx, config.nbm3p);
+        std::vector<TimedItem> items(jobs.size());
+        double replan_span = 0.0;
+        for (std::size_t k = 0; k < jobs.size(); ++k) {
+          m3p::CandidatePolicy c;
+          const Clock::time_point a = Clock::now();
+          const bool ok = m3p::PlanCandidate(rp.belief, jobs[k].mode, jobs[k].target_node, ctx, config.nbm3p, &c,
+                                             jobs[k].target_rank, jobs[k].variant);
+          items[k].first_s = std::chrono::duration<double>(Clock::now() - a).count();
+          double longest = 0.0;
+          for (std::size_t i = 0; ok && i < rp.belief.size(); ++i) {
+            const Clock::time_point b = Clock::now();
+            benchmark::DoNotOptimize(
+                m3p::RolloutPolicy(rp.belief, c.controls, i, ctx.models, config.gmm, config.nbm3p.rollout));
+            items[k].tasks_s.push_back(std::chrono::duration<double>(Clock::now() - b).count());
+            longest = std::max(longest, items[k].tasks_s.back());
+          }
+          work += items[k].first_s;
+          for (double t : items[k].tasks_s) work += t;
+          replan_span = std::max(replan_span, items[k].first_s + longest);
+        }
+        span += replan_span;
+        t2 += GreedyMakespan(items, 2);
+        t4 += GreedyMakespan(items, 4);
+        t16 += GreedyMakespan(items, 16);
+        ++replans;
+        jobs_total += static_cast<int>(jobs.size());
+      }
+    }
+  }
+  state.counters["replans"] = replans;
+  state.counters["jobs"] = jobs_total;
+  state.counters["work_s"] = work;
+  state.counters["span_s"] = span;
+  state.counters["speedup_2"] = work / t2;
+  state.counters["speedup_4"] = work / t4;
+  state.counters["speedup_16"] = work / t16;
+  state.counters["graham_2"] = work / (span + (work - span) / 2);
+  state.counters["graham_16"] = work / (span + (work - span) / 16);
+}
+BENCHMARK(BM_RecoveryScheduleModel)->Iterations(1)->Unit(benchmark::kSecond);
 
 }  // namespace
