@@ -26,6 +26,7 @@ m3p_add_test(gmm_test gmm_test.cpp)
 m3p_add_test(planning_test planning_test.cpp)
 m3p_add_test(lost_detector_test lost_detector_test.cpp)
 m3p_add_test(rooms_test rooms_test.cpp)
+m3p_add_test(scaling_test scaling_test.cpp)
 m3p_add_test(particle_filter_test particle_filter_test.cpp)
 m3p_add_test(particle_recovery_test particle_recovery_test.cpp)
 

@@ -1,6 +1,7 @@
 #include "m3p/planning/multimodal_planner.hpp"
 
 #include <algorithm>
+#include <chrono>
 #include <cmath>
 #include <numeric>
 
@@ -33,25 +34,22 @@ bool NominalTrajectoryValid(const UnicycleModel& model, const Pose& start, const
   return true;
 }
 
-// Index of the first job of the same mode as job k (jobs are grouped by mode).
-std::size_t FirstJobOfMode(const std::vector<std::pair<std::size_t, int>>& jobs, std::size_t k) {
-  std::size_t f = k;
-  while (f > 0 && jobs[f - 1].first == jobs[k].first) --f;
-  return f;
-}
-
 }  // namespace
 
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
-                   const Nbm3pParams& params, CandidatePolicy* out, int target_rank) {
+                   const Nbm3pParams& params, CandidatePolicy* out, int target_rank, int variant) {
   const Mode& m = belief[mode];
   const Pose start = m.g.mean;
   const Pose goal = ctx.graph->node(target_node);
   const std::uint64_t replan = static_cast<std::uint64_t>(ctx.replan_index);
   const std::uint64_t label = static_cast<std::uint64_t>(m.label);
-  const std::uint64_t key = target_rank == 0 ? StreamKey(ctx.seed, StreamPurpose::kCandidate, {replan, label})
-                                             : StreamKey(ctx.seed, StreamPurpose::kCandidate,
-                                                         {replan, label, static_cast<std::uint64_t>(target_rank)});
+  const std::uint64_t rank = static_cast<std::uint64_t>(target_rank);
+  // Rank 0 variant 0 keeps the paper's key, rank r the key of main's next-best targets; a variant adds
+  // a component of its own (four, so it never meets a rank's three-component key).
+  const std::uint64_t key = variant > 0 ? StreamKey(ctx.seed, StreamPurpose::kCandidate,
+                                                    {replan, label, rank, static_cast<std::uint64_t>(variant)})
+                            : rank == 0 ? StreamKey(ctx.seed, StreamPurpose::kCandidate, {replan, label})
+                                        : StreamKey(ctx.seed, StreamPurpose::kCandidate, {replan, label, rank});
   const PlannedPath path = PlanRrtStar(*ctx.models.map, ctx.models.robot_radius_m, start, goal, params.rrt, key);
   if (!path.solved) return false;
   const PlanValidity validity = MakePlanValidity(*ctx.models.map, ctx.models.robot_radius_m, start, params.rrt);
@@ -93,6 +91,14 @@ std::vector<RolloutResult> RolloutMatrix(const GaussianMixture& belief, const st
                                          const PlanningContext& ctx, const RolloutParams& params) {
   const std::size_t m = belief.size();
   std::vector<RolloutResult> out(candidates.size() * m);
+  ValidateRolloutParams(params);
+  if (params.model == "fast") {
+    // One task per policy: the fast model evaluates every hypothesis of a policy at once.
+    ctx.executor->ForEach(candidates.size(), 1, [&](std::size_t j) {
+      RolloutAllHypotheses(belief, candidates[j].controls, ctx.models, *ctx.gmm, params, out.data() + j * m);
+    });
+    return out;
+  }
   ctx.executor->ForEach(out.size(), 1, [&](std::size_t k) {
     const std::size_t j = k / m, i = k % m;
     out[k] = RolloutPolicy(belief, candidates[j].controls, i, ctx.models, *ctx.gmm, params);
@@ -174,27 +180,36 @@ std::vector<int> Nbm3pPlanner::SelectTargets(const GaussianMixture& belief, cons
   return targets;
 }
 
+std::vector<CandidateJob> CandidateJobs(const GaussianMixture& belief, const std::vector<int>& targets,
+                                        const PlanningContext& ctx, const Nbm3pParams& params) {
+  const std::vector<std::size_t> sources = CandidateSourceModes(belief, params);
+  const int per_mode = std::max(1, ctx.targets_per_mode > 0 ? ctx.targets_per_mode : params.targets_per_mode);
+  const int variants = std::max(1, params.candidates_per_mode);
+  std::vector<CandidateJob> jobs;
+  auto add = [&](std::size_t mode, int node, int rank) {
+    for (int v = 0; v < variants; ++v) jobs.push_back({mode, node, rank, v});
+  };
+  if (per_mode == 1) {
+    for (std::size_t i : sources)
+      if (targets[i] >= 0) add(i, targets[i], 0);
+  } else {
+    // A mode's second and later targets get RRT* streams of their own (rank > 0 in the key).
+    const std::vector<std::vector<int>> ranked = RankTargets(belief, ctx, params, per_mode);
+    for (std::size_t i : sources)
+      for (std::size_t r = 0; r < ranked[i].size(); ++r) add(i, ranked[i][r], static_cast<int>(r));
+  }
+  return jobs;
+}
+
 std::vector<CandidatePolicy> Nbm3pPlanner::GenerateCandidates(const GaussianMixture& belief,
                                                               const std::vector<int>& targets,
                                                               const PlanningContext& ctx) const {
-  const std::vector<std::size_t> sources = CandidateSourceModes(belief, p_);
-  const int per_mode = std::max(1, ctx.targets_per_mode > 0 ? ctx.targets_per_mode : p_.targets_per_mode);
-  // (mode, target) pairs in mode order, each mode's targets best first.
-  std::vector<std::pair<std::size_t, int>> jobs;
-  if (per_mode == 1) {
-    for (std::size_t i : sources)
-      if (targets[i] >= 0) jobs.emplace_back(i, targets[i]);
-  } else {
-    const std::vector<std::vector<int>> ranked = RankTargets(belief, ctx, p_, per_mode);
-    for (std::size_t i : sources)
-      for (int t : ranked[i]) jobs.emplace_back(i, t);
-  }
+  const std::vector<CandidateJob> jobs = CandidateJobs(belief, targets, ctx, p_);
   std::vector<CandidatePolicy> slots(jobs.size());
   std::vector<char> ok(jobs.size(), 0);
   ctx.executor->ForEach(jobs.size(), 1, [&](std::size_t k) {
-    // A mode's second and later targets get RRT* streams of their own (rank > 0 in the key).
-    const int rank = static_cast<int>(k - FirstJobOfMode(jobs, k));
-    ok[k] = PlanCandidate(belief, jobs[k].first, jobs[k].second, ctx, p_, &slots[k], rank) ? 1 : 0;
+    const CandidateJob& job = jobs[k];
+    ok[k] = PlanCandidate(belief, job.mode, job.target_node, ctx, p_, &slots[k], job.target_rank, job.variant) ? 1 : 0;
   });
   std::vector<CandidatePolicy> out;
   for (std::size_t k = 0; k < jobs.size(); ++k)
@@ -202,13 +217,14 @@ std::vector<CandidatePolicy> Nbm3pPlanner::GenerateCandidates(const GaussianMixt
   return out;
 }
 
-PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
-                                        const PlanningContext& ctx) const {
+PolicyChoice ScorePolicies(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
+                           std::vector<RolloutResult> rollouts, const Nbm3pParams& params) {
   PolicyChoice c;
   const std::size_t m = belief.size();
   c.modes = static_cast<int>(m);
   if (candidates.empty()) return c;
-  c.rollouts = RolloutMatrix(belief, candidates, ctx, p_.rollout);
+  M3P_CHECK(rollouts.size() == candidates.size() * m, "ScorePolicies: the rollout matrix is candidates x modes");
+  c.rollouts = std::move(rollouts);
   const std::size_t nc = candidates.size();
   c.scores.assign(nc, 0.0);
   c.information.assign(nc, 0.0);
@@ -218,20 +234,20 @@ PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std
     for (std::size_t i = 0; i < m; ++i) {
       const RolloutResult& r = c.rollouts[j * m + i];
       const double w = belief[i].weight;
-      c.information[j] += w * RolloutInformation(r, p_.information);
+      c.information[j] += w * RolloutInformation(r, params.information);
       entropy[j] += w * (r.entropy_before - r.entropy_after);
       if (r.risk_collision) c.risk[j] += w;
-      if (p_.selection == PolicySelection::kPaper) c.scores[j] += w * r.gain;
+      if (params.selection == PolicySelection::kPaper) c.scores[j] += w * r.gain;
     }
   }
   constexpr double kTie = 1e-9;
-  if (p_.selection == PolicySelection::kPaper) {
+  if (params.selection == PolicySelection::kPaper) {
     for (std::size_t j = 0; j < nc; ++j)
       if (c.best < 0 || c.scores[j] > c.scores[c.best]) c.best = static_cast<int>(j);
     c.informative = c.information[c.best] > kTie;
     return c;
   }
-  const bool lexicographic = p_.information == InformationMeasure::kModeCountThenEntropy;
+  const bool lexicographic = params.information == InformationMeasure::kModeCountThenEntropy;
   auto better = [&](std::size_t a, std::size_t b) {  // is candidate a preferred to candidate b?
     if (std::abs(c.information[a] - c.information[b]) > kTie) return c.information[a] > c.information[b];
     if (lexicographic && std::abs(entropy[a] - entropy[b]) > kTie) return entropy[a] > entropy[b];
@@ -242,13 +258,76 @@ PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std
   };
   for (std::size_t j = 0; j < nc; ++j) {
     c.scores[j] = c.information[j] + (lexicographic ? 1e-3 * entropy[j] : 0.0);
-    if (c.risk[j] > p_.max_collision_risk + kTie) continue;
+    if (c.risk[j] > params.max_collision_risk + kTie) continue;
     const bool informative = c.information[j] > kTie || (lexicographic && entropy[j] > kTie);
     if (!informative) continue;
     if (c.best < 0 || better(j, static_cast<std::size_t>(c.best))) c.best = static_cast<int>(j);
   }
   c.informative = c.best >= 0;
   return c;
+}
+
+PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
+                                        const PlanningContext& ctx) const {
+  if (candidates.empty()) return ScorePolicies(belief, candidates, {}, p_);
+  return ScorePolicies(belief, candidates, RolloutMatrix(belief, candidates, ctx, p_.rollout), p_);
+}
+
+PlanResult MultiModalPlanner::PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                                            const PlanningContext& ctx) const {
+  using Clock = std::chrono::steady_clock;
+  PlanResult r;
+  const Clock::time_point t0 = Clock::now();
+  r.candidates = GenerateCandidates(belief, targets, ctx);
+  const Clock::time_point t1 = Clock::now();
+  r.choice = ChoosePolicy(belief, r.candidates, ctx);
+  const Clock::time_point t2 = Clock::now();
+  r.candidates_work_s = std::chrono::duration<double>(t1 - t0).count();
+  r.rollouts_work_s = std::chrono::duration<double>(t2 - t1).count();
+  r.span_s = r.candidates_work_s + r.rollouts_work_s;
+  return r;
+}
+
+PlanResult Nbm3pPlanner::PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                                       const PlanningContext& ctx) const {
+  const RolloutParams& rp = p_.rollout;
+  ValidateRolloutParams(rp);
+  const bool fast = rp.model == "fast";
+  const std::size_t m = belief.size();
+  const std::vector<CandidateJob> jobs = CandidateJobs(belief, targets, ctx, p_);  // GenerateCandidates' order
+  std::vector<CandidatePolicy> slots(jobs.size());
+  std::vector<char> ok(jobs.size(), 0);
+  std::vector<std::vector<RolloutResult>> rollouts(jobs.size());
+  PipelineTimes times;
+  ctx.executor->Pipeline(
+      jobs.size(),
+      [&](std::size_t k) -> std::size_t {
+        const CandidateJob& job = jobs[k];
+        ok[k] =
+            PlanCandidate(belief, job.mode, job.target_node, ctx, p_, &slots[k], job.target_rank, job.variant) ? 1 : 0;
+        if (!ok[k]) return 0;
+        rollouts[k].resize(m);
+        return fast ? 1 : m;
+      },
+      [&](std::size_t k, std::size_t t) {
+        if (fast)
+          RolloutAllHypotheses(belief, slots[k].controls, ctx.models, *ctx.gmm, rp, rollouts[k].data());
+        else
+          rollouts[k][t] = RolloutPolicy(belief, slots[k].controls, t, ctx.models, *ctx.gmm, rp);
+      },
+      &times);
+  PlanResult r;
+  std::vector<RolloutResult> matrix;
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    if (!ok[k]) continue;
+    r.candidates.push_back(std::move(slots[k]));
+    matrix.insert(matrix.end(), rollouts[k].begin(), rollouts[k].end());
+  }
+  r.choice = ScorePolicies(belief, r.candidates, std::move(matrix), p_);
+  r.candidates_work_s = times.FirstWork();
+  r.rollouts_work_s = times.SecondWork();
+  r.span_s = times.Span();
+  return r;
 }
 
 PolicyChoice RandomPolicyPlanner::ChoosePolicy(const GaussianMixture& belief,

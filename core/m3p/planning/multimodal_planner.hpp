@@ -56,6 +56,15 @@ struct PolicyChoice {
   bool informative = false;
 };
 
+/// The candidate and rollout phases of one replan, with what they cost.
+struct PlanResult {
+  std::vector<CandidatePolicy> candidates;
+  PolicyChoice choice;
+  double candidates_work_s = 0.0;  ///< compute of the candidate tasks (summed over threads)
+  double rollouts_work_s = 0.0;    ///< compute of the rollout tasks (summed over threads)
+  double span_s = 0.0;             ///< critical path of the two phases (their wall time on unlimited threads)
+};
+
 class MultiModalPlanner {
  public:
   virtual ~MultiModalPlanner() = default;
@@ -66,6 +75,11 @@ class MultiModalPlanner {
                                                           const PlanningContext& ctx) const = 0;
   virtual PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                                     const PlanningContext& ctx) const = 0;
+  /// GenerateCandidates then ChoosePolicy, as one step (Algorithm 3, lines 3-4 after the targets),
+  /// with the same result. This default runs them one after the other (the work of each is its wall
+  /// time); NBM3P pipelines them with no barrier between the phases.
+  virtual PlanResult PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                                   const PlanningContext& ctx) const;
 };
 
 /// Where the targets come from.
@@ -114,6 +128,11 @@ struct Nbm3pParams {
   int max_candidate_modes = 16;
   double candidate_spacing_m = 0.5;
   double candidate_spacing_rad = 0.35;
+  /// RRT* runs per (mode, target), each from its own stream (variant 0 is the paper's single
+  /// candidate): more candidates to choose from, and more tasks to keep many threads busy when there
+  /// are few modes. Every variant is planned and rolled out whatever the thread count, so results do
+  /// not depend on it.
+  int candidates_per_mode = 1;
 };
 
 /// The names Nbm3pParams::controls accepts.
@@ -130,10 +149,27 @@ std::string ResolveControlsKind(const std::string& controls, const PathPostProce
 /// tracking controls the nominal (noise-free) trajectory is checked state by state and motion by
 /// motion with the RRT* validity rule; if any check fails the candidate falls back to turn-and-drive
 /// controls on the post-processor's coarse path (CandidatePolicy::tracking_fallback).
-/// Returns false when RRT* finds no exact solution. Pure; safe to call concurrently. `target_rank` > 0
-/// (a mode's next-best targets) gives the RRT* a stream of its own: (seed, kCandidate, replan, label, rank).
+/// Returns false when RRT* finds no exact solution. Pure; safe to call concurrently. The RRT* stream
+/// is (seed, kCandidate, replan, label) for rank 0 variant 0 (the paper's candidate), (seed, kCandidate,
+/// replan, label, rank) for a mode's next-best targets (`target_rank` > 0, Nbm3pParams::targets_per_mode)
+/// and (seed, kCandidate, replan, label, rank, variant) for the extra RRT* runs of a target
+/// (`variant` > 0, Nbm3pParams::candidates_per_mode).
 bool PlanCandidate(const GaussianMixture& belief, std::size_t mode, int target_node, const PlanningContext& ctx,
-                   const Nbm3pParams& params, CandidatePolicy* out, int target_rank = 0);
+                   const Nbm3pParams& params, CandidatePolicy* out, int target_rank = 0, int variant = 0);
+
+/// One RRT* job of a replan: a source mode, one of its targets (rank 0 = its best) and an RRT* variant.
+struct CandidateJob {
+  std::size_t mode = 0;
+  int target_node = -1;
+  int target_rank = 0;
+  int variant = 0;
+};
+
+/// The jobs of a replan in candidate order: source modes ascending (CandidateSourceModes), each
+/// mode's targets best first, each target's variants. `targets_per_mode` is the context's override
+/// (PlanningContext::targets_per_mode) or the parameter; more than one ranks the targets again.
+std::vector<CandidateJob> CandidateJobs(const GaussianMixture& belief, const std::vector<int>& targets,
+                                        const PlanningContext& ctx, const Nbm3pParams& params);
 
 /// The modes candidates are planned from (Nbm3pParams::max_candidate_modes), ascending.
 std::vector<std::size_t> CandidateSourceModes(const GaussianMixture& belief, const Nbm3pParams& params);
@@ -146,6 +182,12 @@ std::vector<std::vector<int>> RankTargets(const GaussianMixture& belief, const P
 /// The information of one rollout under `measure` (the collision charge is not information).
 double RolloutInformation(const RolloutResult& r, InformationMeasure measure);
 
+/// Algorithm 5 over a rollout matrix (rollouts[j * modes + i] for candidate j under hypothesis i),
+/// with the selection rule, information measure and risk bound of the parameters (PolicySelection).
+/// The one scoring function of NBM3P: ChoosePolicy and PlanAndChoose both end here.
+PolicyChoice ScorePolicies(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
+                           std::vector<RolloutResult> rollouts, const Nbm3pParams& params);
+
 /// The candidate x mode rollout matrix (Algorithm 6 for every pair), in parallel over pairs.
 std::vector<RolloutResult> RolloutMatrix(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                                          const PlanningContext& ctx, const RolloutParams& params);
@@ -153,7 +195,8 @@ std::vector<RolloutResult> RolloutMatrix(const GaussianMixture& belief, const st
 /// NBM3P: Algorithms 4, 5 and 6.
 class Nbm3pPlanner final : public MultiModalPlanner {
  public:
-  explicit Nbm3pPlanner(Nbm3pParams params = {}) : p_(std::move(params)) {}
+  /// Refuses rollout settings no model computes (ValidateRolloutParams) at configuration time.
+  explicit Nbm3pPlanner(Nbm3pParams params = {}) : p_(std::move(params)) { ValidateRolloutParams(p_.rollout); }
   const Nbm3pParams& params() const { return p_; }
   std::string name() const override { return "nbm3p"; }
   std::vector<int> SelectTargets(const GaussianMixture& belief, const PlanningContext& ctx) const override;
@@ -162,6 +205,11 @@ class Nbm3pPlanner final : public MultiModalPlanner {
   /// Algorithm 5 with the selection rule of the parameters (PolicySelection).
   PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                             const PlanningContext& ctx) const override;
+  /// The same candidates and choice as GenerateCandidates + ChoosePolicy, pipelined on the context's
+  /// executor (Executor::Pipeline): the rollouts of a candidate start as soon as its RRT* is done
+  /// (one task per hypothesis with the exact model, one per candidate with the fast one).
+  PlanResult PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
+                           const PlanningContext& ctx) const override;
 
  private:
   Nbm3pParams p_;

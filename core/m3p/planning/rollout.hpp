@@ -30,8 +30,45 @@
 //
 // Besides the mode count the rollout reports the entropy of the weights before and after (nats), a
 // finer information measure: it moves when the observations favour some modes without removing any.
+//
+// Two models compute these results. The exact one (RolloutPolicy, the reference) runs every mode's
+// filter for one (policy, hypothesis) pair, so one rollout updates every mode at every step and the
+// candidate x hypothesis matrix costs modes^3 x steps.
+//
+// The fast model (RolloutAllHypotheses, RolloutParams::model = "fast") computes the same fields for
+// every hypothesis of one policy at once, in modes x steps work per policy (modes^2 x steps for the
+// matrix). It rests on two facts of the exact rollout under most-likely observations:
+//   1. a mode whose noise-free observation h(x^m_k, 0) equals the hypothesis' z_k keeps its mean on
+//      its own noise-free trajectory x^m_k (zero innovation), gets D^2 = 0 and gamma = 1, so its
+//      weight only grows by renormalisation;
+//   2. a mode whose observation differs (a landmark ID seen by one and not the other, or seen at a
+//      different place) is charged an unexplained measurement (D^2 >= 13.82) and drops below delta_w
+//      in the same step.
+// So the modes that survive hypothesis i up to step k are those whose noise-free observations agreed
+// with i's at every step so far: the class of i in the partition of the modes by observation
+// signature, refined step by step. The fast model propagates each mode's mean noise-free, computes its
+// exact observation once per step, refines the partition (observations agree when they hold the same
+// IDs with ranges and bearings within `agreement_sigmas` sensor standard deviations), and closes a
+// class when it is down to one mode, when one of its members collides (the exact rollout's collision
+// check runs over the hypothesis and the surviving modes, which are the class), or at the end of the
+// policy. The weights' entropy is that of the class's log-weights (renormalised after each prune),
+// which neglects the small innovations of agreeing observations; first_change_step is the first step
+// the class lost a member.
+//
+// Collision models of the fast model: kPaper and kAvoidable as above (kAvoidable keeps each class's
+// mode count and entropy of the last lookahead_steps + 1 steps, so it reports what was learnt where
+// execution replans, and charges and flags only the hypothesis' own collision within
+// unprotected_steps). kHypothesis is refused (InputError on rollout.collision_model, checked by
+// ValidateRolloutParams when the planner is built): removing a mode whose robot disk collides needs
+// that mode's post-update covariance (GmmParams::impossible_rule = robot_disk), which a class shares
+// only approximately, and a removal changes which modes survive, so the fast model cannot reproduce it.
+//
+// Where fact 2 fails (a mismatch small enough to survive one update, a disagreeing mode heavy enough
+// to stay above delta_w, two modes merging) the two models differ; the agreement with the exact model
+// is measured on a corpus of beliefs (tests/scaling_test.cpp, profiles/ALGORITHMS.md).
 
 #include <cstddef>
+#include <string>
 #include <vector>
 
 #include "m3p/belief/gaussian_mixture.hpp"
@@ -53,6 +90,9 @@ struct RolloutParams {
   int lookahead_steps = 10;             ///< kAvoidable: the execution's look-ahead ...
   int unprotected_steps = 10;           ///< ... and the steps after a replan before it runs
   bool remove_impossible_modes = true;  ///< kHypothesis: remove impossible modes (GmmParams::impossible_rule)
+  /// "exact": RolloutPolicy per pair; "fast": RolloutAllHypotheses per policy (not with kHypothesis)
+  std::string model = "exact";
+  double agreement_sigmas = 1.0;  ///< fast: observations agree within this many innovation sigmas
 };
 
 struct RolloutResult {
@@ -71,7 +111,17 @@ struct RolloutResult {
 /// -sum_i w_i log w_i of the (normalised) weights [nats].
 double WeightEntropy(const GaussianMixture& belief);
 
+/// The exact rollout of `controls` under hypothesis `hypothesis` (the reference).
 RolloutResult RolloutPolicy(const GaussianMixture& belief, const std::vector<Control>& controls, std::size_t hypothesis,
                             const Models& models, const GmmParams& gmm, const RolloutParams& params);
+
+/// The fast model: out[i] for every hypothesis i of the belief (out must hold belief.size() results).
+/// Pure; safe to call concurrently.
+void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Control>& controls, const Models& models,
+                          const GmmParams& gmm, const RolloutParams& params, RolloutResult* out);
+
+/// Refuses what no rollout model computes: a model other than exact or fast, and the fast model with
+/// CollisionModel::kHypothesis (InputError on rollout.model / rollout.collision_model).
+void ValidateRolloutParams(const RolloutParams& params);
 
 }  // namespace m3p

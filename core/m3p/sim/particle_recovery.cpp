@@ -39,13 +39,16 @@ bool Replan(const MultiModalPlanner& planner, const GaussianMixture& modes, int 
   const Clock::time_point t0 = Clock::now();
   const std::vector<int> targets = planner.SelectTargets(modes, *ctx);
   const Clock::time_point t1 = Clock::now();
-  std::vector<CandidatePolicy> candidates = planner.GenerateCandidates(modes, targets, *ctx);
-  const Clock::time_point t2 = Clock::now();
-  const PolicyChoice choice = planner.ChoosePolicy(modes, candidates, *ctx);
+  // Candidates and rollouts pipelined, as Recover plans them (the same result as the two phases).
+  PlanResult planned = planner.PlanAndChoose(modes, targets, *ctx);
   const Clock::time_point t3 = Clock::now();
+  std::vector<CandidatePolicy> candidates = std::move(planned.candidates);
+  const PolicyChoice choice = std::move(planned.choice);
   r.targets_s = Seconds(t0, t1);
-  r.candidates_s = Seconds(t1, t2);
-  r.rollouts_s = Seconds(t2, t3);
+  r.candidates_s = planned.candidates_work_s;
+  r.rollouts_s = planned.rollouts_work_s;
+  r.pipeline_s = Seconds(t1, t3);
+  r.span_s = planned.span_s;
   r.compute_s = Seconds(t0, t3);
   *planning_s += r.compute_s;
   for (const Mode& m : modes.modes()) r.mode_labels.push_back(m.label);

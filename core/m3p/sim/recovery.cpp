@@ -8,12 +8,12 @@
 
 #include <Eigen/Cholesky>
 
+#include <optional>
 #include "m3p/common/error.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/planning/controls.hpp"
 #include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/exploration.hpp"
-#include <optional>
 #include "m3p/sim/particle_recovery.hpp"
 #include "m3p/sim/shadow_filter.hpp"
 
@@ -139,8 +139,8 @@ std::vector<int> ObservedIds(const std::vector<LandmarkObservation>& z) {
 }
 
 RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
-                                 const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
-                                 GaussianMixture* final_belief, const GaussianMixture* start_belief);
+                                const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                GaussianMixture* final_belief, const GaussianMixture* start_belief);
 }  // namespace
 
 // The belief is the mixture (below) or the particle set (particle_recovery.cpp); the shadow particle
@@ -157,10 +157,10 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
     shadow.emplace(world, config, seed, executor, observer);
     observer = &*shadow;
   }
-  RecoveryRecord rec = config.belief == "particles"
-                           ? RecoverOnParticles(world, config, seed, executor, observer, robot, max_steps, final_belief)
-                           : RecoverOnMixture(world, config, seed, executor, observer, robot, max_steps, final_belief,
-                                              start_belief);
+  RecoveryRecord rec =
+      config.belief == "particles"
+          ? RecoverOnParticles(world, config, seed, executor, observer, robot, max_steps, final_belief)
+          : RecoverOnMixture(world, config, seed, executor, observer, robot, max_steps, final_belief, start_belief);
   if (shadow) {
     rec.shadow_enabled = true;
     rec.shadow_pf = shadow->Finish(robot->truth);
@@ -171,8 +171,8 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
 namespace {
 
 RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
-                                 const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
-                                 GaussianMixture* final_belief, const GaussianMixture* start_belief) {
+                                const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
+                                GaussianMixture* final_belief, const GaussianMixture* start_belief) {
   const Clock::time_point t_episode = Clock::now();
   const Scenario& sc = world.scenario();
   const Models models = world.models();
@@ -298,22 +298,25 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
         ctx.targets_per_mode = 0;
         targets = planner->SelectTargets(belief, ctx);
         const Clock::time_point t1 = Clock::now();
-        candidates = planner->GenerateCandidates(belief, targets, ctx);
-        const Clock::time_point t2 = Clock::now();
-        choice = planner->ChoosePolicy(belief, candidates, ctx);
         r.targets_s = Seconds(t0, t1);
-        r.candidates_s = Seconds(t1, t2);
-        r.rollouts_s = Seconds(t2, Clock::now());
+        // Candidates and rollouts as one pipelined step (no barrier between them); the record keeps
+        // each phase's work (summed over threads), the pipeline's wall time and its critical path.
+        auto plan = [&] {
+          const Clock::time_point p0 = Clock::now();
+          PlanResult planned = planner->PlanAndChoose(belief, targets, ctx);
+          r.pipeline_s += Seconds(p0, Clock::now());
+          r.candidates_s += planned.candidates_work_s;
+          r.rollouts_s += planned.rollouts_work_s;
+          r.span_s += planned.span_s;
+          candidates = std::move(planned.candidates);
+          choice = std::move(planned.choice);
+        };
+        plan();
         r.targets_per_mode = std::max(1, config.nbm3p.targets_per_mode);
         // Nothing informative within the risk bound: the next-best targets, once.
         if (!choice.informative && !paper_selection && ep.fallback_targets_per_mode > r.targets_per_mode) {
           ctx.targets_per_mode = ep.fallback_targets_per_mode;
-          const Clock::time_point t3 = Clock::now();
-          candidates = planner->GenerateCandidates(belief, targets, ctx);
-          const Clock::time_point t4 = Clock::now();
-          choice = planner->ChoosePolicy(belief, candidates, ctx);
-          r.candidates_s += Seconds(t3, t4);
-          r.rollouts_s += Seconds(t4, Clock::now());
+          plan();
           r.targets_per_mode = ep.fallback_targets_per_mode;
         }
         explore = !choice.informative && !paper_selection;
