@@ -259,9 +259,12 @@ TEST(Pipeline, SameAsPhasesOneAfterTheOther) {
     const std::vector<CandidateJob> jobs = CandidateJobs(belief, targets, serial, config.nbm3p);
     const std::size_t sources = CandidateSourceModes(belief, config.nbm3p).size();
     ASSERT_GE(jobs.size(), 2 * sources);
-    if (rules.targets_per_mode == 1) ASSERT_EQ(jobs.size(), 2 * sources);
-    if (rules.max_candidate_modes > 0 && belief.size() > static_cast<std::size_t>(rules.max_candidate_modes))
+    if (rules.targets_per_mode == 1) {
+      ASSERT_EQ(jobs.size(), 2 * sources);
+    }
+    if (rules.max_candidate_modes > 0 && belief.size() > static_cast<std::size_t>(rules.max_candidate_modes)) {
       EXPECT_EQ(sources, static_cast<std::size_t>(rules.max_candidate_modes));
+    }
     ASSERT_GE(candidates.size(), 2u);
     for (int threads : {1, 2, 8}) {
       SCOPED_TRACE(threads);
@@ -413,7 +416,9 @@ TEST(NativeRrtStar, ValidDeterministicPaths) {
   // Another stream, another tree.
   const PlannedPath c = PlanRrtStar(world.map(), sc.robot_radius_m, *sc.kidnap, world.graph().node(8), params, 1);
   const PlannedPath d = PlanRrtStar(world.map(), sc.robot_radius_m, *sc.kidnap, world.graph().node(8), params, 2);
-  if (c.solved && d.solved) EXPECT_NE(c.waypoints, d.waypoints);
+  if (c.solved && d.solved) {
+    EXPECT_NE(c.waypoints, d.waypoints);
+  }
 }
 
 }  // namespace
