@@ -118,29 +118,16 @@ RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfi
                                   const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                                   GaussianMixture* final_belief) {
   const Clock::time_point t_episode = Clock::now();
-  const Scenario& sc = world.scenario();
   const Models models = world.models();
   const MeasurementUpdateParams& rules = config.gmm.measurement;
   const ParticleFilterParams& pp = config.particle_filter;
 
-  RecoveryRecord rec;
-  rec.scenario = sc.name;
-  rec.planner = config.planner;
-  rec.belief = "particles";
-  rec.seed = seed;
-  rec.threads = executor.NumThreads();
-  rec.uniqueness_nodes = static_cast<int>(world.graph().size());
-  rec.uniqueness_edges = static_cast<int>(world.graph().num_edges());
   Pose& truth = robot->truth;
-  rec.kidnap_pose = truth;
-
-  const std::unique_ptr<MultiModalPlanner> planner = MakeMultiModalPlanner(config);
-  const std::unique_ptr<PathPostProcessor> post =
-      MakePathPostProcessor(config.path_post_processor, world.map(), config.ceres);
-  ResolveControlsKind(config.nbm3p.controls, post.get());  // throws InputError for an unknown name
-  if (const std::string bad = config.nbm3p.tracking.Invalid(); !bad.empty())
-    throw InputError("planner configuration", "tracking." + bad.substr(0, bad.find(':')),
-                     bad.substr(bad.find(':') + 2));
+  RecoveryStart start = StartRecovery(world, config, seed, executor, truth);
+  RecoveryRecord& rec = start.record;
+  rec.belief = "particles";
+  const std::unique_ptr<MultiModalPlanner> planner = std::move(start.planner);
+  const std::unique_ptr<PathPostProcessor> post = std::move(start.post);
 
   // The initial belief, with the robot standing at the kidnap pose (see the header).
   ParticleFilter pf = MakeParticleFilter(world, config, seed);

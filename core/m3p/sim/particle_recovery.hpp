@@ -16,9 +16,11 @@
 // the rule Algorithm 1 applies to the number of modes.
 
 #include <cstdint>
+#include <memory>
 #include <vector>
 
 #include "m3p/belief/particle_filter.hpp"
+#include "m3p/planning/path_processing.hpp"
 #include "m3p/sim/recovery.hpp"
 
 namespace m3p {
@@ -34,6 +36,17 @@ std::vector<ParticleCluster> Hypotheses(const std::vector<ParticleCluster>& clus
 /// covariance as clustered, the covariance plus the floor kernel's (a cluster of near-identical
 /// particles is still a proper Gaussian for the rollouts' EKFs), labels = the clusters' ranks.
 GaussianMixture ModesFromClusters(const std::vector<ParticleCluster>& clusters, const ParticleFilterParams& params);
+
+/// What every recovery loop (mixture or particles) starts with: the record's identity fields, and
+/// the planner and path post-processor of the configuration, checked (InputError on a bad controls
+/// kind or tracking parameter).
+struct RecoveryStart {
+  RecoveryRecord record;
+  std::unique_ptr<MultiModalPlanner> planner;
+  std::unique_ptr<PathPostProcessor> post;
+};
+RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                            const Executor& executor, const Pose& kidnap_pose);
 
 /// Recover() with the particle set as the belief (see the header comment); the same arguments,
 /// record and observer calls. *final_belief receives the modes of the final clusters.

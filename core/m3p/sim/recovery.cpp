@@ -83,6 +83,26 @@ RecoveryWorld::RecoveryWorld(const Scenario& scenario, const PlannerConfig& conf
       sensor_(scenario.landmarks, scenario.sensor, map_, config.gmm.measurement.margin_max_m),
       graph_(SampleRoadmapNodes(map_, scenario.robot_radius_m, config.roadmap, seed), sensor_, config.uniqueness) {}
 
+RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+                            const Executor& executor, const Pose& kidnap_pose) {
+  RecoveryStart start;
+  RecoveryRecord& rec = start.record;
+  rec.scenario = world.scenario().name;
+  rec.planner = config.planner;
+  rec.seed = seed;
+  rec.threads = executor.NumThreads();
+  rec.uniqueness_nodes = static_cast<int>(world.graph().size());
+  rec.uniqueness_edges = static_cast<int>(world.graph().num_edges());
+  rec.kidnap_pose = kidnap_pose;
+  start.planner = MakeMultiModalPlanner(config);
+  start.post = MakePathPostProcessor(config.path_post_processor, world.map(), config.ceres);
+  ResolveControlsKind(config.nbm3p.controls, start.post.get());  // throws InputError for an unknown name
+  if (const std::string bad = config.nbm3p.tracking.Invalid(); !bad.empty())
+    throw InputError("planner configuration", "tracking." + bad.substr(0, bad.find(':')),
+                     bad.substr(bad.find(':') + 2));
+  return start;
+}
+
 RecoveryRecord RunRecovery(const Scenario& scenario, const PlannerConfig& config, std::uint64_t seed,
                            const Executor& executor, EpisodeObserver* observer) {
   const RecoveryWorld world(scenario, config, seed);
@@ -181,23 +201,11 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
   const ExplorationParams& xp = config.exploration;
   const bool paper_selection = config.planner == "nbm3p" && config.nbm3p.selection == PolicySelection::kPaper;
 
-  RecoveryRecord rec;
-  rec.scenario = sc.name;
-  rec.planner = config.planner;
-  rec.seed = seed;
-  rec.threads = executor.NumThreads();
-  rec.uniqueness_nodes = static_cast<int>(world.graph().size());
-  rec.uniqueness_edges = static_cast<int>(world.graph().num_edges());
   Pose& truth = robot->truth;
-  rec.kidnap_pose = truth;
-
-  const std::unique_ptr<MultiModalPlanner> planner = MakeMultiModalPlanner(config);
-  const std::unique_ptr<PathPostProcessor> post =
-      MakePathPostProcessor(config.path_post_processor, world.map(), config.ceres);
-  ResolveControlsKind(config.nbm3p.controls, post.get());  // throws InputError for an unknown name
-  if (const std::string bad = config.nbm3p.tracking.Invalid(); !bad.empty())
-    throw InputError("planner configuration", "tracking." + bad.substr(0, bad.find(':')),
-                     bad.substr(bad.find(':') + 2));
+  RecoveryStart start = StartRecovery(world, config, seed, executor, truth);
+  RecoveryRecord& rec = start.record;
+  const std::unique_ptr<MultiModalPlanner> planner = std::move(start.planner);
+  const std::unique_ptr<PathPostProcessor> post = std::move(start.post);
 
   // Algorithm 1, with the robot standing at the kidnap pose.
   const SenseFn sense = [&](int iteration, std::vector<LandmarkObservation>* z) {
