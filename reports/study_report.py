@@ -15,6 +15,10 @@ rebuilt from a database years later:
     time (median and quartile bands), peak memory;
   - paired comparisons of planners on the same seeds: the difference in steps with a Wilcoxon
     signed-rank test, and success with an exact McNemar (sign) test, stated in words;
+  - when the study has the particle filter (schema version 2): "Gaussian mixture vs particle
+    filter", the two representations as beliefs on the same data (the shadow filter beside the
+    mixture, paired on the same trials) and as planner beliefs (paired on the same seeds), at each
+    particle budget, with the particle count over time;
   - a representative episode picture per planner and the failed trials with the command that
     replays each.
 
@@ -41,6 +45,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from scipy import stats  # noqa: E402
 
+SCHEMA_VERSIONS = ("1", "2")  # version 1: no particle-filter columns (the comparison section is left out)
 BOOTSTRAP_RESAMPLES = 2000
 BOOTSTRAP_SEED = 20261215
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
@@ -217,8 +222,9 @@ def load(db_path):
     con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
     con.row_factory = sqlite3.Row
     version = con.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
-    if version is None or version[0] != "1":
-        raise SystemExit(f"{db_path}: not an m3p results database of schema version 1")
+    if version is None or version[0] not in SCHEMA_VERSIONS:
+        raise SystemExit(f"{db_path}: not an m3p results database of schema version "
+                         f"{' or '.join(SCHEMA_VERSIONS)}")
     studies = [dict(r) for r in con.execute("SELECT * FROM studies ORDER BY id")]
     trials = [dict(r) for r in con.execute(
         "SELECT t.*, c.preset AS preset, c.overrides AS overrides FROM trials t "
@@ -228,6 +234,13 @@ def load(db_path):
         modes[r[0]].append((r[1], r[2]))
     pictures = [dict(r) for r in con.execute("SELECT * FROM pictures ORDER BY id")]
     configs = [dict(r) for r in con.execute("SELECT * FROM configurations ORDER BY id")]
+    # The parameters the particle-filter comparison groups by, per configuration.
+    params = defaultdict(dict)
+    for r in con.execute("SELECT configuration_id, name, value FROM config_params WHERE name IN "
+                         "('planner', 'belief', 'pf.particles_min', 'pf.particles_max', 'shadow_pf.enabled')"):
+        params[r[0]][r[1]] = r[2]
+    for c in configs:
+        c["params"] = params.get(c["id"], {})
     return studies, trials, modes, pictures, configs
 
 
@@ -331,6 +344,250 @@ def modes_figure(groups, planners, modes, title):
     ax.legend(fontsize=8)
     ax.set_title(title + " (median, quartile band)", fontsize=10)
     return fig
+
+
+# ---------------------------------------------------------------- Gaussian mixture vs particle filter
+
+def budget_of(config):
+    """The particle budget of a configuration: KLD-sampling's lower clamp pf.particles_min (the
+    particles that survive once the hypotheses are tight; profiles/ALGORITHMS.md)."""
+    v = config.get("params", {}).get("pf.particles_min") if config else None
+    return int(float(v)) if v is not None else None
+
+
+def fmt_budget(b):
+    return f"{b:,} particles" if b is not None else "?"
+
+
+def rate_cell(k, n):
+    if n == 0:
+        return "n/a"
+    lo, hi = wilson(k, n)
+    return f"{k}/{n} = {100 * k / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def fmt_us(t):
+    med, lo, hi = t
+    if math.isnan(med):
+        return "n/a"
+    def s(x):
+        return f"{x * 1e6:.0f} us" if x < 1e-3 else f"{x * 1e3:.2f} ms"
+    return s(med) if lo == hi else f"{s(med)} [{s(lo)}, {s(hi)}]"
+
+
+def history_series(t, shadow):
+    try:
+        rec = json.loads(t["record_json"] or "{}")
+    except ValueError:
+        return None
+    if t["mission"] == "full":
+        rec = rec.get("recovery", {})
+    series = rec.get("shadow_pf", {}).get("particle_history") if shadow else rec.get("particle_history")
+    return series or None
+
+
+def particles_figure(curves, title):
+    """Particle count over the updates (median and quartile band), one curve per label."""
+    curves = [(label, series) for label, series in curves if series]
+    if not curves:
+        return None
+    fig, ax = plt.subplots(figsize=(7, 3.6))
+    for i, (label, series) in enumerate(curves):
+        horizon = max(len(x) for x in series)
+        grid = np.arange(0, horizon, max(1, horizon // 400))
+        # A finished episode keeps its last count (the filter stops with the episode).
+        values = np.array([[x[min(g, len(x) - 1)] for g in grid] for x in series], dtype=float)
+        q1, med, q3 = np.percentile(values, [25, 50, 75], axis=0)
+        c = COLORS[i % len(COLORS)]
+        ax.step(grid, med, where="post", color=c, label=f"{label} (median of {len(series)})")
+        ax.fill_between(grid, q1, q3, step="post", color=c, alpha=0.2)
+    ax.set_xlabel("measurement update")
+    ax.set_ylabel("particles")
+    ax.set_yscale("log")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    ax.set_title(title + " (median, quartile band)", fontsize=10)
+    return fig
+
+
+def paired_sentence(label_a, label_b, pairs):
+    """pairs: (success_a, steps_a, success_b, steps_b) per paired trial, steps None unless success."""
+    only_a = sum(1 for sa, _, sb, _ in pairs if sa and not sb)
+    only_b = sum(1 for sa, _, sb, _ in pairs if sb and not sa)
+    both = [(xa, xb) for sa, xa, sb, xb in pairs if sa and sb]
+    diffs = [xa - xb for xa, xb in both]
+    text = f"{label_a} vs {label_b} ({len(pairs)} paired trials): "
+    if both:
+        fewer = sum(1 for d in diffs if d < 0)
+        more = sum(1 for d in diffs if d > 0)
+        text += (f"{label_a} needs fewer steps than {label_b} on {fewer} of the {len(both)} trials where both "
+                 f"succeeded (more on {more}, equal on {len(both) - fewer - more}), median difference "
+                 f"{float(np.median(diffs)):+.0f} steps, Wilcoxon signed-rank p = {fmt_p(wilcoxon_p(diffs))}. ")
+    else:
+        text += "no trial on which both succeeded. "
+    text += (f"Success: {label_a} alone succeeded on {only_a}, {label_b} alone on {only_b} "
+             f"(exact McNemar p = {fmt_p(mcnemar_p(only_a, only_b))}).")
+    return text
+
+
+def particle_filter_section(doc, trials, configs, rng):
+    """The paper's claim about particles (issue 7), from the shadow rows and the particle-belief
+    planners; nothing when the study has neither."""
+    by_config = {c["id"]: c for c in configs}
+    ok = [t for t in trials if t["status"] == "ok"]
+    shadow_rows = [t for t in ok if t.get("shadow_pf")]
+    pf_planner_rows = [t for t in trials if (by_config.get(t["configuration_id"], {}).get("params", {})
+                                              .get("belief") == "particles")]
+    if not shadow_rows and not pf_planner_rows:
+        return
+    doc.h(2, "Gaussian mixture vs particle filter")
+    doc.p("The paper's claim (section III-A): \"the particle filter alternative ... is slower in convergence and less "
+          "robust compared to the approach presented here. Our method also incurs less computational cost.\" "
+          "The particle filter is m3p's AMCL-grade MCL (profiles/ALGORITHMS.md, \"The particle-filter baseline\") "
+          "on the mixture's models and measurement rules; its budget is KLD-sampling's lower clamp "
+          "`pf.particles_min`. Intervals: 95% Wilson for rates, 95% bootstrap percentile intervals for medians; "
+          "paired tests on the same trials or seeds (Wilcoxon signed-rank for steps, exact McNemar for success).")
+
+    # (a) As beliefs on identical data: each shadow row holds both representations.
+    if shadow_rows:
+        doc.h(3, "As beliefs on the same data (the shadow filter)")
+        doc.p("Each trial below is one NBM3P episode on the mixture; the shadow particle filter ran beside it on "
+              "exactly its controls and observations from the same moment, so the two representations are "
+              "compared on identical data, apart from the policy. Mixture: localized = one mode left (its "
+              "steps are the episode's); particle filter: localized = converged (every hypothesis particle "
+              "within `pf.converged_radius_m` of the mean), at its first convergence. Correct = within the "
+              "record's 0.5 m / 0.3 rad of the true pose; wrong = converged elsewhere. The filter sees data only "
+              "while the episode lasts: one not converged when the mixture localized (or when the episode "
+              "ended) counts as not localized. Compute per step: the belief's motion + measurement update "
+              "of one executed step (particle filter: with the clustering its convergence test needs).")
+        groups = OrderedDict()
+        for t in shadow_rows:
+            groups.setdefault(group_key(t), []).append(t)
+        for gkey, rows_g in groups.items():
+            scenario, mission, kidnap, threads = gkey
+            label = f"{scenario}, mission {mission}, kidnap {kidnap}" + (f", {threads} threads" if threads != 1 else "")
+            doc.h(4, label)
+            by_budget = OrderedDict()
+            for t in sorted(rows_g, key=lambda t: budget_of(by_config.get(t["configuration_id"])) or 0):
+                by_budget.setdefault(budget_of(by_config.get(t["configuration_id"])), []).append(t)
+            # The mixture's side: one row per distinct episode (the shadow budgets share the episodes).
+            gmm_by_seed = {}
+            for t in rows_g:
+                gmm_by_seed.setdefault(t["seed"], t)
+            gmm = list(gmm_by_seed.values())
+            table = []
+            def gmm_row(ts, name):
+                n = len(ts)
+                succ = [t for t in ts if t["correct"]]
+                wrong = sum(1 for t in ts if t["wrong_localization"])
+                return [name, n, rate_cell(len(succ), n), rate_cell(wrong, n),
+                        fmt_ci(median_ci([t["recovery_steps"] for t in succ], rng)),
+                        fmt_us(median_ci([t["belief_update_per_step_s"] for t in ts
+                                          if t["belief_update_per_step_s"] is not None and t["recovery_steps"]],
+                                         rng)),
+                        fmt_seconds(median_ci([t["belief_generation_s"] for t in ts
+                                               if t["belief_generation_s"] is not None], rng)), "-"]
+            table.append(gmm_row(gmm, "Gaussian mixture"))
+            for b, ts in by_budget.items():
+                n = len(ts)
+                succ = [t for t in ts if t["shadow_correct"]]
+                wrong = sum(1 for t in ts if t["shadow_wrong"])
+                table.append([f"particle filter, {fmt_budget(b)}", n, rate_cell(len(succ), n), rate_cell(wrong, n),
+                              fmt_ci(median_ci([t["shadow_localized_step"] for t in succ], rng)),
+                              fmt_us(median_ci([t["shadow_step_compute_per_step_s"] for t in ts
+                                                if t["shadow_step_compute_per_step_s"] and t["recovery_steps"]],
+                                               rng)),
+                              fmt_seconds(median_ci([t["shadow_initial_compute_s"] for t in ts
+                                                     if t["shadow_initial_compute_s"] is not None], rng)),
+                              fmt_ci(median_ci([t["shadow_particles_mean"] for t in ts
+                                                if t["shadow_particles_mean"] is not None], rng))])
+            doc.table(["belief", "trials", "localized correctly [95% CI]", "wrong convergences [95% CI]",
+                       "steps to localize (median [CI])", "compute per step (median [CI])",
+                       "initial belief compute (median [CI])", "particles, mean over the episode (median [CI])"],
+                      table)
+            for b, ts in by_budget.items():
+                pairs = [(bool(t["shadow_correct"]), t["shadow_localized_step"], bool(t["correct"]),
+                          t["recovery_steps"]) for t in ts]
+                text = paired_sentence(f"particle filter ({fmt_budget(b)})", "the mixture", pairs)
+                ratios = [t["shadow_step_compute_per_step_s"] / t["belief_update_per_step_s"] for t in ts
+                          if t["recovery_steps"] and t["shadow_step_compute_per_step_s"] and
+                          t["belief_update_per_step_s"]]
+                if ratios:
+                    med, lo, hi = median_ci(ratios, rng)
+                    text += (f" Compute per step: the filter costs {med:,.0f}x the mixture's [{lo:,.0f}, {hi:,.0f}] "
+                             f"(median of the per-trial ratios).")
+                doc.p(text)
+            fig = particles_figure([(f"shadow, {fmt_budget(b)}", [x for x in (history_series(t, True) for t in ts)
+                                                                   if x]) for b, ts in by_budget.items()], label)
+            if fig is not None:
+                doc.figure(fig, f"Particles of the shadow filter over its measurement updates (Algorithm 1's "
+                                f"standing updates first, then one per executed step): {label}.")
+
+    # (b) As planner beliefs: the particle-belief planners vs the mixture's on the same seeds.
+    if pf_planner_rows:
+        doc.h(3, "As planner beliefs")
+        doc.p("Planners whose belief is the particle set (its clusters are the modes that NBM3P's targets, "
+              "candidates and rollouts act on; localized = converged) against the planners on the mixture, on "
+              "the same seeds, at each particle budget of the study. Success and steps as in Results; compute "
+              "per step is the belief's own update, planning compute the whole recovery's.")
+        groups = OrderedDict()
+        for t in trials:
+            groups.setdefault(group_key(t), OrderedDict()).setdefault(t["planner"], []).append(t)
+        for gkey, by_planner in groups.items():
+            def params_of(pl):
+                return by_config.get(by_planner[pl][0]["configuration_id"], {}).get("params", {})
+            pf_planners = [pl for pl in by_planner if params_of(pl).get("belief") == "particles"]
+            if not pf_planners:
+                continue
+            gmm_planners = [pl for pl in by_planner if params_of(pl).get("belief", "gmm") == "gmm"]
+            scenario, mission, kidnap, threads = gkey
+            label = f"{scenario}, mission {mission}, kidnap {kidnap}" + (f", {threads} threads" if threads != 1 else "")
+            doc.h(4, label)
+            table = []
+            for pl in gmm_planners + sorted(pf_planners, key=lambda p: (params_of(p).get("planner", ""),
+                                                                         budget_of(by_config.get(by_planner[p][0][
+                                                                             "configuration_id"])) or 0)):
+                ts = by_planner[pl]
+                n = len(ts)
+                okp = [t for t in ts if t["status"] == "ok"]
+                succ = [t for t in okp if t["success"]]
+                particles = params_of(pl).get("belief") == "particles"
+                budget = budget_of(by_config.get(ts[0]["configuration_id"])) if particles else None
+                table.append([pl, params_of(pl).get("planner", "?"), "particles" if particles else "mixture",
+                              fmt_budget(budget) if particles else "-", n, rate_cell(len(succ), n),
+                              rate_cell(sum(1 for t in okp if t["wrong_localization"]), n),
+                              fmt_ci(median_ci([t["recovery_steps"] for t in succ], rng)),
+                              fmt_us(median_ci([t["belief_update_per_step_s"] for t in okp
+                                                if t["belief_update_per_step_s"] and t["recovery_steps"]], rng)),
+                              fmt_seconds(median_ci([t["planning_compute_s"] for t in okp
+                                                     if t["planning_compute_s"] is not None], rng)),
+                              fmt_ci(median_ci([t["particles_mean"] for t in okp if t["particles_mean"] is not None],
+                                               rng)) if particles else "-"])
+            doc.table(["planner", "policy", "belief", "budget", "trials", "success [95% CI]",
+                       "wrong localizations [95% CI]", "steps to localize (median [CI])",
+                       "belief compute per step (median [CI])", "planning compute (median [CI])",
+                       "particles, mean over the episode (median [CI])"], table)
+            for pl in pf_planners:
+                policy = params_of(pl).get("planner")
+                same_policy = [g for g in gmm_planners if params_of(g).get("planner") == policy]
+                if not same_policy:
+                    continue
+                g = same_policy[0]
+                sa = {t["seed"]: t for t in by_planner[pl]}
+                sb = {t["seed"]: t for t in by_planner[g]}
+                pairs = []
+                for seed in sorted(set(sa) & set(sb)):
+                    a, b = sa[seed], sb[seed]
+                    ga = bool(a["status"] == "ok" and a["success"])
+                    gb = bool(b["status"] == "ok" and b["success"])
+                    pairs.append((ga, a["recovery_steps"] if ga else None, gb, b["recovery_steps"] if gb else None))
+                if pairs:
+                    doc.p(paired_sentence(pl, g, pairs))
+            fig = particles_figure([(pl, [x for x in (history_series(t, False) for t in by_planner[pl]
+                                                      if t["status"] == "ok") if x]) for pl in pf_planners], label)
+            if fig is not None:
+                doc.figure(fig, f"Particles of the particle-belief planners over the recovery (index 0: after "
+                                f"Algorithm 1's standing updates, then one per executed step): {label}.")
 
 
 # ---------------------------------------------------------------- the report
@@ -462,6 +719,8 @@ def build(db_path, out_dir):
         mf = modes_figure(by_planner, planners, modes, label)
         if mf is not None:
             doc.figure(mf, f"Mode count over the recovery: {label}.")
+
+    particle_filter_section(doc, trials, configs, rng)
 
     # --- pictures
     if pictures:

@@ -7,6 +7,7 @@
 #include <sqlite3.h>
 
 #include <filesystem>
+#include <map>
 #include <set>
 #include <string>
 #include <vector>
@@ -43,7 +44,8 @@ inline std::string Text(const std::filesystem::path& db_path, const std::string&
   return s;
 }
 
-/// Every row of `sql`, each as "column=value;..." over all its columns.
+/// Every row of `sql`, each as "column=value;..." over all its columns, in the order of their names
+/// (so that a table whose columns were added later, by ALTER TABLE, reads the same).
 inline std::vector<std::string> Rows(const std::filesystem::path& db_path, const std::string& sql,
                                      const std::set<std::string>& skip = {}) {
   sqlite3* db = nullptr;
@@ -52,12 +54,14 @@ inline std::vector<std::string> Rows(const std::filesystem::path& db_path, const
   EXPECT_EQ(sqlite3_prepare_v2(db, sql.c_str(), -1, &st, nullptr), SQLITE_OK) << sql;
   std::vector<std::string> rows;
   while (st && sqlite3_step(st) == SQLITE_ROW) {
-    std::string row;
+    std::map<std::string, std::string> fields;
     for (int i = 0; i < sqlite3_column_count(st); ++i) {
       if (skip.count(sqlite3_column_name(st, i))) continue;
       const unsigned char* t = sqlite3_column_text(st, i);
-      row += std::string(sqlite3_column_name(st, i)) + "=" + (t ? reinterpret_cast<const char*>(t) : "NULL") + ";";
+      fields[sqlite3_column_name(st, i)] = t ? reinterpret_cast<const char*>(t) : "NULL";
     }
+    std::string row;
+    for (const auto& [name, value] : fields) row += name + "=" + value + ";";
     rows.push_back(row);
   }
   sqlite3_finalize(st);

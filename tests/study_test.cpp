@@ -50,6 +50,21 @@ seeds: {first: 1, count: 3}
 limits: {recovery_steps: 3000, trial_timeout_s: 300}
 )";
 
+// Seed 1 of the small study again, NBM3P with the shadow particle filter beside it, and NBM3P on the
+// particle filter (about 4 s).
+const char* kShadowStudy = R"(name: shadow
+description: the shadow particle filter and the particle belief, for the tests
+scenarios: [six_corridor]
+missions: [recover]
+kidnaps: [paper]
+planners:
+  - {name: nbm3p_shadow, preset: nbm3p, set: {shadow_pf.enabled: true}}
+  - pf
+seeds: [1]
+limits: {recovery_steps: 3000, trial_timeout_s: 300}
+pictures: false
+)";
+
 class StudyTest : public ::testing::Test {
  protected:
   static fs::path Dir() {
@@ -86,6 +101,17 @@ class StudyTest : public ::testing::Test {
     }();
     return db;
   }
+
+  // The shadow study run once, with its report.
+  static const fs::path& Shadow() {
+    static const fs::path db = [] {
+      const fs::path out = Dir() / "shadow";
+      const Result r = Run("study " + Write("shadow.yaml", kShadowStudy).string() + " --out " + out.string());
+      EXPECT_EQ(r.code, 0) << r.out << r.err;
+      return out / "results.db";
+    }();
+    return db;
+  }
 };
 
 using test::Count;
@@ -95,7 +121,7 @@ using test::Text;
 TEST_F(StudyTest, SchemaHoldsTheStudyTheMachineAndEveryTrial) {
   const fs::path& db = Straight();
   EXPECT_EQ(Text(db, "PRAGMA integrity_check"), "ok");
-  EXPECT_EQ(Text(db, "SELECT value FROM meta WHERE key='schema_version'"), "1");
+  EXPECT_EQ(Text(db, "SELECT value FROM meta WHERE key='schema_version'"), "2");
   EXPECT_EQ(Count(db, "SELECT count(*) FROM studies"), 1);
   EXPECT_EQ(Count(db,
                   "SELECT count(*) FROM studies WHERE length(git_commit) > 0 AND length(host) > 0 AND cores > 0 "
@@ -131,6 +157,93 @@ TEST_F(StudyTest, SchemaHoldsTheStudyTheMachineAndEveryTrial) {
   // And the report.
   EXPECT_TRUE(fs::exists(db.parent_path() / "report" / "index.html"));
   EXPECT_TRUE(fs::exists(db.parent_path() / "report" / "report.md"));
+  // No particle filter in this study: no comparison section, and no shadow columns.
+  EXPECT_EQ(ReadFile(db.parent_path() / "report" / "report.md").find("Gaussian mixture vs particle filter"),
+            std::string::npos);
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM trials WHERE belief = 'gmm' AND shadow_pf = 0 AND "
+                  "shadow_localized IS NULL AND particles_final IS NULL AND belief_update_per_step_s > 0"),
+            6);
+}
+
+// The shadow filter's columns are its record's, and the shadow leaves the episode alone: the
+// shadowed NBM3P trial is the small study's NBM3P trial on seed 1, outcome for outcome.
+TEST_F(StudyTest, ShadowAndParticleColumnsComeFromTheRecordAndTheShadowChangesNoEpisode) {
+  const fs::path& db = Shadow();
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM trials WHERE planner = 'nbm3p_shadow' AND status = 'ok' AND shadow_pf = 1 "
+                  "AND belief = 'gmm' AND particles_final IS NULL "
+                  "AND shadow_initial_particles = json_extract(record_json, '$.shadow_pf.initial_particles') "
+                  "AND shadow_initial_particles > 10000 "
+                  "AND shadow_updates = json_extract(record_json, '$.shadow_pf.updates') "
+                  "AND shadow_updates = recovery_steps + json_extract(record_json, '$.initial_belief.iterations') "
+                  "AND shadow_localized = json_extract(record_json, '$.shadow_pf.localized') "
+                  "AND shadow_wrong = (shadow_localized AND NOT shadow_correct) "
+                  "AND ((shadow_localized = 1 AND shadow_localized_step = "
+                  "json_extract(record_json, '$.shadow_pf.localized_step')) OR "
+                  "(shadow_localized = 0 AND shadow_localized_step IS NULL)) "
+                  "AND shadow_particles_final = json_extract(record_json, '$.shadow_pf.particle_history[#-1]') "
+                  "AND shadow_particles_max >= shadow_particles_mean AND shadow_particles_mean >= 1 "
+                  "AND shadow_step_compute_per_step_s > 0 AND shadow_initial_compute_s > 0 "
+                  "AND abs(shadow_step_compute_s / recovery_steps - shadow_step_compute_per_step_s) < 1e-12 "
+                  "AND belief_update_per_step_s > 0"),
+            1);
+  EXPECT_EQ(Count(db,
+                  "SELECT count(*) FROM trials WHERE planner = 'pf' AND status = 'ok' AND belief = 'particles' "
+                  "AND shadow_pf = 0 AND shadow_localized IS NULL "
+                  "AND initial_samples > 10000 "
+                  "AND particles_final = json_extract(record_json, '$.particle_history[#-1]') "
+                  "AND particles_max >= particles_mean AND particles_mean >= 1"),
+            1);
+  // The episode with the shadow is the episode without it (the record's outcome columns).
+  const std::string cols =
+      "SELECT success, correct, wrong_localization, collided, termination, recovery_steps, distance_m, replans, "
+      "initial_modes, max_modes, final_modes, final_error_m, final_error_rad FROM trials WHERE seed = 1 AND ";
+  const std::vector<std::string> with = test::Rows(db, cols + "planner = 'nbm3p_shadow'");
+  const std::vector<std::string> without = test::Rows(Straight(), cols + "planner = 'nbm3p'");
+  ASSERT_EQ(with.size(), 1u);
+  EXPECT_EQ(with, without);
+  // The report compares the two representations.
+  const std::string md = ReadFile(db.parent_path() / "report" / "report.md");
+  EXPECT_NE(md.find("Gaussian mixture vs particle filter"), std::string::npos);
+  EXPECT_NE(md.find("As beliefs on the same data"), std::string::npos);
+  EXPECT_NE(md.find("As planner beliefs"), std::string::npos);
+}
+
+// A database of schema version 1 (before the shadow columns) is still read: merge reads it as it is
+// and fills the new columns from the records; opening it to add trials upgrades it in place; the
+// report reads it. Either way the rows equal those of a version-2 database of the same trials.
+TEST_F(StudyTest, VersionOneDatabasesAreMergedUpgradedAndReported) {
+  const fs::path old_db = Dir() / "version1.db", upgraded = Dir() / "version1_upgraded.db";
+  fs::copy_file(Shadow(), old_db, fs::copy_options::overwrite_existing);
+  {
+    store::Database d(old_db.string(), false);
+    for (const std::string& c : store::TrialColumnsAddedInVersion2()) d.Exec("ALTER TABLE trials DROP COLUMN " + c);
+    d.Exec("UPDATE meta SET value = '1' WHERE key = 'schema_version'");
+  }
+  ASSERT_EQ(Count(old_db, "SELECT count(*) FROM pragma_table_info('trials') WHERE name LIKE 'shadow%'"), 0);
+  fs::copy_file(old_db, upgraded, fs::copy_options::overwrite_existing);
+  const fs::path merged = Dir() / "merged_from_version1.db";
+  const Result m = Run("merge " + merged.string() + " " + old_db.string());
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(Text(old_db, "SELECT value FROM meta WHERE key='schema_version'"), "1") << "an input is not upgraded";
+  EXPECT_EQ(Text(merged, "SELECT value FROM meta WHERE key='schema_version'"), "2");
+  ExpectSameTrials(Shadow(), merged);
+  {
+    store::ResultsDb opened(upgraded.string(), false);
+    EXPECT_EQ(opened.schema_version(), 2);
+  }
+  EXPECT_EQ(Text(upgraded, "SELECT value FROM meta WHERE key='schema_version'"), "2");
+  EXPECT_EQ(Text(upgraded, "PRAGMA integrity_check"), "ok");
+  ExpectSameTrials(Shadow(), upgraded);
+  const Result r = Run("report " + old_db.string() + " --out " + (Dir() / "version1_report").string());
+  EXPECT_EQ(r.code, 0) << r.err;
+  // A version this m3p does not know is refused.
+  {
+    store::Database d(old_db.string(), false);
+    d.Exec("UPDATE meta SET value = '99' WHERE key = 'schema_version'");
+  }
+  EXPECT_THROW(store::ResultsDb(old_db.string(), false), store::SqliteError);
 }
 
 TEST_F(StudyTest, JobsDoNotChangeTheTrialRows) {
@@ -289,7 +402,8 @@ TEST_F(StudyTest, BadProfilesExitTwoBeforeAnyTrialRuns) {
   }
   const Result r = Run("study no_such_study --no-report");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("expected a built-in study (ablation, ceres, paper, robust, scaling, threads"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("expected a built-in study (ablation, ceres, paper, pf, robust, scaling, threads"), std::string::npos)
+      << r.err;
 }
 
 TEST_F(StudyTest, FailedTrialsAreRowsNotTheEndOfTheStudy) {

@@ -8,7 +8,43 @@ namespace m3p::store {
 
 namespace {
 
-const char* kSchema = R"sql(
+// Columns of `trials` added by schema version 2 (issue 7: the belief's own update cost, the particle
+// belief's counts, and the shadow particle filter). A version-1 database gets them with ALTER TABLE
+// and has them filled from each trial's record_json (Upgrade); merge fills them the same way for
+// rows read from a version-1 input. Every one is a function of the record alone.
+struct AddedColumn {
+  const char* name;
+  const char* type;
+};
+constexpr AddedColumn kColumnsAddedInV2[] = {
+    {"belief", "TEXT"},                       // "gmm" or "particles"
+    {"belief_update_s", "REAL"},              // the belief's motion + measurement updates (executed steps)
+    {"belief_update_per_step_s", "REAL"},     // ... per executed step
+    {"particles_mean", "REAL"},               // belief = particles: the count after each step (index 0: after
+                                              // Algorithm 1's updates; the initial count is initial_samples): mean
+    {"particles_max", "INTEGER"},             // ... most
+    {"particles_final", "INTEGER"},           // ... after the last update
+    {"shadow_pf", "INTEGER"},                 // 1: the shadow particle filter ran beside the belief
+    {"shadow_initial_particles", "INTEGER"},  // its global initialisation's count
+    {"shadow_localized", "INTEGER"},          // it converged at some step of the episode
+    {"shadow_localized_step", "INTEGER"},     // executed steps when it first converged (NULL: never)
+    {"shadow_correct", "INTEGER"},            // its first convergence was at the true pose
+    {"shadow_wrong", "INTEGER"},              // its first convergence was far from the true pose
+    {"shadow_converged_at_end", "INTEGER"},   // converged after the episode's last step ...
+    {"shadow_correct_at_end", "INTEGER"},     // ... and at the true pose then
+    {"shadow_final_error_m", "REAL"},         // its heaviest cluster's mean at the end vs the truth
+    {"shadow_final_error_rad", "REAL"},
+    {"shadow_clusters_at_end", "INTEGER"},
+    {"shadow_updates", "INTEGER"},         // measurement updates (Algorithm 1's + executed steps)
+    {"shadow_initial_compute_s", "REAL"},  // initialisation + the updates while standing
+    {"shadow_step_compute_s", "REAL"},     // motion + measurement updates of the executed steps
+    {"shadow_step_compute_per_step_s", "REAL"},
+    {"shadow_particles_mean", "REAL"},  // particle count over the updates: mean, most, last
+    {"shadow_particles_max", "INTEGER"},
+    {"shadow_particles_final", "INTEGER"},
+};
+
+const char* kSchemaTemplate = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
 CREATE TABLE IF NOT EXISTS studies(
   id INTEGER PRIMARY KEY,
@@ -44,6 +80,7 @@ CREATE TABLE IF NOT EXISTS trials(
   detection_delay_steps INTEGER, roadmap_nodes INTEGER, roadmap_edges INTEGER, roadmap_build_s REAL,
   policy_solve_s REAL, rejoin_s REAL,
   refinements INTEGER, refinements_rejected INTEGER, tracking_fallbacks INTEGER, refine_s REAL,
+  %V2_COLUMNS%,
   wall_s REAL, peak_rss_kb INTEGER, cpu_user_s REAL, cpu_sys_s REAL,
   host TEXT, jobs INTEGER, concurrent_max INTEGER, started_at TEXT, finished_at TEXT,
   slurm_job_id TEXT, slurm_array_task_id TEXT,
@@ -61,6 +98,15 @@ CREATE TABLE IF NOT EXISTS pictures(
   id INTEGER PRIMARY KEY, study_id INTEGER REFERENCES studies(id), trial_key TEXT, scenario TEXT, mission TEXT,
   kidnap TEXT, planner TEXT, caption TEXT, png BLOB NOT NULL);
 )sql";
+
+std::string SchemaSql() {
+  std::string cols;
+  for (const AddedColumn& c : kColumnsAddedInV2) cols += std::string(cols.empty() ? "" : ", ") + c.name + " " + c.type;
+  std::string sql = kSchemaTemplate;
+  const std::string mark = "%V2_COLUMNS%";
+  sql.replace(sql.find(mark), mark.size(), cols);
+  return sql;
+}
 
 void BindValue(Statement& st, int i, const Value& v) {
   if (std::holds_alternative<std::monostate>(v)) st.BindNull(i);
@@ -98,6 +144,50 @@ Value J(const Json& j, const char* key) {
 }
 
 bool Truthy(const Json& j, const char* key) { return j.contains(key) && j[key].is_boolean() && j[key].get<bool>(); }
+
+// Mean, most and last of a count series (none when empty).
+void AddCountSummary(const Json& series, const std::string& prefix, Row* row) {
+  if (!series.is_array() || series.empty()) return;
+  double sum = 0;
+  std::int64_t mx = 0;
+  for (const Json& n : series) {
+    sum += n.get<double>();
+    mx = std::max<std::int64_t>(mx, n.get<std::int64_t>());
+  }
+  row->emplace_back(prefix + "mean", sum / static_cast<double>(series.size()));
+  row->emplace_back(prefix + "max", mx);
+  row->emplace_back(prefix + "final", series.back().get<std::int64_t>());
+}
+
+// The columns of schema version 2 (kColumnsAddedInV2) from the recovery's record `rec`.
+void AddV2RecordColumns(const Json& rec, Row* row) {
+  row->emplace_back("belief", rec.contains("belief") ? J(rec, "belief") : Value{std::string("gmm")});
+  row->emplace_back("belief_update_s", J(rec, "belief_update_s"));
+  row->emplace_back("belief_update_per_step_s", J(rec, "belief_update_per_step_s"));
+  if (rec.contains("particle_history")) AddCountSummary(rec["particle_history"], "particles_", row);
+  const bool shadow = rec.contains("shadow_pf") && rec["shadow_pf"].is_object();
+  row->emplace_back("shadow_pf", static_cast<std::int64_t>(shadow));
+  if (!shadow) return;
+  const Json& s = rec["shadow_pf"];
+  const bool localized = Truthy(s, "localized");
+  row->emplace_back("shadow_initial_particles", J(s, "initial_particles"));
+  row->emplace_back("shadow_localized", static_cast<std::int64_t>(localized));
+  row->emplace_back("shadow_localized_step", localized ? J(s, "localized_step") : Value{});
+  row->emplace_back("shadow_correct", static_cast<std::int64_t>(localized && Truthy(s, "correct")));
+  row->emplace_back("shadow_wrong", static_cast<std::int64_t>(localized && !Truthy(s, "correct")));
+  row->emplace_back("shadow_converged_at_end", J(s, "converged_at_end"));
+  row->emplace_back("shadow_correct_at_end", J(s, "correct_at_end"));
+  row->emplace_back("shadow_final_error_m", J(s, "final_error_m"));
+  row->emplace_back("shadow_final_error_rad", J(s, "final_error_rad"));
+  row->emplace_back("shadow_clusters_at_end", J(s, "clusters_at_end"));
+  row->emplace_back("shadow_updates", J(s, "updates"));
+  row->emplace_back("shadow_initial_compute_s", J(s, "initial_compute_s"));
+  row->emplace_back("shadow_step_compute_s", J(s, "step_compute_s"));
+  row->emplace_back("shadow_step_compute_per_step_s", J(s, "step_compute_per_step_s"));
+  AddCountSummary(s.value("particle_history", Json::array()), "shadow_particles_", row);
+}
+
+const Json& RecoveryOf(const std::string& mission, const Json& r) { return mission == "full" ? r.at("recovery") : r; }
 
 // The typed columns of one trial from its episode record (keys in README.md, "JSON output").
 void AddRecordColumns(const std::string& mission, const Json& r, Row* row) {
@@ -153,6 +243,7 @@ void AddRecordColumns(const std::string& mission, const Json& r, Row* row) {
   row->emplace_back("refinements_rejected", J(rec, "refinements_rejected"));
   row->emplace_back("tracking_fallbacks", J(rec, "tracking_fallbacks"));
   row->emplace_back("refine_s", J(rec, "refine_s"));
+  AddV2RecordColumns(rec, row);
   if (full) {
     row->emplace_back("reached_goal", J(r, "reached_goal"));
     row->emplace_back("goal_error_m", J(r, "goal_error_m"));
@@ -170,6 +261,12 @@ void AddRecordColumns(const std::string& mission, const Json& r, Row* row) {
 }
 
 }  // namespace
+
+std::vector<std::string> TrialColumnsAddedInVersion2() {
+  std::vector<std::string> out;
+  for (const AddedColumn& c : kColumnsAddedInV2) out.emplace_back(c.name);
+  return out;
+}
 
 std::string UtcNow() {
   const std::time_t t = std::time(nullptr);
@@ -194,6 +291,11 @@ const std::set<std::string>& NonDeterministicTrialColumns() {
                                              "roadmap_build_s",
                                              "policy_solve_s",
                                              "rejoin_s",
+                                             "belief_update_s",
+                                             "belief_update_per_step_s",
+                                             "shadow_initial_compute_s",
+                                             "shadow_step_compute_s",
+                                             "shadow_step_compute_per_step_s",
                                              "wall_s",
                                              "peak_rss_kb",
                                              "cpu_user_s",
@@ -209,7 +311,7 @@ const std::set<std::string>& NonDeterministicTrialColumns() {
   return cols;
 }
 
-ResultsDb::ResultsDb(const std::string& path, bool create) : db_(path, create) {
+ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path, create) {
   db_.Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
   bool has_meta = false;
   {
@@ -221,18 +323,49 @@ ResultsDb::ResultsDb(const std::string& path, bool create) : db_(path, create) {
     const bool empty = st.Step() && st.Int(0) == 0;
     if (!empty) throw SqliteError(path + ": not an m3p results database (no meta table)");
     CreateSchema();
+    schema_version_ = kSchemaVersion;
     return;
   }
-  Statement st = db_.Prepare("SELECT value FROM meta WHERE key='schema_version'");
-  const int version = st.Step() ? std::stoi(st.Text(0)) : 0;
-  if (version != kSchemaVersion)
-    throw SqliteError(path + ": results schema version " + std::to_string(version) + ", this m3p reads version " +
-                      std::to_string(kSchemaVersion));
+  {
+    Statement st = db_.Prepare("SELECT value FROM meta WHERE key='schema_version'");
+    schema_version_ = st.Step() ? std::stoi(st.Text(0)) : 0;
+  }
+  if (schema_version_ < 1 || schema_version_ > kSchemaVersion)
+    throw SqliteError(path + ": results schema version " + std::to_string(schema_version_) +
+                      ", this m3p reads versions 1 to " + std::to_string(kSchemaVersion));
+  if (schema_version_ < kSchemaVersion && mode == Open::kUpgrade) Upgrade();
+}
+
+void ResultsDb::Upgrade() {
+  Transaction tx(db_);
+  for (const AddedColumn& c : kColumnsAddedInV2)
+    db_.Exec(std::string("ALTER TABLE trials ADD COLUMN ") + c.name + " " + c.type);
+  std::vector<std::pair<std::int64_t, Row>> updates;
+  {
+    Statement st = db_.Prepare("SELECT id, mission, record_json FROM trials WHERE record_json IS NOT NULL");
+    while (st.Step()) {
+      Row row;
+      AddV2RecordColumns(RecoveryOf(st.Text(1), Json::parse(st.Text(2))), &row);
+      updates.emplace_back(st.Int(0), std::move(row));
+    }
+  }
+  for (const auto& [id, row] : updates) {
+    std::string set;
+    for (const auto& [col, value] : row) set += (set.empty() ? "" : ", ") + col + " = ?";
+    Statement up = db_.Prepare("UPDATE trials SET " + set + " WHERE id = ?");
+    int i = 1;
+    for (const auto& [col, value] : row) BindValue(up, i++, value);
+    up.Bind(i, id);
+    up.Run();
+  }
+  db_.Exec("UPDATE meta SET value = '" + std::to_string(kSchemaVersion) + "' WHERE key = 'schema_version'");
+  tx.Commit();
+  schema_version_ = kSchemaVersion;
 }
 
 void ResultsDb::CreateSchema() {
   Transaction tx(db_);
-  db_.Exec(kSchema);
+  db_.Exec(SchemaSql());
   db_.Exec("INSERT OR REPLACE INTO meta(key, value) VALUES('schema_version', '" + std::to_string(kSchemaVersion) +
            "')");
   tx.Commit();
@@ -455,7 +588,7 @@ void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string
   for (const std::string& in_path : inputs) {
     if (std::filesystem::equivalent(in_path, out_path))
       throw SqliteError(in_path + ": cannot merge a database into itself");
-    ResultsDb in(in_path, false);
+    ResultsDb in(in_path, false, Open::kAsIs);  // an input is read, never upgraded
     Transaction tx(out.db_);
     std::map<std::int64_t, std::int64_t> study_id, config_id, trial_id;
     std::map<std::int64_t, std::string> study_identity;
@@ -505,6 +638,18 @@ void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string
       Put(&r, "study_id", study_id.at(old_study));
       const Value cfg = Take(&r, "configuration_id");
       if (std::holds_alternative<std::int64_t>(cfg)) Put(&r, "configuration_id", config_id.at(AsInt(cfg)));
+      if (in.schema_version_ < 2) {  // the columns of version 2, from the record
+        std::string mission, record;
+        for (const auto& [k, v] : r) {
+          if (k == "mission") mission = AsText(v);
+          if (k == "record_json") record = AsText(v);
+        }
+        if (!record.empty()) {
+          Row added;
+          AddV2RecordColumns(RecoveryOf(mission, Json::parse(record)), &added);
+          for (auto& [k, v] : added) Put(&r, k, std::move(v));
+        }
+      }
       trial_id[old] = out.InsertRow("trials", r);
     }
     for (const char* table : {"replans", "mode_counts"}) {

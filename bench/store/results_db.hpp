@@ -31,7 +31,10 @@
 
 namespace m3p::store {
 
-inline constexpr int kSchemaVersion = 1;
+/// Version 2 (issue 7) added the belief's update cost, the particle belief's counts and the shadow
+/// particle filter's columns to `trials` (kColumnsAddedInV2 in results_db.cpp); version-1 databases
+/// stay readable and mergeable.
+inline constexpr int kSchemaVersion = 2;
 
 using Blob = std::vector<unsigned char>;
 using Value = std::variant<std::monostate, std::int64_t, double, std::string, Blob>;
@@ -94,8 +97,15 @@ struct TrialResult {
 
 class ResultsDb {
  public:
-  /// Opens `path`, creating it and its schema when `create`; checks the schema version.
-  ResultsDb(const std::string& path, bool create);
+  /// kUpgrade: a database of an older schema version is upgraded in place when opened (the new
+  /// columns added and filled from each trial's record_json), so trials can be added to it.
+  /// kAsIs: it is left as it is (merge's inputs); schema_version() says what it holds.
+  enum class Open { kUpgrade, kAsIs };
+  /// Opens `path`, creating it and its schema when `create`; checks the schema version (1 to
+  /// kSchemaVersion are read).
+  ResultsDb(const std::string& path, bool create, Open mode = Open::kUpgrade);
+
+  int schema_version() const { return schema_version_; }
 
   Database& db() { return db_; }
 
@@ -115,18 +125,24 @@ class ResultsDb {
 
   /// Joins the databases `inputs` into `out` (created if missing): studies, configurations (shared
   /// ones once), trials with their replans and mode counts, pictures. A trial already present for
-  /// the same profile hash and commit is not copied twice.
+  /// the same profile hash and commit is not copied twice. An older input is read as it is (not
+  /// upgraded): its trials get the newer columns from their record_json; an older `out` is upgraded.
   static void Merge(const std::string& out, const std::vector<std::string>& inputs);
 
  private:
   void CreateSchema();
+  void Upgrade();
   std::int64_t InsertRow(const std::string& table, const Row& row);
   Database db_;
+  int schema_version_ = kSchemaVersion;
 };
 
 /// The columns of the trials table that are measurements of time or of the machine (they differ
 /// between two runs of the same trial); everything else is a function of the trial's key.
 const std::set<std::string>& NonDeterministicTrialColumns();
+
+/// The columns that schema version 2 added to `trials`, in their order.
+std::vector<std::string> TrialColumnsAddedInVersion2();
 
 /// "2026-12-15T02:24:21Z"
 std::string UtcNow();

@@ -10,7 +10,8 @@ scenarios: [six_corridor]
 missions: [recover, full]
 kidnaps: [paper, random]
 planners:
-  - nbm3p
+  # the shadow particle filter rides along nbm3p's episodes (the same episodes: tests/study_test.cpp)
+  - {name: nbm3p, preset: nbm3p, set: {shadow_pf.enabled: true}}
   - random
   - nbm3p_ceres
   - pf
