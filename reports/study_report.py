@@ -241,7 +241,7 @@ def load(db_path):
         params[r[0]][r[1]] = r[2]
     for c in configs:
         c["params"] = params.get(c["id"], {})
-    return studies, trials, modes, pictures, configs
+    return studies, trials, modes, pictures, configs, version[0]
 
 
 def group_key(t):
@@ -430,10 +430,17 @@ def paired_sentence(label_a, label_b, pairs):
     return text
 
 
-def particle_filter_section(doc, trials, configs, rng):
+def particle_filter_section(doc, trials, configs, rng, version):
     """The paper's claim about particles (issue 7), from the shadow rows and the particle-belief
     planners; nothing when the study has neither."""
     by_config = {c["id"]: c for c in configs}
+    if version == "1":
+        if any(c["params"].get("belief") == "particles" or c["params"].get("shadow_pf.enabled") == "true"
+               for c in configs):
+            doc.h(2, "Gaussian mixture vs particle filter")
+            doc.p("This database has schema version 1, without the particle-filter columns: `m3p merge NEW.db "
+                  "THIS.db` copies it into a version-2 database with them filled from the records.", "warn")
+        return
     ok = [t for t in trials if t["status"] == "ok"]
     shadow_rows = [t for t in ok if t.get("shadow_pf")]
     pf_planner_rows = [t for t in trials if (by_config.get(t["configuration_id"], {}).get("params", {})
@@ -593,7 +600,7 @@ def particle_filter_section(doc, trials, configs, rng):
 # ---------------------------------------------------------------- the report
 
 def build(db_path, out_dir):
-    studies, trials, modes, pictures, configs = load(db_path)
+    studies, trials, modes, pictures, configs, version = load(db_path)
     rng = np.random.default_rng(BOOTSTRAP_SEED)
     doc = Doc(out_dir)
     names = sorted({s["name"] for s in studies})
@@ -720,7 +727,7 @@ def build(db_path, out_dir):
         if mf is not None:
             doc.figure(mf, f"Mode count over the recovery: {label}.")
 
-    particle_filter_section(doc, trials, configs, rng)
+    particle_filter_section(doc, trials, configs, rng, version)
 
     # --- pictures
     if pictures:
