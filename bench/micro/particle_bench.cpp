@@ -49,7 +49,8 @@ m3p::Control StepControl() { return m3p::Control(0.5, 0.1); }
 m3p::ParticleFilterParams FixedCountParams(std::size_t n) {
   m3p::ParticleFilterParams p = Config().particle_filter;
   p.initial_particles = p.min_particles = p.max_particles = n;
-  p.resample_ess_fraction = 1e-12;  // never resample inside the timed step
+  p.lattice_initialization = false;  // exactly n particles (the lattice lays about n)
+  p.resample_ess_fraction = 1e-12;   // never resample inside the timed step
   p.augmented = false;
   p.kld_sampling = false;
   return p;
