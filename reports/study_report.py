@@ -387,21 +387,26 @@ def history_series(t, shadow):
 
 
 def particles_figure(curves, title):
-    """Particle count over the updates (median and quartile band), one curve per label."""
+    """Particle count over the measurement updates (median and quartile band over the episodes still
+    running at each update), one curve per label; updates on a log axis, so that the collapse from the
+    global initialisation to the budget in the first updates shows beside the long tail."""
     curves = [(label, series) for label, series in curves if series]
     if not curves:
         return None
     fig, ax = plt.subplots(figsize=(7, 3.6))
     for i, (label, series) in enumerate(curves):
         horizon = max(len(x) for x in series)
-        grid = np.arange(0, horizon, max(1, horizon // 400))
-        # A finished episode keeps its last count (the filter stops with the episode).
-        values = np.array([[x[min(g, len(x) - 1)] for g in grid] for x in series], dtype=float)
-        q1, med, q3 = np.percentile(values, [25, 50, 75], axis=0)
+        grid = np.unique(np.geomspace(1, horizon, num=min(horizon, 300)).astype(int))
+        values = np.full((len(series), grid.size), np.nan)
+        for k, x in enumerate(series):
+            running = grid <= len(x)
+            values[k, running] = np.asarray(x, dtype=float)[grid[running] - 1]
+        q1, med, q3 = np.nanpercentile(values, [25, 50, 75], axis=0)
         c = COLORS[i % len(COLORS)]
         ax.step(grid, med, where="post", color=c, label=f"{label} (median of {len(series)})")
         ax.fill_between(grid, q1, q3, step="post", color=c, alpha=0.2)
-    ax.set_xlabel("measurement update")
+    ax.set_xscale("log")
+    ax.set_xlabel("measurement update (1 = the first observation; episodes that ended drop out)")
     ax.set_ylabel("particles")
     ax.set_yscale("log")
     ax.grid(alpha=0.3)
