@@ -238,6 +238,9 @@ TEST_F(StudyTest, VersionOneDatabasesAreMergedUpgradedAndReported) {
   ExpectSameTrials(Shadow(), upgraded);
   const Result r = Run("report " + old_db.string() + " --out " + (Dir() / "version1_report").string());
   EXPECT_EQ(r.code, 0) << r.err;
+  const Result e = Run("export " + old_db.string() + " --ompl-log " + (Dir() / "version1.log").string());
+  EXPECT_EQ(e.code, 0) << e.err;
+  EXPECT_EQ(Text(old_db, "SELECT value FROM meta WHERE key='schema_version'"), "1") << "read, not upgraded";
   // A version this m3p does not know is refused.
   {
     store::Database d(old_db.string(), false);

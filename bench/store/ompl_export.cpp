@@ -33,7 +33,7 @@ std::string Cell(const Statement& st, int i) {
 }  // namespace
 
 std::vector<std::string> ExportOmplLog(const std::string& db_path, const std::string& log_path) {
-  ResultsDb db(db_path, false);
+  ResultsDb db(db_path, false, ResultsDb::Open::kAsIs);  // read only: an older database stays as it is
   // The machine and the first study's profile, for the header blocks.
   std::string host, cpu, profile, started, version;
   {

@@ -535,7 +535,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
 }
 
 std::string SummaryTable(const std::string& db_path, const std::string& profile_hash, const std::string& commit) {
-  store::ResultsDb db(db_path, false);
+  store::ResultsDb db(db_path, false, store::ResultsDb::Open::kAsIs);
   store::Statement st = db.db().Prepare(
       "SELECT t.scenario, t.mission, t.kidnap, t.planner, t.status, t.success, t.wrong_localization, t.collided, "
       "t.recovery_steps, t.planning_compute_s FROM trials t JOIN studies s ON s.id = t.study_id WHERE "

@@ -194,7 +194,7 @@ std::vector<ShardState> InspectShards(const StudyProfile& profile, const std::st
       st.has_database = true;
       std::set<std::string> stored;
       try {
-        store::ResultsDb db(path, false);
+        store::ResultsDb db(path, false, store::ResultsDb::Open::kAsIs);
         const std::string shard = Format("%d/%d", k, p.shards);
         store::Statement q = db.db().Prepare("SELECT shard, profile_hash, git_commit FROM studies ORDER BY id");
         while (q.Step()) {
