@@ -415,6 +415,12 @@ def particles_figure(curves, title):
     return fig
 
 
+def p_text(p):
+    """"p = 0.12" or "p < 0.001"."""
+    text = fmt_p(p)
+    return text.replace("< ", "p < ") if text.startswith("<") else f"p = {text}"
+
+
 def paired_sentence(label_a, label_b, pairs):
     """pairs: (success_a, steps_a, success_b, steps_b) per paired trial, steps None unless success."""
     only_a = sum(1 for sa, _, sb, _ in pairs if sa and not sb)
@@ -427,11 +433,11 @@ def paired_sentence(label_a, label_b, pairs):
         more = sum(1 for d in diffs if d > 0)
         text += (f"{label_a} needs fewer steps than {label_b} on {fewer} of the {len(both)} trials where both "
                  f"succeeded (more on {more}, equal on {len(both) - fewer - more}), median difference "
-                 f"{float(np.median(diffs)):+.0f} steps, Wilcoxon signed-rank p = {fmt_p(wilcoxon_p(diffs))}. ")
+                 f"{float(np.median(diffs)):+.0f} steps, Wilcoxon signed-rank {p_text(wilcoxon_p(diffs))}. ")
     else:
         text += "no trial on which both succeeded. "
     text += (f"Success: {label_a} alone succeeded on {only_a}, {label_b} alone on {only_b} "
-             f"(exact McNemar p = {fmt_p(mcnemar_p(only_a, only_b))}).")
+             f"(exact McNemar {p_text(mcnemar_p(only_a, only_b))}).")
     return text
 
 
