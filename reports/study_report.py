@@ -477,7 +477,8 @@ def particle_filter_section(doc, trials, configs, rng, version):
               "record's 0.5 m / 0.3 rad of the true pose; wrong = converged elsewhere. The filter sees data only "
               "while the episode lasts: one not converged when the mixture localized (or when the episode "
               "ended) counts as not localized. Compute per step: the belief's motion + measurement update "
-              "of one executed step (particle filter: with the clustering its convergence test needs).")
+              "of one executed step (particle filter: with the clustering its convergence test needs); the "
+              "mixture's row comes from the trials beside the smallest shadow, which disturbs its timing least.")
         groups = OrderedDict()
         for t in shadow_rows:
             groups.setdefault(group_key(t), []).append(t)
@@ -488,9 +489,11 @@ def particle_filter_section(doc, trials, configs, rng, version):
             by_budget = OrderedDict()
             for t in sorted(rows_g, key=lambda t: budget_of(by_config.get(t["configuration_id"])) or 0):
                 by_budget.setdefault(budget_of(by_config.get(t["configuration_id"])), []).append(t)
-            # The mixture's side: one row per distinct episode (the shadow budgets share the episodes).
+            # The mixture's side: one row per distinct episode (the shadow budgets share the episodes),
+            # the one beside the smallest shadow: a large shadow evicts the mixture's data from the
+            # caches and slows its measured update (its outcome is the same).
             gmm_by_seed = {}
-            for t in rows_g:
+            for t in sorted(rows_g, key=lambda t: budget_of(by_config.get(t["configuration_id"])) or 0):
                 gmm_by_seed.setdefault(t["seed"], t)
             gmm = list(gmm_by_seed.values())
             table = []
