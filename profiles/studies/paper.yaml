@@ -1,9 +1,10 @@
 # The default study (`m3p study`): the paper's world and mission, every planner m3p has (NBM3P, the
-# random policy, NBM3P with Ceres-refined paths, and both on the particle filter) on the same seeds,
-# kidnapped at the paper's pose and at poses drawn anywhere in the free space; the recovery alone and
-# the full mission. The paper's rules as printed (`nbm3p_paper`) are compared in the `robust` study.
-# Sized to finish in about 2 minutes on a 2-core machine; scale it up
-# with `m3p study paper --trials 100 --jobs N`. Format: profiles/STUDIES.md.
+# random policy, NBM3P with Ceres-refined paths, NBM3P on the particle filter, and the particle filter
+# as a shadow of NBM3P's episodes) on the same seeds, kidnapped at the paper's pose and at poses drawn
+# anywhere in the free space; the recovery alone and the full mission. Other configurations have
+# studies of their own: the paper's rules as printed (`nbm3p_paper`) in `robust`, the random policy on
+# particles (`pf-random`) and particle budgets in `pf`. Sized to finish in about 2 minutes on a 2-core
+# machine; scale it up with `m3p study paper --trials 100 --jobs N`. Format: profiles/STUDIES.md.
 name: paper
 description: six_corridor, paper and random kidnap poses, recovery and full mission, every planner on the same seeds
 scenarios: [six_corridor]
@@ -15,8 +16,7 @@ planners:
   - random
   - nbm3p_ceres
   - pf
-  - pf-random
-seeds: {first: 1, count: 3}
+seeds: {first: 1, count: 4}
 threads: 1
 limits:
   recovery_steps: 6000
