@@ -20,7 +20,6 @@ packages=(
   slurmctld slurmd slurm-client munge
   clang-14 libclang-rt-14-dev libfuzzer-14-dev llvm-14
 )
-)
 
 missing=()
 for p in "${packages[@]}"; do
