@@ -201,22 +201,16 @@ RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfi
       last_replan_step = step;
     }
 
-    // Execute one control on the true robot (Algorithm 3, line 6), with Recover's noise streams.
+    // Execute one control on the true robot (Algorithm 3, line 6), as Recover does.
     const Control u = policy.controls[k++];
-    Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot->step)});
-    const Pose before_step = truth;
-    truth = world.motion().Propagate(truth, u, world.motion().SampleNoise(u, rng));
-    rec.distance_m += (Position(truth) - Position(before_step)).norm();
+    const bool free = ExecuteOnTrueRobot(world, seed, u, robot, &rec, &z);
     ++step;
-    ++robot->step;
-    if (!models.IsFree(truth)) {
-      rec.collided = true;
+    if (!free) {
       rec.termination = "collision";
       rec.mode_history.push_back(static_cast<int>(modes.size()));
       rec.particle_history.push_back(static_cast<int>(pf.size()));
       break;
     }
-    world.sensor().ObserveNoisy(truth, rng, &z);
     if (observer) observer->OnSensorData(step, &u, z);
     const std::size_t before = modes.size();
     t0 = Clock::now();

@@ -48,6 +48,13 @@ struct RecoveryStart {
 RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                             const Executor& executor, const Pose& kidnap_pose);
 
+/// Algorithm 3, line 6, on the simulated true robot, as both recovery loops execute it: control u with
+/// the execution noise of the stream (seed, kExecution, robot->step); the distance is added to the
+/// record and robot->step advances. Returns false (and sets record->collided) when the robot ends in
+/// collision; otherwise *z is the noisy observation at the new pose.
+bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
+                        RecoveryRecord* record, std::vector<LandmarkObservation>* z);
+
 /// Recover() with the particle set as the belief (see the header comment); the same arguments,
 /// record and observer calls. *final_belief receives the modes of the final clusters.
 RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,

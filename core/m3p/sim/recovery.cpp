@@ -103,6 +103,21 @@ RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& con
   return start;
 }
 
+bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
+                        RecoveryRecord* record, std::vector<LandmarkObservation>* z) {
+  Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot->step)});
+  const Pose before = robot->truth;
+  robot->truth = world.motion().Propagate(robot->truth, u, world.motion().SampleNoise(u, rng));
+  record->distance_m += (Position(robot->truth) - Position(before)).norm();
+  ++robot->step;
+  if (!world.models().IsFree(robot->truth)) {
+    record->collided = true;
+    return false;
+  }
+  world.sensor().ObserveNoisy(robot->truth, rng, z);
+  return true;
+}
+
 RecoveryRecord RunRecovery(const Scenario& scenario, const PlannerConfig& config, std::uint64_t seed,
                            const Executor& executor, EpisodeObserver* observer) {
   const RecoveryWorld world(scenario, config, seed);
@@ -434,20 +449,14 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
 
     // Execute one control on the true robot (Algorithm 3, line 6).
     const Control u = policy.controls[k++];
-    Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot->step)});
-    const Pose before_step = truth;
-    truth = world.motion().Propagate(truth, u, world.motion().SampleNoise(u, rng));
-    rec.distance_m += (Position(truth) - Position(before_step)).norm();
+    const bool free = ExecuteOnTrueRobot(world, seed, u, robot, &rec, &z);
     ++step;
-    ++robot->step;
     if (exploring) ++rec.exploration_steps;
-    if (!models.IsFree(truth)) {
-      rec.collided = true;
+    if (!free) {
       rec.termination = "collision";
       rec.mode_history.push_back(static_cast<int>(belief.size()));
       break;
     }
-    world.sensor().ObserveNoisy(truth, rng, &z);
     if (observer) observer->OnSensorData(step, &u, z);
     const std::size_t before = belief.size();
     const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes;
