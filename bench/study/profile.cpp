@@ -171,9 +171,12 @@ class ProfileReader {
   std::string ResolveScenario(const std::string& name) const {
     for (const std::string& b : BuiltinScenarioNames())
       if (b == name) return name;
-    if (name.find(':') != std::string::npos && !std::filesystem::exists(name)) return name;  // generated
+    // The error_code forms: a name the file system cannot take (too long, say) is not a file, and
+    // LoadScenario reports it as a bad scenario instead of a filesystem_error escaping.
+    std::error_code ec;
+    if (name.find(':') != std::string::npos && !std::filesystem::exists(name, ec)) return name;  // generated
     std::filesystem::path path(name);
-    if (path.is_relative() && !base_.empty() && !std::filesystem::exists(path))
+    if (path.is_relative() && !base_.empty() && !std::filesystem::exists(path, ec))
       path = std::filesystem::path(base_) / path;
     return path.string();
   }
