@@ -242,14 +242,7 @@ RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfi
   rec.planning_compute_s = planning_s;
   rec.localized = converged;
   rec.final_true_pose = truth;
-  if (!modes.empty()) {
-    rec.final_estimate = modes[modes.MostLikely()].g.mean;
-    rec.final_error_m = (Position(rec.final_estimate) - Position(truth)).norm();
-    rec.final_error_rad = std::abs(WrapAngle(rec.final_estimate[2] - truth[2]));
-  }
-  rec.correct = rec.localized && !rec.collided && rec.final_error_m <= ep.correct_position_m &&
-                rec.final_error_rad <= ep.correct_heading_rad;
-  rec.wrong_localization = rec.localized && !rec.collided && !rec.correct;
+  FinishVerdict(modes, truth, ep, &rec);
   rec.wall_s = Seconds(t_episode, Clock::now());
   if (final_belief) *final_belief = std::move(modes);
   return rec;

@@ -55,6 +55,12 @@ RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& con
 bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
                         RecoveryRecord* record, std::vector<LandmarkObservation>* z);
 
+/// The verdict both recovery loops end with: the final estimate (the heaviest mode's mean, when there
+/// is a mode), its error against the true pose, correct (localized, no collision, within the
+/// execution's tolerances) and wrong_localization (localized, no collision, not correct).
+void FinishVerdict(const GaussianMixture& belief, const Pose& truth, const ExecutionParams& execution,
+                   RecoveryRecord* record);
+
 /// Recover() with the particle set as the belief (see the header comment); the same arguments,
 /// record and observer calls. *final_belief receives the modes of the final clusters.
 RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,

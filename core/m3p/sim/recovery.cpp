@@ -118,6 +118,20 @@ bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Co
   return true;
 }
 
+void FinishVerdict(const GaussianMixture& belief, const Pose& truth, const ExecutionParams& ep,
+                   RecoveryRecord* record) {
+  RecoveryRecord& rec = *record;
+  rec.final_true_pose = truth;
+  if (!belief.empty()) {
+    rec.final_estimate = belief[belief.MostLikely()].g.mean;
+    rec.final_error_m = (Position(rec.final_estimate) - Position(truth)).norm();
+    rec.final_error_rad = std::abs(WrapAngle(rec.final_estimate[2] - truth[2]));
+  }
+  rec.correct = rec.localized && !rec.collided && rec.final_error_m <= ep.correct_position_m &&
+                rec.final_error_rad <= ep.correct_heading_rad;
+  rec.wrong_localization = rec.localized && !rec.collided && !rec.correct;
+}
+
 RecoveryRecord RunRecovery(const Scenario& scenario, const PlannerConfig& config, std::uint64_t seed,
                            const Executor& executor, EpisodeObserver* observer) {
   const RecoveryWorld world(scenario, config, seed);
@@ -543,14 +557,7 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
   rec.localized = belief.size() == 1;
   rec.final_true_pose = truth;
   rec.accepted_risk = 1.0 - survive;
-  if (!belief.empty()) {
-    rec.final_estimate = belief[belief.MostLikely()].g.mean;
-    rec.final_error_m = (Position(rec.final_estimate) - Position(truth)).norm();
-    rec.final_error_rad = std::abs(WrapAngle(rec.final_estimate[2] - truth[2]));
-  }
-  rec.correct = rec.localized && !rec.collided && rec.final_error_m <= ep.correct_position_m &&
-                rec.final_error_rad <= ep.correct_heading_rad;
-  rec.wrong_localization = rec.localized && !rec.collided && !rec.correct;
+  FinishVerdict(belief, truth, ep, &rec);
   rec.wall_s = Seconds(t_episode, Clock::now());
   if (final_belief) *final_belief = std::move(belief);
   return rec;
