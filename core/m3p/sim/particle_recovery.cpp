@@ -53,27 +53,7 @@ bool Replan(const MultiModalPlanner& planner, const GaussianMixture& modes, int 
   *planning_s += r.compute_s;
   for (const Mode& m : modes.modes()) r.mode_labels.push_back(m.label);
   r.targets = targets;
-  for (const CandidatePolicy& c : candidates) {
-    r.candidate_labels.push_back(c.source_label);
-    r.candidate_paths.push_back(c.refinement);
-    r.candidate_controls.push_back(c.controls_kind);
-    r.refinements += c.refinement.attempted ? 1 : 0;
-    r.refinements_rejected += c.refinement.rejected ? 1 : 0;
-    r.tracking_fallbacks += c.tracking_fallback ? 1 : 0;
-    if (c.refinement.attempted) r.refine_s += c.refinement.solve_s;
-  }
-  rec->refinements += r.refinements;
-  rec->refinements_rejected += r.refinements_rejected;
-  rec->tracking_fallbacks += r.tracking_fallbacks;
-  rec->refine_s += r.refine_s;
-  r.candidates = static_cast<int>(candidates.size());
-  r.chosen = choice.best;
-  r.scores = choice.scores;
-  if (choice.best >= 0) {
-    r.chosen_source_label = candidates[choice.best].source_label;
-    r.chosen_steps = static_cast<int>(candidates[choice.best].controls.size());
-    r.best_score = choice.scores.empty() ? 0.0 : choice.scores[choice.best];
-  }
+  RecordCandidates(candidates, choice, &r, rec);
   if (observer) observer->OnReplan(modes, targets, candidates, choice, r);
   rec->replans.push_back(r);
   if (choice.best < 0) return false;

@@ -55,6 +55,12 @@ RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& con
 bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
                         RecoveryRecord* record, std::vector<LandmarkObservation>* z);
 
+/// The candidates and the choice of one replan into its record (labels, paths, controls, Ceres
+/// refinement counts, which are also summed into the recovery's record, scores and the chosen
+/// candidate), as both recovery loops record them.
+void RecordCandidates(const std::vector<CandidatePolicy>& candidates, const PolicyChoice& choice, ReplanRecord* replan,
+                      RecoveryRecord* recovery);
+
 /// The verdict both recovery loops end with: the final estimate (the heaviest mode's mean, when there
 /// is a mode), its error against the true pose, correct (localized, no collision, within the
 /// execution's tolerances) and wrong_localization (localized, no collision, not correct).

@@ -118,6 +118,32 @@ bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Co
   return true;
 }
 
+void RecordCandidates(const std::vector<CandidatePolicy>& candidates, const PolicyChoice& choice, ReplanRecord* replan,
+                      RecoveryRecord* recovery) {
+  ReplanRecord& r = *replan;
+  for (const CandidatePolicy& c : candidates) {
+    r.candidate_labels.push_back(c.source_label);
+    r.candidate_paths.push_back(c.refinement);
+    r.candidate_controls.push_back(c.controls_kind);
+    r.refinements += c.refinement.attempted ? 1 : 0;
+    r.refinements_rejected += c.refinement.rejected ? 1 : 0;
+    r.tracking_fallbacks += c.tracking_fallback ? 1 : 0;
+    if (c.refinement.attempted) r.refine_s += c.refinement.solve_s;
+  }
+  recovery->refinements += r.refinements;
+  recovery->refinements_rejected += r.refinements_rejected;
+  recovery->tracking_fallbacks += r.tracking_fallbacks;
+  recovery->refine_s += r.refine_s;
+  r.candidates = static_cast<int>(candidates.size());
+  r.chosen = choice.best;
+  r.scores = choice.scores;
+  if (choice.best >= 0) {
+    r.chosen_source_label = candidates[choice.best].source_label;
+    r.chosen_steps = static_cast<int>(candidates[choice.best].controls.size());
+    r.best_score = choice.scores.empty() ? 0.0 : choice.scores[choice.best];
+  }
+}
+
 void FinishVerdict(const GaussianMixture& belief, const Pose& truth, const ExecutionParams& ep,
                    RecoveryRecord* record) {
   RecoveryRecord& rec = *record;
@@ -403,28 +429,10 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       r.compute_s = Seconds(t0, Clock::now());
       planning_s += r.compute_s;
       r.targets = targets;
-      for (const CandidatePolicy& c : candidates) {
-        r.candidate_labels.push_back(c.source_label);
-        r.candidate_paths.push_back(c.refinement);
-        r.candidate_controls.push_back(c.controls_kind);
-        r.refinements += c.refinement.attempted ? 1 : 0;
-        r.refinements_rejected += c.refinement.rejected ? 1 : 0;
-        r.tracking_fallbacks += c.tracking_fallback ? 1 : 0;
-        if (c.refinement.attempted) r.refine_s += c.refinement.solve_s;
-      }
-      rec.refinements += r.refinements;
-      rec.refinements_rejected += r.refinements_rejected;
-      rec.tracking_fallbacks += r.tracking_fallbacks;
-      rec.refine_s += r.refine_s;
-      r.candidates = static_cast<int>(candidates.size());
-      r.chosen = choice.best;
-      r.scores = choice.scores;
+      RecordCandidates(candidates, choice, &r, &rec);
       r.risks = choice.risk;
       r.informative = choice.informative;
       if (choice.best >= 0) {
-        r.chosen_source_label = candidates[choice.best].source_label;
-        r.chosen_steps = static_cast<int>(candidates[choice.best].controls.size());
-        r.best_score = choice.scores.empty() ? 0.0 : choice.scores[choice.best];
         r.chosen_risk = choice.risk.empty() ? 0.0 : choice.risk[choice.best];
         r.chosen_information = choice.information.empty() ? 0.0 : choice.information[choice.best];
       } else {
