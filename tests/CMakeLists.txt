@@ -8,7 +8,9 @@ set(M3P_TEST_ENVIRONMENT)
 if(M3P_SANITIZE)
   set(M3P_TEST_ENVIRONMENT
       "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/.ci/lsan-suppressions.txt:print_suppressions=0"
-      "UBSAN_OPTIONS=print_stacktrace=1")
+      "UBSAN_OPTIONS=print_stacktrace=1"
+      # the long end-to-end loops run on a few seeds (robust_recovery_test: Seeds)
+      "M3P_SANITIZED=1")
 endif()
 
 function(m3p_add_test name)

@@ -193,6 +193,78 @@ TEST(GaussianMixtureTest, PruneNegligible) {
   EXPECT_EQ(rel.size(), 4u);
 }
 
+// kUnexplained: a light mode that has explained every measurement stays, however light (its weight
+// against a look-alike is where its sample fell, not evidence); once it has failed to explain one, the
+// negligible rule applies to it, as it does to a mode below prune_strong_relative x the heaviest. The
+// update counts the failures: an unexpected observation or a missed certain landmark.
+TEST(GaussianMixtureTest, PruneUnexplainedKeepsModesThatExplainEverything) {
+  GaussianMixture gmm({MakeMode(Pose(0, 0, 0), 0.995, Mat3::Identity() * 1e-4, 0),
+                       MakeMode(Pose(5, 0, 0), 0.005, Mat3::Identity() * 1e-4, 1)});
+  GmmParams unexplained;
+  unexplained.prune_rule = PruneRule::kUnexplained;
+  GmmParams negligible;
+  negligible.prune_rule = PruneRule::kNegligible;
+  GaussianMixture a = gmm, b = gmm;
+  EXPECT_EQ(a.PruneWith(unexplained), 0);
+  EXPECT_EQ(a.size(), 2u);
+  EXPECT_EQ(b.PruneWith(negligible), 1);
+  gmm.mutable_modes()[1].unexplained = 1;
+  EXPECT_EQ(gmm.PruneWith(unexplained), 1);
+  ASSERT_EQ(gmm.size(), 1u);
+  EXPECT_EQ(gmm[0].label, 0);
+  GaussianMixture overwhelming({MakeMode(Pose(0, 0, 0), 1.0, Mat3::Identity() * 1e-4, 0),
+                                MakeMode(Pose(5, 0, 0), 1e-13, Mat3::Identity() * 1e-4, 1)});
+  EXPECT_EQ(overwhelming.PruneWith(unexplained), 1);  // below 1e-12 x the heaviest
+
+  // The counts: landmark 5 at (4, 5), range 2. Mode 0 sees it where it is observed; mode 1 is too far
+  // away to see it (an unexpected observation); mode 2 sees it 0.5 m off in range (outside the
+  // association gate: an unexpected observation and a missed landmark).
+  const CollisionMap map(World{Bounds{0, 20, 0, 10}, {}});
+  const LandmarkSensor sensor({{5, Vec2(4, 5)}}, SensorWithRange(2.0), map);
+  GaussianMixture three({MakeMode(Pose(3, 5, 0), 0.4, Mat3::Identity() * 1e-4, 0),
+                         MakeMode(Pose(15, 5, 0), 0.3, Mat3::Identity() * 1e-4, 1),
+                         MakeMode(Pose(2.5, 5, 0), 0.3, Mat3::Identity() * 1e-4, 2)});
+  GmmParams keep_all = unexplained;
+  keep_all.delta_w = 0.0;  // count, do not prune
+  three.Update(sensor, {LandmarkObservation{5, 1.0, 0.0}}, keep_all, 0.1);
+  ASSERT_EQ(three.size(), 3u);
+  EXPECT_EQ(three[0].unexplained, 0);
+  EXPECT_EQ(three[1].unexplained, 1);
+  EXPECT_EQ(three[2].unexplained, 1);
+}
+
+// The bump measurement (execution.bump_sensing): a drive the bumper stopped keeps exactly the modes
+// whose predicted disk, grown by their tolerance, touches an obstacle, unmoved (the robot did not
+// move), and renormalises; the others could not have bumped. No mode explains it: an empty belief.
+TEST(GaussianMixtureTest, ApplyBumpKeepsTheModesThatExplainTheContact) {
+  const CollisionMap map(World{Bounds{0, 20, 0, 10}, {Polygon{"wall", {Vec2(10, 0), Vec2(11, 0), Vec2(11, 10), Vec2(10, 10)}}}});
+  const UnicycleModel model(UnicycleParams{});
+  const double r = 0.3;
+  const Control drive(0.5, 0.0);  // 5 cm per step
+  const Mat3 tight = Mat3::Identity() * 1e-6;  // tolerance: the 5 cm minimum
+  // 0: its disk touches the wall after the step (in contact); 1: 3 cm short of it after the step (within the
+  // tolerance); 2: facing away from the wall; 3: far from it.
+  GaussianMixture gmm({MakeMode(Pose(10 - r - 0.03, 5, 0), 0.25, tight, 0),
+                       MakeMode(Pose(10 - r - 0.08, 3, 0), 0.25, tight, 1),
+                       MakeMode(Pose(10 - r - 0.03, 7, kPi), 0.25, tight, 2),
+                       MakeMode(Pose(4, 5, 0), 0.25, tight, 3)});
+  const GaussianMixture before = gmm;
+  EXPECT_EQ(gmm.ApplyBump(map, model, drive, r, 3.0, 0.05), 2);
+  ASSERT_EQ(gmm.size(), 2u);
+  EXPECT_EQ(gmm[0].label, 0);
+  EXPECT_EQ(gmm[1].label, 1);
+  EXPECT_EQ(gmm[0].g.mean, before[0].g.mean);
+  EXPECT_EQ(gmm[1].g.cov, before[1].g.cov);
+  EXPECT_NEAR(gmm[0].weight + gmm[1].weight, 1.0, 1e-15);
+  EXPECT_NEAR(gmm[0].weight, 0.5, 1e-15);
+  // An uncertain mode has a wider tolerance: 3 sigma of 0.1 m lets a mode 0.2 m short explain the bump.
+  GaussianMixture wide({MakeMode(Pose(10 - r - 0.25, 5, 0), 1.0, Mat3::Identity() * 0.01, 0)});
+  EXPECT_EQ(wide.ApplyBump(map, model, drive, r, 3.0, 0.05), 0);
+  GaussianMixture none({MakeMode(Pose(4, 5, 0), 1.0, tight, 0)});
+  EXPECT_EQ(none.ApplyBump(map, model, drive, r, 3.0, 0.05), 1);
+  EXPECT_TRUE(none.empty());
+}
+
 // Merge: two modes within the thresholds become one, by moment matching (mean, sum w (P + d d^T), weight).
 TEST(GaussianMixtureTest, MergeByMomentMatching) {
   Mat3 p0, p1;
@@ -317,9 +389,12 @@ TEST_P(GmmInvariants, UnderRandomUpdates) {
       ASSERT_LE((m.g.cov - m.g.cov.transpose()).cwiseAbs().maxCoeff(), 1e-12 * m.g.cov.cwiseAbs().maxCoeff());
       if (params.prune_rule == PruneRule::kPaper) {
         ASSERT_GE(m.weight, params.delta_w * (1 - 1e-12));  // pruned below delta_w (the heaviest always exceeds it)
-      } else if (m.weight < std::min(params.delta_w, params.prune_relative * wmax) * (1 - 1e-12)) {
-        // Survived although light: removing it as well would have exceeded the budget (weights here are
-        // renormalised after the removal of pruned_mass).
+      } else if (m.weight < std::min(params.delta_w, params.prune_relative * wmax) * (1 - 1e-12) &&
+                 (params.prune_rule == PruneRule::kNegligible || m.unexplained > 0 ||
+                  m.weight < params.prune_strong_relative * wmax * (1 - 1e-12))) {
+        // Survived although light (and, under kUnexplained, although it failed to explain something):
+        // removing it as well would have exceeded the budget (weights here are renormalised after the
+        // removal of pruned_mass).
         ASSERT_GT(stats.pruned_mass + m.weight * (1.0 - stats.pruned_mass), params.prune_mass_budget * (1 - 1e-12));
       }
     }
@@ -328,7 +403,8 @@ TEST_P(GmmInvariants, UnderRandomUpdates) {
   EXPECT_GT(multi, 100);
 }
 
-INSTANTIATE_TEST_SUITE_P(PruneRules, GmmInvariants, ::testing::Values(PruneRule::kPaper, PruneRule::kNegligible));
+INSTANTIATE_TEST_SUITE_P(PruneRules, GmmInvariants,
+                         ::testing::Values(PruneRule::kPaper, PruneRule::kNegligible, PruneRule::kUnexplained));
 
 void ExpectIdentical(const GaussianMixture& a, const GaussianMixture& b) {
   ASSERT_EQ(a.size(), b.size());

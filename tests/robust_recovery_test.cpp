@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <cstdlib>
 #include <iostream>
 
 #include "m3p/belief/initial_belief.hpp"
@@ -15,12 +16,14 @@
 #include "m3p/sim/episode.hpp"
 #include "m3p/sim/mission.hpp"
 #include "m3p/sim/params.hpp"
+#include "m3p/sim/particle_recovery.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
 
 namespace {
 
 using namespace m3p;
+using test::SensorWithRange;
 using test::SixCorridor;
 
 Polygon Rect(double x0, double y0, double x1, double y1) {
@@ -47,11 +50,16 @@ InitialBeliefResult AlgorithmOne(const RecoveryWorld& world, const PlannerConfig
                                config.initial_belief, seed, sense);
 }
 
+// The sanitizer build (M3P_SANITIZED=1 from tests/CMakeLists.txt) runs the long end-to-end loops on a
+// few seeds: it checks memory and undefined behaviour, the release suite checks the rates.
+int Seeds(int full, int sanitized) { return std::getenv("M3P_SANITIZED") ? sanitized : full; }
+
 void Print(const std::string& what, const RecoveryRecord& r) {
   std::cout << what << " seed " << r.seed << ": " << r.termination
             << (r.unsolvable_reason.empty() ? "" : ":" + r.unsolvable_reason) << (r.correct ? " correct" : "")
             << (r.wrong_localization ? " WRONG" : "") << ", " << r.initial_modes << " initial modes, " << r.steps
-            << " steps, " << r.replans.size() << " decisions, required risk " << r.required_risk << ", planning "
+            << " steps, " << r.replans.size() << " decisions, " << r.bumps << " bumps, required risk " << r.required_risk
+            << ", planning "
             << r.planning_compute_s << " s\n";
 }
 
@@ -248,6 +256,151 @@ TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
   }
   std::cout << "random kidnap poses: " << correct << " correct, " << unsolvable << " unsolvable of 20\n";
   EXPECT_GE(correct, 14);
+}
+
+}  // namespace
+
+namespace {
+
+// --- A robot with a bumper (execution.bump_sensing; preset nbm3p_bump) ---
+
+// The true robot driving into a wall: without a bumper the step is made and the recovery's collision;
+// with one the step is not made (the pose stays), the bump is counted, and the robot still senses.
+TEST(BumpSensing, TheBumperStopsTheRobotWhereItIs) {
+  const Scenario scenario = KidnappedAt(Pose(10.0, 29.0, kPi / 2));  // facing the top hall's north wall
+  const PlannerConfig config;
+  const RecoveryWorld world(scenario, config, 1);
+  const Control forward(world.motion().params().v_max_mps, 0.0);
+  for (const bool bumper : {false, true}) {
+    RobotState robot{*scenario.kidnap, 0};
+    RecoveryRecord rec;
+    std::vector<LandmarkObservation> z;
+    StepOutcome outcome = StepOutcome::kMoved;
+    Pose last = robot.truth;
+    int steps = 0;
+    for (; steps < 200 && outcome == StepOutcome::kMoved; ++steps) {
+      last = robot.truth;
+      outcome = ExecuteOnTrueRobot(world, 1, forward, &robot, &rec, &z, bumper);
+    }
+    ASSERT_LT(steps, 200) << "the robot must reach the wall";
+    EXPECT_GT(steps, 5);
+    EXPECT_EQ(robot.step, steps);
+    if (!bumper) {
+      EXPECT_EQ(outcome, StepOutcome::kCollided);
+      EXPECT_TRUE(rec.collided);
+      EXPECT_EQ(rec.bumps, 0);
+      EXPECT_FALSE(world.models().IsFree(robot.truth));
+    } else {
+      EXPECT_EQ(outcome, StepOutcome::kBumped);
+      EXPECT_FALSE(rec.collided);
+      EXPECT_EQ(rec.bumps, 1);
+      EXPECT_EQ(robot.truth, last);  // not moved
+      EXPECT_TRUE(world.models().IsFree(robot.truth));
+      EXPECT_FALSE(z.empty());  // landmark 22 at (10.5, 28.5) is in view
+      EXPECT_EQ(ExecuteOnTrueRobot(world, 1, forward, &robot, &rec, &z, true), StepOutcome::kBumped);
+      EXPECT_EQ(rec.bumps, 2);
+    }
+  }
+}
+
+// An exploratory drive towards a wall: without a bumper the hypothesis in front of the wall is a risk
+// (its robot would collide) and the drive tells nothing about the other; with one, where the
+// hypothesis bumps is an outcome the robot senses, so the drive tells the two apart (ln 2) at no risk.
+TEST(BumpSensing, ExplorationCountsABumpAsInformation) {
+  const CollisionMap map(World{Bounds{0, 20, 0, 8}, {Rect(9.9, 0, 10.1, 8)}});
+  const UnicycleModel motion{UnicycleParams{}};
+  const LandmarkSensor sensor({{1, Vec2(18, 7)}}, SensorWithRange(1.0), map);
+  const Models models{&map, &motion, &sensor, 0.2};
+  Mat3 c = Mat3::Zero();
+  c.diagonal() << 1e-4, 1e-4, 1e-4;
+  std::vector<Mode> modes(2);
+  modes[0].g = Gaussian{Pose(9.2, 4, 0), c};  // 0.5 m from the divider, facing it
+  modes[1].g = Gaussian{Pose(3.0, 4, 0), c};  // open space ahead
+  modes[0].weight = modes[1].weight = 0.5;
+  modes[1].label = 1;
+  const GaussianMixture belief(modes);
+  ExplorationParams xp;
+  xp.turns_rad = {0.0};
+  xp.drives_m = {1.0};
+  const MeasurementUpdateParams mp;
+  const ExplorationChoice blind = ChooseExplorationMotion(belief, models, xp, mp);
+  ASSERT_EQ(blind.motions.size(), 1u);
+  EXPECT_NEAR(blind.motions[0].risk, 0.5, 1e-12);
+  EXPECT_NEAR(blind.motions[0].information, 0.0, 1e-12);
+  EXPECT_FALSE(blind.admissible);
+  xp.bump_sensing = true;
+  const ExplorationChoice bump = ChooseExplorationMotion(belief, models, xp, mp);
+  EXPECT_NEAR(bump.motions[0].risk, 0.0, 1e-12);
+  EXPECT_NEAR(bump.motions[0].bump, 0.5, 1e-12);
+  EXPECT_NEAR(bump.motions[0].information, std::log(2.0), 1e-12);
+  EXPECT_TRUE(bump.admissible);
+  EXPECT_EQ(bump.best, 0);
+  // Longer drives: 0.25, 0.5, 1 m, then doubling up to max_drive_m.
+  ExplorationParams longer;
+  longer.max_drive_m = 4.0;
+  EXPECT_EQ(ExplorationDrives(longer), (std::vector<double>{0.25, 0.5, 1.0, 2.0, 4.0}));
+  EXPECT_EQ(ExplorationDrives(ExplorationParams{}), (std::vector<double>{0.25, 0.5, 1.0}));
+}
+
+// Issue 8's top-hall kidnap (10, 29, 0): one landmark in view, every pose on a circle around each of
+// its look-alikes explains it. Without a bumper no planner can localize it without accepting a
+// collision risk of 74-87% (profiles/ALGORITHMS.md); with one, driving along the hall until the robot
+// sees the next landmark or bumps tells the hypotheses apart. At least 9 of 10 seeds localize
+// correctly, and none wrongly.
+TEST(BumpSensing, TopHallKidnapLocalizes) {
+  const Scenario scenario = KidnappedAt(Pose(10.0, 29.0, 0.0));
+  const PlannerConfig config = Preset("nbm3p_bump");
+  const TbbExecutor ex(2);
+  const int n = Seeds(10, 2);
+  int correct = 0;
+  for (int seed = 1; seed <= n; ++seed) {
+    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
+    Print("top hall (bumper)", r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_FALSE(r.collided) << seed;
+    correct += r.correct;
+  }
+  EXPECT_GE(correct, n - n / 10) << "of " << n;
+}
+
+// The blind east-hall kidnap (25, 28.5, 3.14): no landmark in view, thousands of equally likely
+// samples. With a bumper the exploration needs no risk bound, and the recovery localizes correctly on
+// at least 9 of 10 seeds, never wrongly (the look-alike images of the world's half turn stay until the
+// data single one out: gmm.prune_rule = unexplained).
+TEST(BumpSensing, EastHallBlindKidnapLocalizes) {
+  const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
+  const PlannerConfig config = Preset("nbm3p_bump");
+  const TbbExecutor ex(2);
+  const int n = Seeds(10, 2);
+  int correct = 0;
+  for (int seed = 1; seed <= n; ++seed) {
+    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
+    Print("east hall (bumper)", r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_FALSE(r.collided) << seed;
+    EXPECT_GT(r.exploration_motions, 0) << seed;
+    correct += r.correct;
+  }
+  EXPECT_GE(correct, n - n / 10) << "of " << n;
+}
+
+// Recoveries from 20 random kidnap poses (the seeds' kidnap streams, blind and single-landmark poses
+// included) with a bumper: at least 19 localize correctly, none wrongly.
+TEST(BumpSensing, RandomKidnapPosesLocalize) {
+  const TbbExecutor ex(2);
+  const PlannerConfig config = Preset("nbm3p_bump");
+  const int n = Seeds(20, 3);
+  int correct = 0;
+  for (int seed = 1; seed <= n; ++seed) {
+    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
+    Print("random kidnap (bumper)", r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_FALSE(r.collided) << seed;
+    correct += r.correct;
+  }
+  std::cout << "random kidnap poses with a bumper: " << correct << " correct of " << n << "\n";
+  EXPECT_GE(correct, n - n / 20) << "of " << n;
 }
 
 }  // namespace

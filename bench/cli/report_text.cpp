@@ -84,6 +84,7 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
   if (r.exploration_motions > 0)
     out << Format("        %d exploratory motions (%d steps) while the belief was too large or uninformative\n",
                   r.exploration_motions, r.exploration_steps);
+  if (r.bumps > 0) out << Format("        %d bumps (the bumper stopped the robot; each was a measurement)\n", r.bumps);
   if (r.accepted_risk > 0.0)
     out << Format("        collision risk accepted along the way (as the planner saw it): %.1f%%\n",
                   100.0 * r.accepted_risk);

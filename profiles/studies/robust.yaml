@@ -1,9 +1,11 @@
 # Recovering from anywhere (profiles/ALGORITHMS.md, "Recovering from a kidnapping anywhere"): NBM3P as
 # m3p configures it, the paper's rules as printed, the random policy with m3p's rules, and NBM3P with a
-# higher collision-risk bound, kidnapped anywhere in six_corridor's free space (blind poses included)
-# on the same seeds. `correct` is the success: a wrong localization is a failure (wrong_localization).
+# higher collision-risk bound, and NBM3P and the random policy on a robot with a bumper (a bump is a
+# measurement, not the end: execution.bump_sensing), kidnapped anywhere in six_corridor's free space
+# (blind poses included) on the same seeds. `correct` is the success: a wrong localization is a
+# failure (wrong_localization).
 name: robust
-description: random and paper kidnap poses in six_corridor; nbm3p, the paper's rules, random, and a risk-taking nbm3p
+description: random and paper kidnap poses in six_corridor; nbm3p, the paper's rules, random, a risk-taking nbm3p, and nbm3p and random with a bumper
 scenarios: [six_corridor]
 missions: [recover]
 kidnaps: [random, paper]
@@ -12,6 +14,8 @@ planners:
   - nbm3p_paper
   - random
   - {name: nbm3p_risk30, preset: nbm3p, set: {exploration.max_collision_risk: 0.3, nbm3p.max_collision_risk: 0.3}}
+  - nbm3p_bump
+  - random_bump
 seeds: {first: 1, count: 50}
 threads: 1
 limits:

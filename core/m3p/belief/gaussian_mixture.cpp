@@ -10,6 +10,7 @@
 
 namespace m3p {
 
+
 std::size_t GaussianMixture::MostLikely() const {
   std::size_t best = 0;
   for (std::size_t i = 1; i < modes_.size(); ++i)
@@ -50,7 +51,8 @@ int GaussianMixture::Prune(double threshold) {
   return removed;
 }
 
-int GaussianMixture::PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass) {
+int GaussianMixture::PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass,
+                                     bool only_unexplained, double strong_relative) {
   if (removed_mass) *removed_mass = 0.0;
   if (modes_.size() <= 1) return 0;
   double wmax = 0.0;
@@ -59,7 +61,9 @@ int GaussianMixture::PruneNegligible(double threshold, double relative, double m
   // Candidates (never the heaviest: its weight is not below relative x itself for relative <= 1).
   boost::container::small_vector<std::size_t, 16> light;
   for (std::size_t i = 0; i < modes_.size(); ++i)
-    if (modes_[i].weight < limit) light.push_back(i);
+    if (modes_[i].weight < limit &&
+        (!only_unexplained || modes_[i].unexplained > 0 || modes_[i].weight < strong_relative * wmax))
+      light.push_back(i);
   if (light.empty()) {
     Normalize();
     return 0;
@@ -96,7 +100,8 @@ int GaussianMixture::PruneNegligible(double threshold, double relative, double m
 
 int GaussianMixture::PruneWith(const GmmParams& params) {
   if (params.prune_rule == PruneRule::kPaper) return Prune(params.delta_w);
-  return PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget);
+  return PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget, nullptr,
+                         params.prune_rule == PruneRule::kUnexplained, params.prune_strong_relative);
 }
 
 int GaussianMixture::RemoveImpossible(const CollisionMap& map) {
@@ -127,6 +132,28 @@ int GaussianMixture::RemoveColliding(const CollisionMap& map, double robot_radiu
   if (kept.empty()) return 0;
   modes_ = std::move(kept);
   Normalize();
+  return removed;
+}
+
+int GaussianMixture::ApplyBump(const CollisionMap& map, const UnicycleModel& model, const Control& u,
+                               double robot_radius_m, double tolerance_sigmas, double min_tolerance_m,
+                               double max_tolerance_m) {
+  std::vector<Mode> kept;
+  kept.reserve(modes_.size());
+  for (const Mode& m : modes_) {
+    Gaussian predicted = m.g;
+    EkfPredict(model, u, &predicted);
+    const Pose& x = predicted.mean;
+    const double sigma = std::sqrt(std::max(0.0, MaxPositionVariance(predicted.cov)));
+    const double tol = std::clamp(tolerance_sigmas * sigma, min_tolerance_m, std::max(min_tolerance_m, max_tolerance_m));
+    if (map.IsDiskFree(Position(x), robot_radius_m + tol)) continue;  // u would not have bumped here
+    // It stays where it was: the robot did not move (the contact gates; the landmark updates place
+    // the mode).
+    kept.push_back(m);
+  }
+  const int removed = static_cast<int>(modes_.size() - kept.size());
+  modes_ = std::move(kept);
+  if (!modes_.empty()) Normalize();
   return removed;
 }
 
@@ -163,6 +190,8 @@ Mode MergeModes(const std::vector<const Mode*>& parts) {
   out.g.mean = mean;
   out.g.cov = cov;
   out.weight = wsum;
+  // Merged modes are one hypothesis: it has explained everything if one of its parts has.
+  for (const Mode* m : parts) out.unexplained = std::min(out.unexplained, m->unexplained);
   return out;
 }
 
@@ -254,6 +283,7 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
     double w = std::exp(logw[i] - max_logw) / sum;  // w'_{i,k+1}, normalised
     const MeasurementFit& f = fits[i];
     Mode& m = modes_[i];
+    if (f.n_unexpected > 0 || f.n_missed > 0 || f.n_predicted != f.n_matched) ++m.unexplained;
     if (f.n_predicted != f.n_observed || f.n_predicted != f.n_matched) {
       const double alpha = std::max(1 + f.n_observed - f.n_matched, 1 + f.n_predicted - f.n_matched);
       m.beta += dt_s;
@@ -270,8 +300,9 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
     stats.pruned = Prune(threshold * wmax);
   } else if (relative) {
     stats.pruned = PruneNegligible(1.0, threshold, params.prune_mass_budget, &stats.pruned_mass);
-  } else if (params.prune_rule == PruneRule::kNegligible) {
-    stats.pruned = PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget, &stats.pruned_mass);
+  } else if (params.prune_rule != PruneRule::kPaper) {
+    stats.pruned = PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget, &stats.pruned_mass,
+                                   params.prune_rule == PruneRule::kUnexplained, params.prune_strong_relative);
   } else {
     stats.pruned = PruneWith(params);
   }

@@ -36,6 +36,13 @@ enum class PruneRule {
   /// w_i < delta_w and w_i < prune_relative x w_max, lightest first, while the removed modes together
   /// weigh at most prune_mass_budget. Equally likely modes are never removed, however many.
   kNegligible,
+  /// kNegligible, and only modes that have failed to explain a measurement (Mode::unexplained > 0: an
+  /// unexpected observation or a certain landmark missed) or whose weight fell below
+  /// prune_strong_relative x w_max (overwhelming evidence: 27.6 nats). A light mode that has explained everything
+  /// it was shown stays: its weight against a look-alike reflects where the lattice put its sample, how
+  /// many samples merged into it and the EKF's over-confidence (a true mode's NIS of 15 at 6 sigma of
+  /// its own covariance, measured), not evidence that it is wrong. m3p's default.
+  kUnexplained,
 };
 
 /// When a mode is impossible because the robot, had it been there, would be in collision (the
@@ -47,9 +54,10 @@ enum class ImpossibleRule {
 
 struct GmmParams {
   double delta_w = 0.01;  ///< modes below this normalised weight may be removed (the paper's delta_w)
-  PruneRule prune_rule = PruneRule::kNegligible;
+  PruneRule prune_rule = PruneRule::kUnexplained;
   double prune_relative = 0.01;           ///< kNegligible: ... and lighter than this fraction of the heaviest mode
   double prune_mass_budget = 0.01;        ///< kNegligible: the removed modes together weigh at most this
+  double prune_strong_relative = 1e-12;   ///< kUnexplained: below this x w_max a mode may go anyway
   double gamma_rate = 1e-4;               ///< c of gamma = exp(-c alpha beta) in Algorithm 2
   double merge_distance_m = 0.05;         ///< merge modes closer than this ...
   double merge_angle_rad = 0.0523598776;  ///< ... and within this heading difference (3 degrees)
@@ -65,6 +73,7 @@ struct Mode {
   double weight = 0.0;
   double beta = 0.0;  ///< Algorithm 2's mismatch duration
   int label = 0;      ///< stable identity for reporting (survives merges as the heavier mode's)
+  int unexplained = 0;  ///< updates with an unexpected observation or a missed certain landmark (kUnexplained)
 };
 
 /// What one update did, for observers and the lost detector.
@@ -109,7 +118,10 @@ class GaussianMixture {
   /// Removes modes with weight < threshold and < relative x (heaviest weight), lightest first (ties:
   /// the higher index first), as long as the removed weight in total stays <= mass_budget;
   /// renormalises. Returns the count. Prune(t) is PruneNegligible(t, 1, infinity).
-  int PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass = nullptr);
+  /// only_unexplained (kUnexplained): candidates are the modes with unexplained > 0 or a weight below
+  /// strong_relative x w_max.
+  int PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass = nullptr,
+                      bool only_unexplained = false, double strong_relative = 0.0);
   /// Step 5 with the rule of `params`.
   int PruneWith(const GmmParams& params);
   /// Removes modes whose mean's position is blocked (inside an obstacle): the robot cannot be there.
@@ -120,6 +132,18 @@ class GaussianMixture {
   /// has not collided is not where its disk would touch an obstacle, up to the mode's uncertainty.
   /// Keeps the belief when every mode would go. Returns the count.
   int RemoveColliding(const CollisionMap& map, double robot_radius_m, double margin_sigmas, double min_margin_m);
+  /// The bump measurement of a robot with a bumper (ExecutionParams::bump_sensing): control u was
+  /// commanded and the bumper stopped the robot where it was, so the robot is where u drives its disk
+  /// into an obstacle. Instead of Predict: every mode's noise-free prediction x' = f(mu, u) is tested
+  /// with the tolerance t = clamp(tolerance_sigmas x sigma_p(x'), min_tolerance_m, max_tolerance_m)
+  /// (sigma_p: the largest position standard deviation of the EKF-predicted covariance):
+  ///   - the disk of radius robot_radius_m + t at x' is free: u would not have bumped there; the mode
+  ///     is removed;
+  ///   - otherwise the mode stays, unchanged: the robot did not move (the contact gates the modes; it
+  ///     does not move their means, which the landmark updates place).
+  /// Weights renormalise. Returns the count removed; the belief is empty when no mode explains the bump.
+  int ApplyBump(const CollisionMap& map, const UnicycleModel& model, const Control& u, double robot_radius_m,
+                double tolerance_sigmas, double min_tolerance_m, double max_tolerance_m = 0.5);
   /// RemoveImpossible or RemoveColliding, by params.impossible_rule.
   int RemoveImpossibleWith(const CollisionMap& map, double robot_radius_m, const GmmParams& params);
   /// Merges near-identical modes (step 6). Returns the number of modes absorbed.

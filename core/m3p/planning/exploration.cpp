@@ -23,6 +23,15 @@ std::vector<Control> PrimitiveControls(double turn_rad, double drive_m, const Un
   return out;
 }
 
+std::vector<double> ExplorationDrives(const ExplorationParams& params) {
+  std::vector<double> out;
+  for (double d : params.drives_m)
+    if (d <= params.max_drive_m + 1e-9) out.push_back(d);
+  if (!out.empty() && out.back() > 1e-9)
+    while (2.0 * out.back() <= params.max_drive_m + 1e-9) out.push_back(2.0 * out.back());
+  return out;
+}
+
 namespace {
 
 // What one mode does under one primitive.
@@ -50,7 +59,7 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
                                           const Executor& ex) {
   ExplorationChoice choice;
   const UnicycleParams& up = models.motion->params();
-  for (double d : params.drives_m)
+  for (double d : ExplorationDrives(params))
     for (double t : params.turns_rad) {
       ExplorationMotion m;
       m.turn_rad = t;
@@ -97,6 +106,8 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
         x = models.motion->Propagate(x, motion.controls[k]);
         if (!models.map->IsDiskFree(Position(x), radius)) {
           out.collides = true;
+          // With a bumper, where the mode bumps is what the robot will sense.
+          if (params.bump_sensing) h = Mix64(h ^ (0xb0b0ull + static_cast<std::uint64_t>(k)));
           break;
         }
         while (next_check < checks.size() && checks[next_check] == static_cast<int>(k + 1)) {
@@ -117,16 +128,19 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
     ExplorationMotion& motion = choice.motions[p];
     groups.clear();
     double risk = 0.0;
+    double bump = 0.0;
     for (std::size_t i = 0; i < nm; ++i) {
       const ModeOutcome& o = outcome[i * np + p];
       const double w = belief[i].weight / total;
-      if (o.collides) {
+      if (o.collides && !params.bump_sensing) {
         risk += w;
       } else {
+        if (o.collides) bump += w;
         groups.emplace_back(o.signature, w);
       }
     }
     motion.risk = risk;
+    motion.bump = bump;
     double survive = 1.0 - risk;
     double info = 0.0;
     if (survive > 0.0 && !groups.empty()) {
@@ -149,10 +163,14 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
   auto turn_of = [&](std::size_t p) { return std::abs(WrapAngle(choice.motions[p].turn_rad)); };
   for (const ExplorationMotion& m : choice.motions)
     if (m.information > 1e-9) choice.min_informative_risk = std::min(choice.min_informative_risk, m.risk);
+  auto excluded = [&](std::size_t p) {
+    return choice.motions[p].risk > params.max_collision_risk ||
+           (params.blocked_ahead && turn_of(p) < 1e-9 && choice.motions[p].drive_m > 0.0);
+  };
   double best_info = 0.0;
   for (std::size_t p = 0; p < np; ++p) {
     const ExplorationMotion& m = choice.motions[p];
-    if (m.risk > params.max_collision_risk) continue;
+    if (excluded(p)) continue;
     choice.admissible = true;
     best_info = std::max(best_info, m.information);
   }
@@ -161,7 +179,7 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
   const bool informative = best_info > kTie;
   for (std::size_t p = 0; p < np; ++p) {
     const ExplorationMotion& m = choice.motions[p];
-    if (m.risk > params.max_collision_risk) continue;
+    if (excluded(p)) continue;
     if (informative && m.information < (1.0 - params.info_tolerance) * best_info - kTie) continue;
     if (best < 0) {
       best = static_cast<int>(p);

@@ -12,7 +12,9 @@
 // straight `drive_m` (at v_max). Every mode (weight w_i, mean mu_i) is moved noise-free along the
 // primitive:
 //   - risk = sum of w_i over the modes whose robot disk collides on the way: if the robot were there,
-//     it would hit an obstacle (the robot has no bump sensor; a collision ends the episode);
+//     it would hit an obstacle (without a bump sensor a collision ends the episode; with one,
+//     `bump_sensing`, the mode stops at the contact, the step at which it bumps is part of its
+//     signature below, and the risk is 0);
 //   - information = the entropy (nats) of the observation signatures of the other modes, where a
 //     mode's signature is the sequence of the ID multisets it is *certain* to see (the filter's own
 //     test, LandmarkSensor::PredictVisible with the mode's margins: a "maybe" landmark is held neither
@@ -45,8 +47,18 @@ struct ExplorationParams {
   /// Turn angles of the primitives [rad], in the order ties are broken.
   std::vector<double> turns_rad = {0.0,           0.7853981634, -0.7853981634, 1.5707963268,
                                    -1.5707963268, 2.3561944902, -2.3561944902, 3.1415926536};
-  /// Drive lengths of the primitives [m], in the order ties are broken.
+  /// Drive lengths of the primitives [m], in the order ties are broken; those above max_drive_m are
+  /// left out, and the longest one is doubled while it stays within max_drive_m.
   std::vector<double> drives_m = {0.25, 0.5, 1.0};
+  double max_drive_m = 1.0;
+  /// The robot has a bumper (ExecutionParams::bump_sensing, copied in by the recovery): a mode that
+  /// would collide stops at the contact and its outcome is the step at which it bumps (an outcome
+  /// like a view, so part of the information); risk counts nothing then (a bump is no failure).
+  bool bump_sensing = false;
+  /// The robot's last step was a bump (set by the recovery): it is in contact ahead, so a primitive
+  /// without a turn would bump at once. Such primitives are not chosen (the modes' means, short of the
+  /// contact within their tolerance, would predict a drive and learn nothing from it, again and again).
+  bool blocked_ahead = false;
   /// Largest admissible weight of the modes a primitive would make collide.
   double max_collision_risk = 0.05;
   /// Extra clearance [m] added to the robot radius when a mode's path is checked (the modes' means
@@ -72,7 +84,8 @@ struct ExplorationParams {
 struct ExplorationMotion {
   double turn_rad = 0.0;
   double drive_m = 0.0;
-  double risk = 0.0;         ///< weight of the modes that would collide
+  double risk = 0.0;         ///< weight of the modes that would collide (0 with bump_sensing)
+  double bump = 0.0;         ///< weight of the modes that would bump (bump_sensing)
   double information = 0.0;  ///< entropy of the surviving modes' signatures [nats]
   std::vector<Control> controls;
 };
@@ -89,6 +102,9 @@ struct ExplorationChoice {
 /// The controls of a primitive: turn in place by turn_rad at <= omega_max, then drive drive_m at <=
 /// v_max, each over a whole number of periods.
 std::vector<Control> PrimitiveControls(double turn_rad, double drive_m, const UnicycleParams& params);
+
+/// The drive lengths of `params` (drives_m within max_drive_m, the longest doubled up to it).
+std::vector<double> ExplorationDrives(const ExplorationParams& params);
 
 /// Evaluates every primitive of `params` on `belief` and chooses one (see the header comment).
 /// `measurement`: the filter's association parameters (the visibility margins of its predictions).

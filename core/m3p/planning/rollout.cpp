@@ -242,15 +242,17 @@ struct FastScratch {
   std::vector<Track> tracks;
   std::vector<int> alive, track_members, member_begin, leaders, cluster_of;
   std::vector<double> weights;
-  std::vector<char> keep;
+  std::vector<char> keep, eligible;
   std::vector<Group> active, next_active;
 };
 
 // Which of the normalised log-weights `lw` (modes in belief order) survive GaussianMixture's pruning
 // step under gmm.prune_rule: kPaper, below delta_w goes but never the heaviest (Prune); kNegligible,
 // below min(delta_w, prune_relative x w_max), lightest first (ties: the later mode first) while the
-// removed mass stays within prune_mass_budget (PruneNegligible).
-void PruneKeep(const std::vector<double>& lw, const GmmParams& gmm, std::vector<char>* keep) {
+// removed mass stays within prune_mass_budget (PruneNegligible); kUnexplained, the same among the modes
+// `eligible` marks (those that have failed to explain a measurement: in the belief or in this rollout).
+void PruneKeep(const std::vector<double>& lw, const GmmParams& gmm, std::vector<char>* keep,
+               const std::vector<char>* eligible = nullptr) {
   const std::size_t n = lw.size();
   keep->assign(n, 1);
   if (n <= 1) return;
@@ -264,8 +266,11 @@ void PruneKeep(const std::vector<double>& lw, const GmmParams& gmm, std::vector<
   const double limit = std::min(gmm.delta_w, gmm.prune_relative * std::exp(lw[heaviest]));
   thread_local std::vector<std::size_t> light;
   light.clear();
+  const bool only_eligible = gmm.prune_rule == PruneRule::kUnexplained && eligible;
   for (std::size_t p = 0; p < n; ++p)
-    if (std::exp(lw[p]) < limit) light.push_back(p);
+    if (std::exp(lw[p]) < limit &&
+        (!only_eligible || (*eligible)[p] || lw[p] < lw[heaviest] + std::log(gmm.prune_strong_relative)))
+      light.push_back(p);
   std::stable_sort(light.begin(), light.end(), [&](std::size_t a, std::size_t b) {
     if (lw[a] != lw[b]) return lw[a] < lw[b];
     return a > b;
@@ -483,16 +488,21 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
         s.weights.resize(g.survivors.size());
         double max_log = -std::numeric_limits<double>::infinity();
         bool any_charged = false;
+        s.eligible.resize(g.survivors.size());
         for (std::size_t p = 0; p < g.survivors.size(); ++p) {
           const int m = g.survivors[p];
           const int charged = Unexplained(s.obs[m], s.pose[m], z, s.tracks[s.track_of[m]].tol, sensor);
           any_charged = any_charged || charged > 0;
+          // kUnexplained may prune a mode that has failed to explain a measurement, in the belief or now
+          // (a mode charged at an earlier step of the rollout but kept by the mass budget is not
+          // tracked: the rollout may keep it longer than the filter would).
+          s.eligible[p] = belief[m].unexplained > 0 || charged > 0;
           s.weights[p] = g.log_weight[p] - 0.5 * mp.unmatched_mahalanobis_sq * charged;
           max_log = std::max(max_log, s.weights[p]);
         }
         // Nothing charged: the weights stay as they are, and so do the survivors unless a light
         // mode that the negligible rule's mass budget kept last step may go now.
-        const bool prune = any_charged || (gmm.prune_rule == PruneRule::kNegligible &&
+        const bool prune = any_charged || (gmm.prune_rule != PruneRule::kPaper &&
                                            AnyBelowNegligibleLimit(g.log_weight, max_log, gmm));
         if (!prune) {
           next.survivors = g.survivors;
@@ -502,7 +512,7 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
           for (std::size_t p = 0; p < g.survivors.size(); ++p) sum += std::exp(s.weights[p] - max_log);
           const double log_norm = max_log + std::log(sum);
           for (double& lw : s.weights) lw -= log_norm;
-          PruneKeep(s.weights, gmm, &s.keep);
+          PruneKeep(s.weights, gmm, &s.keep, &s.eligible);
           for (std::size_t p = 0; p < g.survivors.size(); ++p)
             if (s.keep[p]) {
               next.survivors.push_back(g.survivors[p]);

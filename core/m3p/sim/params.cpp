@@ -190,15 +190,21 @@ std::vector<ParamInfo> MakeParams() {
   v.push_back(Size("gmm.parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel",
                    [](C& c) -> std::size_t& { return c.gmm.parallel_grain; }));
   v.push_back(EnumChoice<PruneRule>(
-      "gmm.prune_rule", {{"negligible", PruneRule::kNegligible}, {"paper", PruneRule::kPaper}},
-      "negligible: remove light modes only while their total stays within the mass budget (never equally "
-      "likely ones); paper: every mode below delta_w",
+      "gmm.prune_rule",
+      {{"unexplained", PruneRule::kUnexplained}, {"negligible", PruneRule::kNegligible}, {"paper", PruneRule::kPaper}},
+      "unexplained: as negligible, and only modes that have failed to explain a measurement (or are below "
+      "prune_strong_relative); negligible: remove "
+      "light modes only while their total stays within the mass budget (never equally likely ones); paper: every "
+      "mode below delta_w",
       [](C& c) -> PruneRule& { return c.gmm.prune_rule; }));
   v.push_back(Real("gmm.prune_relative", "", 0, 1,
                    "negligible: a removed mode is also lighter than this x the heaviest",
                    [](C& c) -> double& { return c.gmm.prune_relative; }));
   v.push_back(Real("gmm.prune_mass_budget", "", 0, 1, "negligible: the removed modes together weigh at most this",
                    [](C& c) -> double& { return c.gmm.prune_mass_budget; }));
+  v.push_back(Real("gmm.prune_strong_relative", "", 0, 1,
+                   "unexplained: a mode lighter than this x the heaviest may go although it explained everything",
+                   [](C& c) -> double& { return c.gmm.prune_strong_relative; }));
   v.push_back(EnumChoice<ImpossibleRule>(
       "gmm.impossible_rule",
       {{"robot_disk", ImpossibleRule::kRobotDisk}, {"mean_in_obstacle", ImpossibleRule::kMeanInObstacle}},
@@ -380,6 +386,9 @@ std::vector<ParamInfo> MakeParams() {
   v.push_back(Real("exploration.max_collision_risk", "", 0, 1,
                    "largest weight of modes an exploratory motion may drive into an obstacle",
                    [](C& c) -> double& { return c.exploration.max_collision_risk; }));
+  v.push_back(Real("exploration.max_drive_m", "m", 0.25, 1000,
+                   "longest drive of an exploratory primitive (0.25, 0.5, 1 m, then doubling up to this)",
+                   [](C& c) -> double& { return c.exploration.max_drive_m; }));
   v.push_back(Real("exploration.clearance_m", "m", 0, 10, "extra clearance when a mode's exploratory path is checked",
                    [](C& c) -> double& { return c.exploration.clearance_m; }));
   v.push_back(Real("exploration.constraint_margin_m", "m", 0, 10,
@@ -403,6 +412,15 @@ std::vector<ParamInfo> MakeParams() {
                   [](C& c) -> int& { return c.execution.min_steps_between_lookahead_replans; }));
   v.push_back(Bool("execution.remove_impossible_modes", "drop impossible modes (gmm.impossible_rule)",
                    [](C& c) -> bool& { return c.execution.remove_impossible_modes; }));
+  v.push_back(Bool("execution.bump_sensing",
+                   "the robot has a bumper: a step into an obstacle is not made and the bump is a measurement "
+                   "(false: a collision ends the recovery)",
+                   [](C& c) -> bool& { return c.execution.bump_sensing; }));
+  v.push_back(Real("execution.bump_tolerance_sigmas", "", 0, 100,
+                   "a mode explains a bump when its predicted disk, grown by this many position sigmas, touches",
+                   [](C& c) -> double& { return c.execution.bump_tolerance_sigmas; }));
+  v.push_back(Real("execution.bump_tolerance_min_m", "m", 0, 10, "... grown by at least this much",
+                   [](C& c) -> double& { return c.execution.bump_tolerance_min_m; }));
   v.push_back(Bool("execution.lookahead_skips_accepted_modes",
                    "the look-ahead lets be the modes whose collision the chosen policy's risk accepted",
                    [](C& c) -> bool& { return c.execution.lookahead_skips_accepted_modes; }));
@@ -531,6 +549,12 @@ std::vector<PlannerPreset> MakePresets() {
        "NBM3P on the particle filter: its clusters are the modes (issue 7's baseline belief)",
        {{"belief", "particles"}}},
       {"pf-random", "the random policy on the particle filter", {{"planner", "random"}, {"belief", "particles"}}},
+      {"nbm3p_bump",
+       "NBM3P on a robot with a bumper: a bump is a measurement, not the end (execution.bump_sensing), and "
+       "exploratory drives up to 4 m",
+       {{"execution.bump_sensing", "true"}, {"exploration.max_drive_m", "4"}}},
+      {"random_bump", "the random policy on a robot with a bumper",
+       {{"planner", "random"}, {"execution.bump_sensing", "true"}, {"exploration.max_drive_m", "4"}}},
       {"nbm3p_ceres",
        "NBM3P with every candidate path refined by Ceres and followed with continuous (tracking) controls",
        {{"post_process", "ceres"}}},

@@ -183,18 +183,21 @@ RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfi
 
     // Execute one control on the true robot (Algorithm 3, line 6), as Recover does.
     const Control u = policy.controls[k++];
-    const bool free = ExecuteOnTrueRobot(world, seed, u, robot, &rec, &z);
+    const StepOutcome outcome = ExecuteOnTrueRobot(world, seed, u, robot, &rec, &z, config.execution.bump_sensing);
     ++step;
-    if (!free) {
+    if (outcome == StepOutcome::kCollided) {
       rec.termination = "collision";
       rec.mode_history.push_back(static_cast<int>(modes.size()));
       rec.particle_history.push_back(static_cast<int>(pf.size()));
       break;
     }
-    if (observer) observer->OnSensorData(step, &u, z);
+    const bool bumped = outcome == StepOutcome::kBumped;
+    // A bump: the robot did not move. The particle filter takes it as a step without motion (it does
+    // not use the contact itself as a measurement; the mixture does, GaussianMixture::ApplyBump).
+    if (observer) observer->OnSensorData(step, bumped ? nullptr : &u, z);
     const std::size_t before = modes.size();
     t0 = Clock::now();
-    pf.Predict(u, executor);
+    if (!bumped) pf.Predict(u, executor);
     pf.Update(z, rules, executor);
     clusters = pf.Clusters();
     converged = pf.Converged();
@@ -204,8 +207,12 @@ RecoveryRecord RecoverOnParticles(const RecoveryWorld& world, const PlannerConfi
     rec.particle_history.push_back(static_cast<int>(pf.size()));
     if (observer) observer->OnStep(robot->step, truth, modes);
 
-    // Algorithm 3, line 7, with the hypotheses' count for the number of modes.
-    if (modes.size() != before) {
+    // Algorithm 3, line 7, with the hypotheses' count for the number of modes (and after a bump: the
+    // policy in hand drives on into the obstacle).
+    if (bumped) {
+      have_policy = false;
+      reason = "bump";
+    } else if (modes.size() != before) {
       have_policy = false;
       reason = "modes_changed";
     } else if (k >= policy.controls.size()) {

@@ -48,12 +48,19 @@ struct RecoveryStart {
 RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                             const Executor& executor, const Pose& kidnap_pose);
 
+/// What one executed control did to the true robot.
+enum class StepOutcome {
+  kMoved,     ///< the robot moved; *z is the observation at the new pose
+  kBumped,    ///< bump_sensing: the step would have put the robot into an obstacle, the bumper stopped it
+              ///< where it was (pose unchanged); *z is the observation there
+  kCollided,  ///< no bump sensing: the robot is in collision (record->collided is set)
+};
+
 /// Algorithm 3, line 6, on the simulated true robot, as both recovery loops execute it: control u with
 /// the execution noise of the stream (seed, kExecution, robot->step); the distance is added to the
-/// record and robot->step advances. Returns false (and sets record->collided) when the robot ends in
-/// collision; otherwise *z is the noisy observation at the new pose.
-bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
-                        RecoveryRecord* record, std::vector<LandmarkObservation>* z);
+/// record and robot->step advances (also on a bump, which counts in record->bumps).
+StepOutcome ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
+                               RecoveryRecord* record, std::vector<LandmarkObservation>* z, bool bump_sensing);
 
 /// The candidates and the choice of one replan into its record (labels, paths, controls, Ceres
 /// refinement counts, which are also summed into the recovery's record, scores and the chosen

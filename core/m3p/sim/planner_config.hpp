@@ -27,6 +27,17 @@ struct ExecutionParams {
   /// weight): the policy is meant to tell them apart by the constraint. false: every mode (the paper).
   bool lookahead_skips_accepted_modes = true;
   bool remove_impossible_modes = true;  ///< drop modes whose mean is inside an obstacle
+  /// The robot has a bumper (the iRobot Create of the authors' world has one): a step that would put
+  /// the robot disk into an obstacle is not made, the robot stops at the contact and the bump is a
+  /// measurement (GaussianMixture::ApplyBump), and exploratory motions count a bump as an outcome,
+  /// not a risk. false (default, the paper's c_fail): a collision ends the recovery.
+  bool bump_sensing = false;
+  /// A mode explains a bump when its predicted robot disk, grown by this many sigmas of its predicted
+  /// position (at least bump_tolerance_min_m), touches an obstacle; a mode explains a step without a
+  /// bump unless its disk, shrunk the same way, does (exploration.constraint_margin_m / the
+  /// impossible-mode rule).
+  double bump_tolerance_sigmas = 3.0;
+  double bump_tolerance_min_m = 0.05;
   double correct_position_m = 0.5;      ///< "correct": surviving mode this close to the truth ...
   double correct_heading_rad = 0.3;     ///< ... in position and heading
   /// Algorithm 3 replans whenever the number of modes changes. A belief of more than this many modes

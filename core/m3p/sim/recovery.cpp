@@ -103,19 +103,27 @@ RecoveryStart StartRecovery(const RecoveryWorld& world, const PlannerConfig& con
   return start;
 }
 
-bool ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
-                        RecoveryRecord* record, std::vector<LandmarkObservation>* z) {
+StepOutcome ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
+                               RecoveryRecord* record, std::vector<LandmarkObservation>* z, bool bump_sensing) {
   Rng rng(seed, StreamPurpose::kExecution, {static_cast<std::uint64_t>(robot->step)});
   const Pose before = robot->truth;
-  robot->truth = world.motion().Propagate(robot->truth, u, world.motion().SampleNoise(u, rng));
-  record->distance_m += (Position(robot->truth) - Position(before)).norm();
+  const Pose after = world.motion().Propagate(robot->truth, u, world.motion().SampleNoise(u, rng));
   ++robot->step;
-  if (!world.models().IsFree(robot->truth)) {
-    record->collided = true;
-    return false;
+  if (!world.models().IsFree(after)) {
+    if (!bump_sensing) {
+      robot->truth = after;
+      record->distance_m += (Position(after) - Position(before)).norm();
+      record->collided = true;
+      return StepOutcome::kCollided;
+    }
+    ++record->bumps;
+    world.sensor().ObserveNoisy(robot->truth, rng, z);
+    return StepOutcome::kBumped;
   }
+  robot->truth = after;
+  record->distance_m += (Position(after) - Position(before)).norm();
   world.sensor().ObserveNoisy(robot->truth, rng, z);
-  return true;
+  return StepOutcome::kMoved;
 }
 
 void RecordCandidates(const std::vector<CandidatePolicy>& candidates, const PolicyChoice& choice, ReplanRecord* replan,
@@ -321,6 +329,7 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
   double planning_s = rec.belief_generation_s;
   double survive = 1.0;           // prod (1 - accepted risk)
   int uninformative_motions = 0;  // exploratory motions in a row expected to learn nothing
+  bool last_step_bumped = false;  // the last step was a bump: in contact ahead
 
   auto end_unsolvable = [&](const char* why) {
     rec.termination = "unsolvable";
@@ -395,7 +404,10 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       if (explore) {
         // Information first: an exploratory motion chosen on the belief itself.
         const Clock::time_point t1 = Clock::now();
-        const ExplorationChoice xc = ChooseExplorationMotion(belief, models, xp, config.gmm.measurement, executor);
+        ExplorationParams xpb = xp;
+        xpb.bump_sensing = ep.bump_sensing;
+        xpb.blocked_ahead = last_step_bumped;
+        const ExplorationChoice xc = ChooseExplorationMotion(belief, models, xpb, config.gmm.measurement, executor);
         r.rollouts_s += Seconds(t1, Clock::now());
         r.kind = "exploration";
         candidates.clear();
@@ -471,15 +483,17 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
 
     // Execute one control on the true robot (Algorithm 3, line 6).
     const Control u = policy.controls[k++];
-    const bool free = ExecuteOnTrueRobot(world, seed, u, robot, &rec, &z);
+    const StepOutcome outcome = ExecuteOnTrueRobot(world, seed, u, robot, &rec, &z, ep.bump_sensing);
     ++step;
     if (exploring) ++rec.exploration_steps;
-    if (!free) {
+    if (outcome == StepOutcome::kCollided) {
       rec.termination = "collision";
       rec.mode_history.push_back(static_cast<int>(belief.size()));
       break;
     }
-    if (observer) observer->OnSensorData(step, &u, z);
+    const bool bumped = outcome == StepOutcome::kBumped;
+    last_step_bumped = bumped;
+    if (observer) observer->OnSensorData(step, bumped ? nullptr : &u, z);
     const std::size_t before = belief.size();
     const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes;
     // Evaluation only: the fit of the mode that covers the truth, before the update.
@@ -488,16 +502,29 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       for (const Mode& m : belief.modes()) {
         if (m.label != true_label) continue;
         Gaussian g = m.g;
-        EkfPredict(world.motion(), u, &g);
+        if (!bumped) EkfPredict(world.motion(), u, &g);
         true_fit = UpdateWithObservations(world.sensor(), z, config.gmm.measurement, &g, /*update_state=*/false);
       }
     }
     const Clock::time_point t_update = Clock::now();
-    belief.Predict(world.motion(), u, executor);
-    belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
-    const bool true_survived_update = true_label < 0 || HasLabel(belief, true_label);
-    if (ep.remove_impossible_modes) {
-      if (exploring) {
+    bool true_survived_update = true;
+    bool true_survived_bump = true;
+    if (bumped) {
+      // The bump is a measurement: only the modes where u drives into an obstacle explain it.
+      belief.ApplyBump(world.map(), world.motion(), u, sc.robot_radius_m, ep.bump_tolerance_sigmas,
+                       ep.bump_tolerance_min_m);
+      true_survived_bump = true_label < 0 || HasLabel(belief, true_label);
+      if (!belief.empty()) belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
+    } else {
+      belief.Predict(world.motion(), u, executor);
+      belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
+    }
+    true_survived_update = true_survived_update && (true_label < 0 || HasLabel(belief, true_label));
+    if (!bumped && ep.remove_impossible_modes) {
+      if (ep.bump_sensing) {
+        // No bump: the robot is not where its disk, shrunk by the bump tolerance, would touch.
+        belief.RemoveColliding(world.map(), sc.robot_radius_m, ep.bump_tolerance_sigmas, ep.bump_tolerance_min_m);
+      } else if (exploring) {
         belief.RemoveColliding(world.map(), sc.robot_radius_m + xp.clearance_m, 0.0, xp.constraint_margin_m);
       } else {
         belief.RemoveImpossibleWith(world.map(), sc.robot_radius_m, config.gmm);
@@ -510,7 +537,9 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       const int now = CoveringLabel(belief, truth, ep);
       if (now < 0) {
         rec.true_mode_lost_step = step;
-        if (!true_survived_update) {
+        if (!true_survived_bump) {
+          rec.true_mode_lost_cause = "bump";
+        } else if (!true_survived_update) {
           rec.true_mode_lost_cause = (true_fit.n_unexpected + true_fit.n_missed) > 0 ? "pruned_unexplained" : "pruned";
         } else if (!HasLabel(belief, true_label)) {
           rec.true_mode_lost_cause = "impossible";
@@ -524,6 +553,19 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
     // Algorithm 3, line 7: replan on a change in the number of modes or a foreseen violation. An
     // exploratory motion of a large belief goes on through mode changes (samples leave at almost every
     // step) and is chosen again when what the robot sees changes.
+    if (bumped) {
+      // The policy in hand drives on into the obstacle: choose again from the contact. A bump that
+      // told no mode apart is progress for no mode: its target is not chosen again for its mode (as a
+      // target reached without progress), or NBM3P would plan the same bump again.
+      if (!exploring && belief.size() == before && policy.source_label >= 0 && policy.target_node >= 0) {
+        const auto key = std::make_pair(policy.source_label, policy.target_node);
+        const auto at = std::lower_bound(visited.begin(), visited.end(), key);
+        if (at == visited.end() || *at != key) visited.insert(at, key);
+      }
+      have_policy = false;
+      reason = "bump";
+      continue;
+    }
     if (exploring) {
       if (k >= policy.controls.size()) {
         have_policy = false;

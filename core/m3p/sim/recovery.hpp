@@ -131,6 +131,8 @@ struct RecoveryRecord {
   // Information first (planning/exploration.hpp).
   int exploration_motions = 0;  ///< exploratory motions chosen
   int exploration_steps = 0;    ///< steps executed in them
+  /// execution.bump_sensing: steps the bumper stopped (the robot stayed at the contact).
+  int bumps = 0;
   /// 1 - prod_k (1 - r_k) over the risks r_k of every executed choice: the chance, as the planner saw
   /// it, that one of the collisions it accepted would have been the robot's.
   double accepted_risk = 0.0;
@@ -143,7 +145,8 @@ struct RecoveryRecord {
   int true_mode_lost_step = -1;
   /// How it was lost: "initial_belief" (Algorithm 1 has no mode there), "pruned_unexplained" (the
   /// weight update removed it at a step where it could not explain a measurement: an unexpected
-  /// observation or a certain landmark missed), "pruned" (removed otherwise), "impossible" (its mean
+  /// observation or a certain landmark missed), "pruned" (removed otherwise), "bump" (the bump
+  /// measurement removed it: its prediction did not explain the contact), "impossible" (its mean
   /// entered an obstacle), "diverged" (it survives, but no longer covers the truth).
   std::string true_mode_lost_cause;
   bool shadow_enabled = false;  ///< shadow_pf.enabled: shadow_pf below was filled
