@@ -1,6 +1,6 @@
 # The default study (`m3p study`): the paper's world and mission, every planner m3p has (NBM3P, the
-# random policy, NBM3P with Ceres-refined paths, NBM3P on the particle filter, and NBM3P with the
-# particle filter as a shadow of its episodes) on the same seeds, kidnapped at the paper's pose and
+# random policy, NBM3P with Ceres-refined paths, NBM3P on the particle filter, NBM3P with the
+# particle filter as a shadow of its episodes, and NBM3P on a robot with a bumper) on the same seeds, kidnapped at the paper's pose and
 # at poses drawn anywhere in the free space; the recovery alone and the full mission. Other
 # configurations have studies of their own: the paper's rules as printed (`nbm3p_paper`) in
 # `robust`, the random policy on particles (`pf-random`) and particle budgets in `pf`. Sized to
@@ -20,6 +20,7 @@ planners:
   - random
   - nbm3p_ceres
   - pf
+  - nbm3p_bump
 seeds: {first: 1, count: 4}
 threads: 1
 limits:
