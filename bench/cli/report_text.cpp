@@ -16,7 +16,10 @@ std::string Ms(double s) { return Format("%8.2f ms", 1e3 * s); }
 std::string OneLineSummary(const RecoveryRecord& r) {
   return Format("seed %llu: %s%s, %d steps, %zu replans, planning compute %.3f s, final error %.3f m / %.1f deg%s",
                 static_cast<unsigned long long>(r.seed),
-                r.localized ? "localized" : ("NOT localized (" + r.termination + ")").c_str(),
+                r.localized ? "localized"
+                            : ("NOT localized (" + r.termination +
+                               (r.unsolvable_reason.empty() ? std::string() : ": " + r.unsolvable_reason) + ")")
+                                  .c_str(),
                 r.localized ? (r.correct ? " (correct)" : " (WRONG mode)") : "", r.steps, r.replans.size(),
                 r.planning_compute_s, r.final_error_m, RadToDeg(r.final_error_rad), r.collided ? ", COLLIDED" : "");
 }
@@ -75,8 +78,11 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
                   r.unsolvable_reason == "indistinguishable"
                       ? "every remaining mode has a twin no place on the roadmap tells apart"
                       : Format("no motion within the collision-risk bound is expected to tell the modes apart; the "
-                               "least risky informative one would risk %.0f%%",
-                               100.0 * std::min(1.0, r.required_risk))
+                               "least risky informative one would risk %.0f%%%s",
+                               100.0 * std::min(1.0, r.required_risk),
+                               r.bumps == 0 ? "; a robot with a bumper learns from the walls instead: --planner "
+                                              "nbm3p_bump (profiles/ALGORITHMS.md)"
+                                            : "")
                             .c_str());
   } else {
     out << Format("not localized (%s) after %d steps\n", r.termination.c_str(), r.steps);

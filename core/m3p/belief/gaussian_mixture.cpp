@@ -135,9 +135,53 @@ int GaussianMixture::RemoveColliding(const CollisionMap& map, double robot_radiu
   return removed;
 }
 
+namespace {
+
+// How far the robot disk at x can drive straight along x's heading before it touches an obstacle,
+// marched in 5 mm steps up to `reach` (reach: it does not touch within it).
+double ContactDistance(const CollisionMap& map, const Pose& x, double radius, double reach) {
+  const Vec2 d(std::cos(x[2]), std::sin(x[2]));
+  for (double s = 0.0; s < reach; s += 0.005)
+    if (!map.IsDiskFree(Position(x) + s * d, radius)) return s;
+  return reach;
+}
+
+// The contact as a measurement of the mode: the truth could drive less than one step, `step_m`, before it
+// touched, so z = c(x) with c the contact distance, observed as step_m / 2 with a standard deviation of
+// step_m / 2 (plus 1 cm), in one EKF update with c's numerical Jacobian (Joseph form). Moves the mean
+// along the directions its covariance allows (rotation about a landmark the mode sees, say) rather
+// than along its heading alone. No update when c is flat or out of reach, or when the result is not free.
+void ContactUpdate(const CollisionMap& map, double radius, double step_m, double reach, Gaussian* g) {
+  const double h0 = ContactDistance(map, g->mean, radius, reach);
+  if (h0 >= reach) return;
+  constexpr double kDelta = 0.005;
+  Eigen::RowVector3d jac;
+  for (int k = 0; k < 3; ++k) {
+    Pose a = g->mean, b = g->mean;
+    a[k] += kDelta;
+    b[k] -= kDelta;
+    jac[k] = (ContactDistance(map, a, radius, reach) - ContactDistance(map, b, radius, reach)) / (2.0 * kDelta);
+  }
+  if (!(jac.norm() > 1e-6)) return;
+  const double sigma_z = 0.5 * step_m + 0.01;
+  const double z = 0.5 * step_m;
+  const double s = (jac * g->cov * jac.transpose())(0, 0) + sigma_z * sigma_z;
+  const Eigen::Vector3d k = g->cov * jac.transpose() / s;
+  Pose mean = g->mean + k * (z - h0);
+  mean[2] = WrapAngle(mean[2]);
+  if (!map.IsDiskFree(Position(mean), radius)) return;
+  const Mat3 ikh = Mat3::Identity() - k * jac;
+  Mat3 cov = ikh * g->cov * ikh.transpose() + k * (sigma_z * sigma_z) * k.transpose();
+  Symmetrize(&cov);
+  g->mean = mean;
+  g->cov = cov;
+}
+
+}  // namespace
+
 int GaussianMixture::ApplyBump(const CollisionMap& map, const UnicycleModel& model, const Control& u,
                                double robot_radius_m, double tolerance_sigmas, double min_tolerance_m,
-                               double max_tolerance_m) {
+                               double max_tolerance_m, bool contact_update) {
   std::vector<Mode> kept;
   kept.reserve(modes_.size());
   for (const Mode& m : modes_) {
@@ -147,9 +191,13 @@ int GaussianMixture::ApplyBump(const CollisionMap& map, const UnicycleModel& mod
     const double sigma = std::sqrt(std::max(0.0, MaxPositionVariance(predicted.cov)));
     const double tol = std::clamp(tolerance_sigmas * sigma, min_tolerance_m, std::max(min_tolerance_m, max_tolerance_m));
     if (map.IsDiskFree(Position(x), robot_radius_m + tol)) continue;  // u would not have bumped here
-    // It stays where it was: the robot did not move (the contact gates; the landmark updates place
-    // the mode).
-    kept.push_back(m);
+    // It stays where it was: the robot did not move; the contact, as a measurement, moves it towards
+    // where the bump says it is (contact_update).
+    Mode out = m;
+    if (contact_update && u[0] > 0.0)
+      ContactUpdate(map, robot_radius_m, u[0] * model.params().dt_s, u[0] * model.params().dt_s + tol + 0.05,
+                    &out.g);
+    kept.push_back(std::move(out));
   }
   const int removed = static_cast<int>(modes_.size() - kept.size());
   modes_ = std::move(kept);

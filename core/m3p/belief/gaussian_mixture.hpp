@@ -142,8 +142,12 @@ class GaussianMixture {
   ///   - otherwise the mode stays, unchanged: the robot did not move (the contact gates the modes; it
   ///     does not move their means, which the landmark updates place).
   /// Weights renormalise. Returns the count removed; the belief is empty when no mode explains the bump.
+  /// contact_update: a kept mode of a forward drive is then updated with the contact as a measurement
+  /// (one EKF update of its distance to contact along its heading, numerically linearised, observed as
+  /// half a step), which moves it along the directions its covariance allows.
   int ApplyBump(const CollisionMap& map, const UnicycleModel& model, const Control& u, double robot_radius_m,
-                double tolerance_sigmas, double min_tolerance_m, double max_tolerance_m = 0.5);
+                double tolerance_sigmas, double min_tolerance_m, double max_tolerance_m = 0.5,
+                bool contact_update = false);
   /// RemoveImpossible or RemoveColliding, by params.impossible_rule.
   int RemoveImpossibleWith(const CollisionMap& map, double robot_radius_m, const GmmParams& params);
   /// Merges near-identical modes (step 6). Returns the number of modes absorbed.

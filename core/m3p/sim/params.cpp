@@ -421,6 +421,9 @@ std::vector<ParamInfo> MakeParams() {
                    [](C& c) -> double& { return c.execution.bump_tolerance_sigmas; }));
   v.push_back(Real("execution.bump_tolerance_min_m", "m", 0, 10, "... grown by at least this much",
                    [](C& c) -> double& { return c.execution.bump_tolerance_min_m; }));
+  v.push_back(Bool("execution.bump_contact_update",
+                   "a bump also updates each kept mode with its distance to contact (an EKF update)",
+                   [](C& c) -> bool& { return c.execution.bump_contact_update; }));
   v.push_back(Bool("execution.lookahead_skips_accepted_modes",
                    "the look-ahead lets be the modes whose collision the chosen policy's risk accepted",
                    [](C& c) -> bool& { return c.execution.lookahead_skips_accepted_modes; }));

@@ -38,6 +38,8 @@ struct ExecutionParams {
   /// impossible-mode rule).
   double bump_tolerance_sigmas = 3.0;
   double bump_tolerance_min_m = 0.05;
+  /// The bump also updates each kept mode as a measurement of its distance to contact (ApplyBump).
+  bool bump_contact_update = true;
   double correct_position_m = 0.5;      ///< "correct": surviving mode this close to the truth ...
   double correct_heading_rad = 0.3;     ///< ... in position and heading
   /// Algorithm 3 replans whenever the number of modes changes. A belief of more than this many modes

@@ -512,7 +512,7 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
     if (bumped) {
       // The bump is a measurement: only the modes where u drives into an obstacle explain it.
       belief.ApplyBump(world.map(), world.motion(), u, sc.robot_radius_m, ep.bump_tolerance_sigmas,
-                       ep.bump_tolerance_min_m);
+                       ep.bump_tolerance_min_m, 0.5, ep.bump_contact_update);
       true_survived_bump = true_label < 0 || HasLabel(belief, true_label);
       if (!belief.empty()) belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
     } else {
