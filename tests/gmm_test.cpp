@@ -257,6 +257,22 @@ TEST(GaussianMixtureTest, ApplyBumpKeepsTheModesThatExplainTheContact) {
   EXPECT_EQ(gmm[1].g.cov, before[1].g.cov);
   EXPECT_NEAR(gmm[0].weight + gmm[1].weight, 1.0, 1e-15);
   EXPECT_NEAR(gmm[0].weight, 0.5, 1e-15);
+  // The contact as a measurement (contact_update): a kept mode short of the wall moves towards it, along
+  // what its covariance allows (here x), and grows more certain there; the heading does not change.
+  Mat3 loose = Mat3::Zero();
+  loose.diagonal() << 0.01, 0.01, 1e-4;
+  GaussianMixture updated({MakeMode(Pose(10 - r - 0.25, 5, 0), 1.0, loose, 0)});
+  EXPECT_EQ(updated.ApplyBump(map, model, drive, r, 3.0, 0.05, 0.5, /*contact_update=*/true), 0);
+  ASSERT_EQ(updated.size(), 1u);
+  const double gap = 10 - r - updated[0].g.mean.x();  // how far the disk is from touching
+  EXPECT_GT(gap, 0.0);
+  EXPECT_LT(gap, 0.06);  // about half a step (2.5 cm) short of the wall, from 25 cm
+  EXPECT_NEAR(updated[0].g.mean.y(), 5.0, 1e-9);
+  EXPECT_NEAR(updated[0].g.mean[2], 0.0, 1e-9);
+  const double rz = 0.5 * 0.05 + 0.01;  // the contact's standard deviation: half a step plus 1 cm
+  EXPECT_NEAR(updated[0].g.cov(0, 0), loose(0, 0) * rz * rz / (loose(0, 0) + rz * rz), 5e-5);  // scalar Kalman, to the numerical Jacobian
+  EXPECT_NEAR(updated[0].g.cov(1, 1), loose(1, 1), 1e-9);
+  EXPECT_EQ(Eigen::LLT<Mat3>(updated[0].g.cov).info(), Eigen::Success);
   // An uncertain mode has a wider tolerance: 3 sigma of 0.1 m lets a mode 0.2 m short explain the bump.
   GaussianMixture wide({MakeMode(Pose(10 - r - 0.25, 5, 0), 1.0, Mat3::Identity() * 0.01, 0)});
   EXPECT_EQ(wide.ApplyBump(map, model, drive, r, 3.0, 0.05), 0);

@@ -137,12 +137,22 @@ int GaussianMixture::RemoveColliding(const CollisionMap& map, double robot_radiu
 
 namespace {
 
-// How far the robot disk at x can drive straight along x's heading before it touches an obstacle,
-// marched in 5 mm steps up to `reach` (reach: it does not touch within it).
+// How far the robot disk at x can drive straight along x's heading before it touches an obstacle:
+// marched in 5 mm steps up to `reach` (reach: it does not touch within it), then bisected to 0.1 mm
+// (a smooth function of x for the numerical Jacobian below).
 double ContactDistance(const CollisionMap& map, const Pose& x, double radius, double reach) {
   const Vec2 d(std::cos(x[2]), std::sin(x[2]));
-  for (double s = 0.0; s < reach; s += 0.005)
-    if (!map.IsDiskFree(Position(x) + s * d, radius)) return s;
+  const Vec2 p = Position(x);
+  if (!map.IsDiskFree(p, radius)) return 0.0;
+  for (double s = 0.005; s < reach + 0.005; s += 0.005) {
+    if (map.IsDiskFree(p + s * d, radius)) continue;
+    double free = s - 0.005, hit = s;
+    while (hit - free > 1e-4) {
+      const double mid = 0.5 * (free + hit);
+      (map.IsDiskFree(p + mid * d, radius) ? free : hit) = mid;
+    }
+    return std::min(reach, 0.5 * (free + hit));
+  }
   return reach;
 }
 

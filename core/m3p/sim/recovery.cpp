@@ -392,7 +392,9 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
           r.targets_per_mode = ep.fallback_targets_per_mode;
         }
         explore = !choice.informative && !paper_selection;
-        if (explore && NoModeCanBeSingledOut(belief, world.graph(), models, config.nbm3p.distinguish)) {
+        // (With a bumper the walls may tell twins apart that no view does: exploration first, below.)
+        if (explore && !ep.bump_sensing &&
+            NoModeCanBeSingledOut(belief, world.graph(), models, config.nbm3p.distinguish)) {
           r.kind = "none";
           r.compute_s = Seconds(t0, Clock::now());
           planning_s += r.compute_s;
@@ -418,7 +420,8 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
         const bool usable = within && xc.motions[xc.best].information > 0.0;
         // A large belief may also move without information (the next choice sees new places), a few
         // times in a row; a small one that NBM3P could not help has nothing left to try.
-        const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes;
+        // With a bumper any belief may: a drive that tells nothing about views may still bump somewhere.
+        const bool large = static_cast<int>(belief.size()) > xp.max_planning_modes || ep.bump_sensing;
         if (usable || (large && within && uninformative_motions < xp.max_uninformative_motions)) {
           uninformative_motions = usable ? 0 : uninformative_motions + 1;
           const ExplorationMotion& mo = xc.motions[xc.best];
@@ -454,7 +457,9 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       rec.replans.push_back(r);
       if (choice.best < 0) {
         if (explore) {
-          end_unsolvable("no_admissible_motion");
+          const bool twins = ep.bump_sensing && static_cast<int>(belief.size()) <= xp.max_planning_modes &&
+                             NoModeCanBeSingledOut(belief, world.graph(), models, config.nbm3p.distinguish);
+          end_unsolvable(twins ? "indistinguishable" : "no_admissible_motion");
         } else {
           rec.termination = "no_candidates";
         }
