@@ -4,7 +4,7 @@
 # at poses drawn anywhere in the free space; the recovery alone and the full mission. Other
 # configurations have studies of their own: the paper's rules as printed (`nbm3p_paper`) in
 # `robust`, the random policy on particles (`pf-random`) and particle budgets in `pf`. Sized to
-# finish in about 2 minutes on a 2-core machine; scale it up with `m3p study paper --trials 100
+# finish in about 2-3 minutes on a 2-core machine; scale it up with `m3p study paper --trials 100
 # --jobs N`. Format: profiles/STUDIES.md.
 name: paper
 description: six_corridor, paper and random kidnap poses, recovery and full mission, every planner on the same seeds
