@@ -261,7 +261,8 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
   const Models models = world.models();
   const double dt = world.motion().params().dt_s;
   const ExecutionParams& ep = config.execution;
-  const ExplorationParams& xp = config.exploration;
+  ExplorationParams xp = config.exploration;
+  xp.bump_sensing = config.execution.bump_sensing;
   const bool paper_selection = config.planner == "nbm3p" && config.nbm3p.selection == PolicySelection::kPaper;
 
   Pose& truth = robot->truth;
@@ -331,6 +332,13 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
   int uninformative_motions = 0;  // exploratory motions in a row expected to learn nothing
   bool last_step_bumped = false;  // the last step was a bump: in contact ahead
 
+  // The policy's (mode, target) reached or bumped without progress: not chosen again for that mode.
+  auto mark_visited = [&] {
+    if (policy.source_label < 0 || policy.target_node < 0) return;
+    const std::pair<int, int> key(policy.source_label, policy.target_node);
+    const auto at = std::lower_bound(visited.begin(), visited.end(), key);
+    if (at == visited.end() || *at != key) visited.insert(at, key);
+  };
   auto end_unsolvable = [&](const char* why) {
     rec.termination = "unsolvable";
     rec.unsolvable_reason = why;
@@ -406,10 +414,8 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       if (explore) {
         // Information first: an exploratory motion chosen on the belief itself.
         const Clock::time_point t1 = Clock::now();
-        ExplorationParams xpb = xp;
-        xpb.bump_sensing = ep.bump_sensing;
-        xpb.blocked_ahead = last_step_bumped;
-        const ExplorationChoice xc = ChooseExplorationMotion(belief, models, xpb, config.gmm.measurement, executor);
+        xp.blocked_ahead = last_step_bumped;
+        const ExplorationChoice xc = ChooseExplorationMotion(belief, models, xp, config.gmm.measurement, executor);
         r.rollouts_s += Seconds(t1, Clock::now());
         r.kind = "exploration";
         candidates.clear();
@@ -512,19 +518,17 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       }
     }
     const Clock::time_point t_update = Clock::now();
-    bool true_survived_update = true;
     bool true_survived_bump = true;
     if (bumped) {
       // The bump is a measurement: only the modes where u drives into an obstacle explain it.
       belief.ApplyBump(world.map(), world.motion(), u, sc.robot_radius_m, ep.bump_tolerance_sigmas,
                        ep.bump_tolerance_min_m, 0.5, ep.bump_contact_update);
       true_survived_bump = true_label < 0 || HasLabel(belief, true_label);
-      if (!belief.empty()) belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
     } else {
       belief.Predict(world.motion(), u, executor);
-      belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
     }
-    true_survived_update = true_survived_update && (true_label < 0 || HasLabel(belief, true_label));
+    belief.Update(world.sensor(), z, large ? large_gmm : config.gmm, dt, executor);
+    const bool true_survived_update = true_label < 0 || HasLabel(belief, true_label);
     if (!bumped && ep.remove_impossible_modes) {
       if (ep.bump_sensing) {
         // No bump: the robot is not where its disk, shrunk by the bump tolerance, would touch.
@@ -562,11 +566,7 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
       // The policy in hand drives on into the obstacle: choose again from the contact. A bump that
       // told no mode apart is progress for no mode: its target is not chosen again for its mode (as a
       // target reached without progress), or NBM3P would plan the same bump again.
-      if (!exploring && belief.size() == before && policy.source_label >= 0 && policy.target_node >= 0) {
-        const auto key = std::make_pair(policy.source_label, policy.target_node);
-        const auto at = std::lower_bound(visited.begin(), visited.end(), key);
-        if (at == visited.end() || *at != key) visited.insert(at, key);
-      }
+      if (!exploring && belief.size() == before) mark_visited();
       have_policy = false;
       reason = "bump";
       continue;
@@ -595,10 +595,7 @@ RecoveryRecord RecoverOnMixture(const RecoveryWorld& world, const PlannerConfig&
     } else if (k >= policy.controls.size()) {
       have_policy = false;
       reason = "policy_done";
-      if (policy.source_label >= 0 && policy.target_node >= 0 && static_cast<int>(belief.size()) == policy_modes)
-        visited.insert(
-            std::upper_bound(visited.begin(), visited.end(), std::make_pair(policy.source_label, policy.target_node)),
-            {policy.source_label, policy.target_node});
+      if (static_cast<int>(belief.size()) == policy_modes) mark_visited();
     } else if (step - last_replan_step >= ep.min_steps_between_lookahead_replans &&
                LookaheadCollision(belief, policy.controls, k, ep.lookahead_steps, models,
                                   ep.lookahead_skips_accepted_modes ? &accepted : nullptr)) {
