@@ -74,16 +74,17 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
                   r.correct ? "to the true pose" : "to a WRONG hypothesis", r.steps, r.steps * dt, r.final_error_m,
                   RadToDeg(r.final_error_rad));
   } else if (r.termination == "unsolvable") {
-    out << Format("not localized after %d steps: unsolvable (%s)\n", r.steps,
-                  r.unsolvable_reason == "indistinguishable"
-                      ? "every remaining mode has a twin no place on the roadmap tells apart"
-                      : Format("no motion within the collision-risk bound is expected to tell the modes apart; the "
-                               "least risky informative one would risk %.0f%%%s",
-                               100.0 * std::min(1.0, r.required_risk),
-                               r.bumps == 0 ? "; a robot with a bumper learns from the walls instead: --planner "
-                                              "nbm3p_bump (profiles/ALGORITHMS.md)"
-                                            : "")
-                            .c_str());
+    std::string why;
+    if (r.unsolvable_reason == "indistinguishable") {
+      why = "every remaining mode has a twin no place on the roadmap tells apart";
+    } else {
+      why = "no motion within the collision-risk bound is expected to tell the modes apart; ";
+      why += r.required_risk > 1.0 ? std::string("none of the exploratory motions would, at any risk")
+                                   : Format("the least risky informative one would risk %.0f%%", 100.0 * r.required_risk);
+      if (r.bumps == 0 && !r.collided)
+        why += "; a robot with a bumper learns from the walls instead: --planner nbm3p_bump (profiles/ALGORITHMS.md)";
+    }
+    out << Format("not localized after %d steps: unsolvable (%s)\n", r.steps, why.c_str());
   } else {
     out << Format("not localized (%s) after %d steps\n", r.termination.c_str(), r.steps);
   }
