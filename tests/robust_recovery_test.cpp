@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <functional>
 #include <cstdlib>
 #include <iostream>
 
@@ -342,6 +343,26 @@ TEST(BumpSensing, ExplorationCountsABumpAsInformation) {
   EXPECT_EQ(ExplorationDrives(ExplorationParams{}), (std::vector<double>{0.25, 0.5, 1.0}));
 }
 
+// Recoveries with a bumper (nbm3p_bump) on seeds 1..n of the scenarios scenario_of(seed) makes: none
+// wrong, none collided (and, with must_explore, each made exploratory motions); returns how many were correct.
+int CorrectWithBumper(const std::function<Scenario(std::uint64_t)>& scenario_of, int n, const std::string& what,
+                      bool must_explore = false) {
+  const PlannerConfig config = Preset("nbm3p_bump");
+  const TbbExecutor ex(2);
+  int correct = 0;
+  for (int seed = 1; seed <= n; ++seed) {
+    const RecoveryRecord r = RunRecovery(scenario_of(seed), config, seed, ex);
+    Print(what + " (bumper)", r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_FALSE(r.collided) << seed;
+    if (must_explore) {
+      EXPECT_GT(r.exploration_motions, 0) << seed;
+    }
+    correct += r.correct;
+  }
+  return correct;
+}
+
 // Issue 8's top-hall kidnap (10, 29, 0): one landmark in view, every pose on a circle around each of
 // its look-alikes explains it. Without a bumper no planner can localize it without accepting a
 // collision risk of 74-87% (profiles/ALGORITHMS.md); with one, driving along the hall until the robot
@@ -349,17 +370,8 @@ TEST(BumpSensing, ExplorationCountsABumpAsInformation) {
 // correctly, and none wrongly.
 TEST(BumpSensing, TopHallKidnapLocalizes) {
   const Scenario scenario = KidnappedAt(Pose(10.0, 29.0, 0.0));
-  const PlannerConfig config = Preset("nbm3p_bump");
-  const TbbExecutor ex(2);
   const int n = Seeds(10, 2);
-  int correct = 0;
-  for (int seed = 1; seed <= n; ++seed) {
-    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
-    Print("top hall (bumper)", r);
-    EXPECT_FALSE(r.wrong_localization) << seed;
-    EXPECT_FALSE(r.collided) << seed;
-    correct += r.correct;
-  }
+  const int correct = CorrectWithBumper([&](std::uint64_t) { return scenario; }, n, "top hall");
   EXPECT_GE(correct, n - n / 10) << "of " << n;
 }
 
@@ -369,36 +381,20 @@ TEST(BumpSensing, TopHallKidnapLocalizes) {
 // data single one out: gmm.prune_rule = unexplained).
 TEST(BumpSensing, EastHallBlindKidnapLocalizes) {
   const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
-  const PlannerConfig config = Preset("nbm3p_bump");
-  const TbbExecutor ex(2);
   const int n = Seeds(10, 2);
-  int correct = 0;
-  for (int seed = 1; seed <= n; ++seed) {
-    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
-    Print("east hall (bumper)", r);
-    EXPECT_FALSE(r.wrong_localization) << seed;
-    EXPECT_FALSE(r.collided) << seed;
-    EXPECT_GT(r.exploration_motions, 0) << seed;
-    correct += r.correct;
-  }
+  const int correct = CorrectWithBumper([&](std::uint64_t) { return scenario; }, n, "east hall", true);
   EXPECT_GE(correct, n - n / 10) << "of " << n;
 }
 
 // Recoveries from 20 random kidnap poses (the seeds' kidnap streams, blind and single-landmark poses
 // included) with a bumper: at least 19 localize correctly, none wrongly.
 TEST(BumpSensing, RandomKidnapPosesLocalize) {
-  const TbbExecutor ex(2);
-  const PlannerConfig config = Preset("nbm3p_bump");
   const int n = Seeds(20, 3);
-  int correct = 0;
-  for (int seed = 1; seed <= n; ++seed) {
-    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
-    const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
-    Print("random kidnap (bumper)", r);
-    EXPECT_FALSE(r.wrong_localization) << seed;
-    EXPECT_FALSE(r.collided) << seed;
-    correct += r.correct;
-  }
+  const int correct = CorrectWithBumper(
+      [](std::uint64_t seed) {
+        return WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+      },
+      n, "random kidnap");
   std::cout << "random kidnap poses with a bumper: " << correct << " correct of " << n << "\n";
   EXPECT_GE(correct, n - n / 20) << "of " << n;
 }
