@@ -38,6 +38,8 @@ file(GLOB M3P_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cp
 add_executable(m3p ${M3P_CLI_SOURCES})
 target_include_directories(m3p PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(m3p PRIVATE m3p_study m3p_core m3p_parallel m3p_render CLI11::CLI11)
+# The report script is still found in the source tree (issue 19 moves it next to the binary).
+set_source_files_properties(cli/db_commands.cpp PROPERTIES COMPILE_DEFINITIONS M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set_target_properties(m3p PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 if(M3P_BUILD_BENCHMARKS)
@@ -51,6 +53,7 @@ if(M3P_BUILD_BENCHMARKS)
     add_executable(m3p_bench ${M3P_BENCH_SOURCES})
     target_link_libraries(m3p_bench PRIVATE m3p_core m3p_parallel benchmark::benchmark)
     target_include_directories(m3p_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+    target_compile_definitions(m3p_bench PRIVATE M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
     set_target_properties(m3p_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
   endif()
 endif()

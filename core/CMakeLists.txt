@@ -20,4 +20,3 @@ target_include_directories(m3p_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_include_directories(m3p_core SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
 target_link_libraries(m3p_core PUBLIC Eigen3::Eigen ${OMPL_LIBRARIES} Boost::headers
                                PRIVATE yaml-cpp nlohmann_json::nlohmann_json Ceres::ceres)
-target_compile_definitions(m3p_core PUBLIC M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")

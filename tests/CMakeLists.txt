@@ -1,4 +1,6 @@
-# GoogleTest suite: one executable per test source, each test registered with CTest.
+# GoogleTest suite: one executable per test source, each test registered with CTest. The tests read their
+# fixtures from the source tree (M3P_SOURCE_DIR); the library and the programs do not know it.
+add_compile_definitions(M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 include(GoogleTest)
 
 # m3p_add_test(name source...): builds `name` from the sources, linked to m3p_core, m3p_parallel and gtest_main.

@@ -8,6 +8,7 @@ if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
   message(FATAL_ERROR "M3P_FUZZ needs clang (libFuzzer): configure with -DCMAKE_CXX_COMPILER=clang++-14")
 endif()
 
+add_compile_definitions(M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
 set(M3P_CORE_DIR ${PROJECT_SOURCE_DIR}/core/m3p)
 add_library(m3p_loaders_fuzz STATIC
   ${M3P_CORE_DIR}/common/tolerant_xml.cpp
