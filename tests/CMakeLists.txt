@@ -70,3 +70,15 @@ set_tests_properties(slurm_scripts_test PROPERTIES TIMEOUT 300 ENVIRONMENT "${M3
 set_tests_properties(slurm_cluster_test PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
                                                    ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
 m3p_add_test(robust_recovery_test robust_recovery_test.cpp)
+# The layers of the source tree (allowed include edges between core/m3p folders, no cycles).
+m3p_add_test(layers_test layers_test.cpp)
+# Every registered belief through the same properties (belief/belief.hpp).
+m3p_add_test(belief_test belief_test.cpp)
+# Every parameter against the parts that read it: refused where nothing reads it, changing a record of
+# the probe corpus where something does (one CTest test per part combination, each a few minutes).
+add_executable(param_registry_test param_registry_test.cpp)
+target_link_libraries(param_registry_test PRIVATE m3p_core m3p_parallel GTest::gtest_main nlohmann_json::nlohmann_json)
+gtest_discover_tests(param_registry_test DISCOVERY_TIMEOUT 60
+                     PROPERTIES TIMEOUT 1800 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
+# Algorithm 3's replan trigger, rule by rule.
+m3p_add_test(recovery_loop_test recovery_loop_test.cpp)

@@ -17,7 +17,9 @@
 #include "m3p/sim/episode.hpp"
 #include "m3p/sim/mission.hpp"
 #include "m3p/sim/params.hpp"
-#include "m3p/sim/particle_recovery.hpp"
+#include "m3p/belief/particle_belief.hpp"
+#include "m3p/sim/recovery.hpp"
+#include "m3p/sim/registry.hpp"
 #include "m3p/sim/recovery.hpp"
 #include "test_support.hpp"
 
@@ -160,7 +162,7 @@ TEST(RobustRecovery, TwinModesWithZeroScoresMakeProgress) {
   const PlannerConfig paper = Preset("nbm3p_paper");
   const RecoveryWorld paper_world(scenario, paper, seed);
   {
-    const std::unique_ptr<MultiModalPlanner> planner = MakeMultiModalPlanner(paper);
+    const std::unique_ptr<MultiModalPlanner> planner = std::make_unique<Nbm3pPlanner>(Nbm3pParamsOf(paper));
     const std::unique_ptr<PathPostProcessor> post =
         MakePathPostProcessor(paper.path_post_processor, paper_world.map(), paper.ceres);
     PlanningContext ctx;

@@ -28,6 +28,7 @@
 #include "m3p/sim/params.hpp"
 #include "results_db_support.hpp"
 #include "store/results_db.hpp"
+#include "store/trial_columns.hpp"
 #include "study/profile.hpp"
 #include "test_support.hpp"
 
@@ -218,7 +219,8 @@ TEST_F(StudyTest, VersionOneDatabasesAreMergedUpgradedAndReported) {
   fs::copy_file(Shadow(), old_db, fs::copy_options::overwrite_existing);
   {
     store::Database d(old_db.string(), false);
-    for (const std::string& c : store::TrialColumnsAddedInVersion2()) d.Exec("ALTER TABLE trials DROP COLUMN " + c);
+    for (const std::string& c : store::TrialColumnsAddedAfter(1)) d.Exec("ALTER TABLE trials DROP COLUMN " + c);
+    d.Exec("DROP TABLE trial_columns");
     d.Exec("UPDATE meta SET value = '1' WHERE key = 'schema_version'");
   }
   ASSERT_EQ(Count(old_db, "SELECT count(*) FROM pragma_table_info('trials') WHERE name LIKE 'shadow%'"), 0);
@@ -227,13 +229,14 @@ TEST_F(StudyTest, VersionOneDatabasesAreMergedUpgradedAndReported) {
   const Result m = Run("merge " + merged.string() + " " + old_db.string());
   ASSERT_EQ(m.code, 0) << m.err;
   EXPECT_EQ(Text(old_db, "SELECT value FROM meta WHERE key='schema_version'"), "1") << "an input is not upgraded";
-  EXPECT_EQ(Text(merged, "SELECT value FROM meta WHERE key='schema_version'"), "2");
+  EXPECT_EQ(Text(merged, "SELECT value FROM meta WHERE key='schema_version'"), std::to_string(store::kSchemaVersion));
   ExpectSameTrials(Shadow(), merged);
   {
     store::ResultsDb opened(upgraded.string(), false);
-    EXPECT_EQ(opened.schema_version(), 2);
+    EXPECT_EQ(opened.schema_version(), store::kSchemaVersion);
   }
-  EXPECT_EQ(Text(upgraded, "SELECT value FROM meta WHERE key='schema_version'"), "2");
+  EXPECT_EQ(Text(upgraded, "SELECT value FROM meta WHERE key='schema_version'"), std::to_string(store::kSchemaVersion));
+  EXPECT_EQ(Count(upgraded, "SELECT count(*) FROM trial_columns"), static_cast<int>(store::TrialColumns().size()));
   EXPECT_EQ(Text(upgraded, "PRAGMA integrity_check"), "ok");
   ExpectSameTrials(Shadow(), upgraded);
   const Result r = Run("report " + old_db.string() + " --out " + (Dir() / "version1_report").string());

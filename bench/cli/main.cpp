@@ -3,7 +3,8 @@
 //   m3p study      seeded trials of every planner into a results database, with a report
 //   m3p studies    the built-in study profiles
 //   m3p merge / export / report    results databases: join shards, OMPL's benchmark log, the report
-//   m3p scenarios / params         what m3p has: built-in scenarios, planner parameters and presets
+//   m3p scenarios / params / columns   what m3p has: built-in scenarios, planners, beliefs, parameters and
+//                  presets, the results database's trial columns
 // Exit codes: 0 success, 1 internal error, 2 bad input (one line naming file, field and expectation).
 
 #include <CLI/CLI.hpp>
@@ -15,6 +16,8 @@
 #include "m3p/common/error.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/params.hpp"
+#include "m3p/sim/registry.hpp"
+#include "store/trial_columns.hpp"
 
 int main(int argc, char** argv) {
   m3p::cli::g_command_line = m3p::cli::CommandLine(argc, argv);
@@ -25,8 +28,11 @@ int main(int argc, char** argv) {
   const auto study = m3p::cli::AddStudyCommands(&app);
   const auto db = m3p::cli::AddDbCommands(&app);
   CLI::App* scenarios = app.add_subcommand("scenarios", "List the built-in scenarios");
-  CLI::App* params =
-      app.add_subcommand("params", "List every planner parameter (name, default, unit, range) and the planner presets");
+  CLI::App* params = app.add_subcommand(
+      "params", "List the registered planners and beliefs, every parameter (default, unit, range, what reads it) and the presets");
+  CLI::App* columns = app.add_subcommand("columns", "List the typed columns of a results database's trials table");
+  bool columns_markdown = false;
+  columns->add_flag("--markdown", columns_markdown, "as the Markdown table of profiles/STUDIES.md");
 
   // An unknown command is named, rather than CLI11's "A subcommand is required".
   if (argc > 1 && argv[1][0] != '-') {
@@ -56,8 +62,22 @@ int main(int argc, char** argv) {
       for (const std::string& n : m3p::BuiltinScenarioNames()) std::cout << n << '\n';
       return 0;
     }
+    if (columns->parsed()) {
+      if (columns_markdown) {
+        std::cout << m3p::store::TrialColumnsMarkdown();
+      } else {
+        for (const m3p::store::TrialColumn& c : m3p::store::TrialColumns())
+          std::cout << c.name << '\t' << c.type << '\t' << c.unit << '\t' << c.doc << '\n';
+      }
+      return 0;
+    }
     if (params->parsed()) {
-      std::cout << "Planner parameters (set them with m3p run --set NAME=VALUE, or in a study profile's `set`):\n\n"
+      std::cout << "Planners (a preset names one; m3p run --set planner=NAME):\n\n";
+      for (const m3p::PlannerRegistration& p : m3p::RegisteredPlanners())
+        std::cout << "- " << p.name << ": " << p.doc << " (" << p.reference << ")\n";
+      std::cout << "\nBeliefs (--set belief=NAME):\n\n";
+      for (const m3p::BeliefRegistration& b : m3p::RegisteredBeliefs()) std::cout << "- " << b.name << ": " << b.doc << '\n';
+      std::cout << "\nPlanner parameters (set them with m3p run --set NAME=VALUE, or in a study profile's `set`):\n\n"
                 << m3p::ParamsMarkdownTable() << "\nPlanner presets (m3p run --planner NAME; a study's planners):\n\n";
       for (const m3p::PlannerPreset& p : m3p::PlannerPresets()) {
         std::cout << "- " << p.name << ": " << p.doc;

@@ -1,5 +1,7 @@
 #include "store/results_db.hpp"
 
+#include "store/trial_columns.hpp"
+
 #include <ctime>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -7,42 +9,6 @@
 namespace m3p::store {
 
 namespace {
-
-// Columns of `trials` added by schema version 2 (issue 7: the belief's own update cost, the particle
-// belief's counts, and the shadow particle filter). A version-1 database gets them with ALTER TABLE
-// and has them filled from each trial's record_json (Upgrade); merge fills them the same way for
-// rows read from a version-1 input. Every one is a function of the record alone.
-struct AddedColumn {
-  const char* name;
-  const char* type;
-};
-constexpr AddedColumn kColumnsAddedInV2[] = {
-    {"belief", "TEXT"},                       // "gmm" or "particles"
-    {"belief_update_s", "REAL"},              // the belief's motion + measurement updates (executed steps)
-    {"belief_update_per_step_s", "REAL"},     // ... per executed step
-    {"particles_mean", "REAL"},               // belief = particles: the count after each step (index 0: after
-                                              // Algorithm 1's updates; the initial count is initial_samples): mean
-    {"particles_max", "INTEGER"},             // ... most
-    {"particles_final", "INTEGER"},           // ... after the last update
-    {"shadow_pf", "INTEGER"},                 // 1: the shadow particle filter ran beside the belief
-    {"shadow_initial_particles", "INTEGER"},  // its global initialisation's count
-    {"shadow_localized", "INTEGER"},          // it converged at some step of the episode
-    {"shadow_localized_step", "INTEGER"},     // executed steps when it first converged (NULL: never)
-    {"shadow_correct", "INTEGER"},            // its first convergence was at the true pose
-    {"shadow_wrong", "INTEGER"},              // its first convergence was far from the true pose
-    {"shadow_converged_at_end", "INTEGER"},   // converged after the episode's last step ...
-    {"shadow_correct_at_end", "INTEGER"},     // ... and at the true pose then
-    {"shadow_final_error_m", "REAL"},         // its heaviest cluster's mean at the end vs the truth
-    {"shadow_final_error_rad", "REAL"},
-    {"shadow_clusters_at_end", "INTEGER"},
-    {"shadow_updates", "INTEGER"},         // measurement updates (Algorithm 1's + executed steps)
-    {"shadow_initial_compute_s", "REAL"},  // initialisation + the updates while standing
-    {"shadow_step_compute_s", "REAL"},     // motion + measurement updates of the executed steps
-    {"shadow_step_compute_per_step_s", "REAL"},
-    {"shadow_particles_mean", "REAL"},  // particle count over the updates: mean, most, last
-    {"shadow_particles_max", "INTEGER"},
-    {"shadow_particles_final", "INTEGER"},
-};
 
 const char* kSchemaTemplate = R"sql(
 CREATE TABLE IF NOT EXISTS meta(key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -63,27 +29,8 @@ CREATE TABLE IF NOT EXISTS config_params(
 CREATE TABLE IF NOT EXISTS trials(
   id INTEGER PRIMARY KEY,
   study_id INTEGER NOT NULL REFERENCES studies(id),
-  trial_key TEXT NOT NULL, trial_index INTEGER NOT NULL,
-  scenario TEXT NOT NULL, mission TEXT NOT NULL, kidnap TEXT NOT NULL,
-  kidnap_x REAL, kidnap_y REAL, kidnap_theta REAL,
-  planner TEXT NOT NULL, configuration_id INTEGER REFERENCES configurations(id),
-  seed INTEGER NOT NULL, threads INTEGER NOT NULL,
-  status TEXT NOT NULL, error TEXT,
-  success INTEGER, localized INTEGER, correct INTEGER, wrong_localization INTEGER, collided INTEGER,
-  termination TEXT, recovery_termination TEXT,
-  steps INTEGER, recovery_steps INTEGER, distance_m REAL, recovery_distance_m REAL,
-  replans INTEGER, initial_samples INTEGER, prefilter_survivors INTEGER, initial_modes INTEGER, max_modes INTEGER,
-  final_modes INTEGER, final_error_m REAL, final_error_rad REAL,
-  belief_generation_s REAL, targets_s REAL, candidates_s REAL, rollouts_s REAL, replan_compute_s REAL,
-  planning_compute_s REAL, episode_wall_s REAL,
-  reached_goal INTEGER, goal_error_m REAL, kidnapped_at_step INTEGER, lost_detected_at_step INTEGER,
-  detection_delay_steps INTEGER, roadmap_nodes INTEGER, roadmap_edges INTEGER, roadmap_build_s REAL,
-  policy_solve_s REAL, rejoin_s REAL,
-  refinements INTEGER, refinements_rejected INTEGER, tracking_fallbacks INTEGER, refine_s REAL,
-  %V2_COLUMNS%,
-  wall_s REAL, peak_rss_kb INTEGER, cpu_user_s REAL, cpu_sys_s REAL,
-  host TEXT, jobs INTEGER, concurrent_max INTEGER, started_at TEXT, finished_at TEXT,
-  slurm_job_id TEXT, slurm_array_task_id TEXT,
+  configuration_id INTEGER REFERENCES configurations(id),
+  %TRIAL_COLUMNS%,
   record_json TEXT);
 CREATE INDEX IF NOT EXISTS trials_by_key ON trials(trial_key);
 CREATE TABLE IF NOT EXISTS replans(
@@ -94,6 +41,9 @@ CREATE TABLE IF NOT EXISTS replans(
 CREATE TABLE IF NOT EXISTS mode_counts(
   trial_id INTEGER NOT NULL REFERENCES trials(id), step INTEGER NOT NULL, modes INTEGER NOT NULL,
   PRIMARY KEY(trial_id, step));
+CREATE TABLE IF NOT EXISTS trial_columns(
+  name TEXT PRIMARY KEY, type TEXT NOT NULL, unit TEXT NOT NULL, doc TEXT NOT NULL, deterministic INTEGER NOT NULL,
+  since_version INTEGER NOT NULL);
 CREATE TABLE IF NOT EXISTS pictures(
   id INTEGER PRIMARY KEY, study_id INTEGER REFERENCES studies(id), trial_key TEXT, scenario TEXT, mission TEXT,
   kidnap TEXT, planner TEXT, caption TEXT, png BLOB NOT NULL);
@@ -101,11 +51,24 @@ CREATE TABLE IF NOT EXISTS pictures(
 
 std::string SchemaSql() {
   std::string cols;
-  for (const AddedColumn& c : kColumnsAddedInV2) cols += std::string(cols.empty() ? "" : ", ") + c.name + " " + c.type;
+  for (const TrialColumn& c : TrialColumns()) cols += std::string(cols.empty() ? "" : ",\n  ") + c.name + " " + c.type;
   std::string sql = kSchemaTemplate;
-  const std::string mark = "%V2_COLUMNS%";
+  const std::string mark = "%TRIAL_COLUMNS%";
   sql.replace(sql.find(mark), mark.size(), cols);
   return sql;
+}
+
+// The trial_columns table: what every column of `trials` is (the report reads units and docs here).
+void WriteColumnDocs(Database& db) {
+  db.Exec("DELETE FROM trial_columns");
+  Statement st = db.Prepare(
+      "INSERT INTO trial_columns(name, type, unit, doc, deterministic, since_version) VALUES(?, ?, ?, ?, ?, ?)");
+  for (const TrialColumn& c : TrialColumns()) {
+    st.Bind(1, std::string(c.name)).Bind(2, std::string(c.type)).Bind(3, std::string(c.unit));
+    st.Bind(4, std::string(c.doc)).Bind(5, static_cast<std::int64_t>(c.deterministic ? 1 : 0));
+    st.Bind(6, static_cast<std::int64_t>(c.since));
+    st.Run();
+  }
 }
 
 void BindValue(Statement& st, int i, const Value& v) {
@@ -133,138 +96,12 @@ Value ColumnValue(const Statement& st, int i) {
 
 using Json = nlohmann::json;
 
-Value J(const Json& j, const char* key) {
-  if (!j.contains(key) || j[key].is_null()) return std::monostate{};
-  const Json& v = j[key];
-  if (v.is_boolean()) return static_cast<std::int64_t>(v.get<bool>() ? 1 : 0);
-  if (v.is_number_integer() || v.is_number_unsigned()) return v.get<std::int64_t>();
-  if (v.is_number()) return v.get<double>();
-  if (v.is_string()) return v.get<std::string>();
-  return v.dump();
-}
-
-bool Truthy(const Json& j, const char* key) { return j.contains(key) && j[key].is_boolean() && j[key].get<bool>(); }
-
-// Mean, most and last of a count series (none when empty).
-void AddCountSummary(const Json& series, const std::string& prefix, Row* row) {
-  if (!series.is_array() || series.empty()) return;
-  double sum = 0;
-  std::int64_t mx = 0;
-  for (const Json& n : series) {
-    sum += n.get<double>();
-    mx = std::max<std::int64_t>(mx, n.get<std::int64_t>());
-  }
-  row->emplace_back(prefix + "mean", sum / static_cast<double>(series.size()));
-  row->emplace_back(prefix + "max", mx);
-  row->emplace_back(prefix + "final", series.back().get<std::int64_t>());
-}
-
-// The columns of schema version 2 (kColumnsAddedInV2) from the recovery's record `rec`.
-void AddV2RecordColumns(const Json& rec, Row* row) {
-  row->emplace_back("belief", rec.contains("belief") ? J(rec, "belief") : Value{std::string("gmm")});
-  row->emplace_back("belief_update_s", J(rec, "belief_update_s"));
-  row->emplace_back("belief_update_per_step_s", J(rec, "belief_update_per_step_s"));
-  if (rec.contains("particle_history")) AddCountSummary(rec["particle_history"], "particles_", row);
-  const bool shadow = rec.contains("shadow_pf") && rec["shadow_pf"].is_object();
-  row->emplace_back("shadow_pf", static_cast<std::int64_t>(shadow));
-  if (!shadow) return;
-  const Json& s = rec["shadow_pf"];
-  const bool localized = Truthy(s, "localized");
-  row->emplace_back("shadow_initial_particles", J(s, "initial_particles"));
-  row->emplace_back("shadow_localized", static_cast<std::int64_t>(localized));
-  row->emplace_back("shadow_localized_step", localized ? J(s, "localized_step") : Value{});
-  row->emplace_back("shadow_correct", static_cast<std::int64_t>(localized && Truthy(s, "correct")));
-  row->emplace_back("shadow_wrong", static_cast<std::int64_t>(localized && !Truthy(s, "correct")));
-  row->emplace_back("shadow_converged_at_end", J(s, "converged_at_end"));
-  row->emplace_back("shadow_correct_at_end", J(s, "correct_at_end"));
-  row->emplace_back("shadow_final_error_m", J(s, "final_error_m"));
-  row->emplace_back("shadow_final_error_rad", J(s, "final_error_rad"));
-  row->emplace_back("shadow_clusters_at_end", J(s, "clusters_at_end"));
-  row->emplace_back("shadow_updates", J(s, "updates"));
-  row->emplace_back("shadow_initial_compute_s", J(s, "initial_compute_s"));
-  row->emplace_back("shadow_step_compute_s", J(s, "step_compute_s"));
-  row->emplace_back("shadow_step_compute_per_step_s", J(s, "step_compute_per_step_s"));
-  AddCountSummary(s.value("particle_history", Json::array()), "shadow_particles_", row);
-}
-
-const Json& RecoveryOf(const std::string& mission, const Json& r) { return mission == "full" ? r.at("recovery") : r; }
-
-// The typed columns of one trial from its episode record (keys in README.md, "JSON output").
-void AddRecordColumns(const std::string& mission, const Json& r, Row* row) {
-  const bool full = mission == "full";
-  const Json& rec = full ? r.at("recovery") : r;
-  const bool localized = Truthy(rec, "localized");
-  const bool correct = Truthy(rec, "correct");
-  const bool collided = Truthy(r, "collided");
-  const bool success = full ? Truthy(r, "reached_goal") && correct && !collided : correct;
-  row->emplace_back("success", static_cast<std::int64_t>(success));
-  row->emplace_back("localized", static_cast<std::int64_t>(localized));
-  row->emplace_back("correct", static_cast<std::int64_t>(correct));
-  const bool wrong = rec.contains("wrong_localization") ? Truthy(rec, "wrong_localization") : localized && !correct;
-  row->emplace_back("wrong_localization", static_cast<std::int64_t>(wrong));
-  row->emplace_back("collided", static_cast<std::int64_t>(collided));
-  row->emplace_back("termination", J(r, "termination"));
-  row->emplace_back("recovery_termination", J(rec, "termination"));
-  row->emplace_back("steps", J(r, "steps"));
-  row->emplace_back("recovery_steps", J(rec, "steps"));
-  row->emplace_back("distance_m", J(r, "distance_m"));
-  row->emplace_back("recovery_distance_m", J(rec, "distance_m"));
-  const Json& replans = rec.contains("replans") ? rec["replans"] : Json::array();
-  row->emplace_back("replans", static_cast<std::int64_t>(replans.size()));
-  if (rec.contains("initial_belief")) {
-    const Json& ib = rec["initial_belief"];
-    row->emplace_back("initial_samples", J(ib, "samples"));
-    row->emplace_back("prefilter_survivors", J(ib, "prefilter_survivors"));
-    row->emplace_back("initial_modes", J(ib, "modes"));
-  }
-  if (rec.contains("mode_history") && !rec["mode_history"].empty()) {
-    std::int64_t mx = 0;
-    for (const Json& m : rec["mode_history"]) mx = std::max<std::int64_t>(mx, m.get<std::int64_t>());
-    row->emplace_back("max_modes", mx);
-    row->emplace_back("final_modes", rec["mode_history"].back().get<std::int64_t>());
-  }
-  row->emplace_back("final_error_m", J(rec, "final_error_m"));
-  row->emplace_back("final_error_rad", J(rec, "final_error_rad"));
-  double targets = 0, candidates = 0, rollouts = 0, compute = 0;
-  for (const Json& p : replans) {
-    targets += p.value("targets_s", 0.0);
-    candidates += p.value("candidates_s", 0.0);
-    rollouts += p.value("rollouts_s", 0.0);
-    compute += p.value("compute_s", 0.0);
-  }
-  row->emplace_back("belief_generation_s", J(rec, "belief_generation_s"));
-  row->emplace_back("targets_s", targets);
-  row->emplace_back("candidates_s", candidates);
-  row->emplace_back("rollouts_s", rollouts);
-  row->emplace_back("replan_compute_s", compute);
-  row->emplace_back("planning_compute_s", J(rec, "planning_compute_s"));
-  row->emplace_back("episode_wall_s", J(r, "wall_s"));
-  row->emplace_back("refinements", J(rec, "refinements"));
-  row->emplace_back("refinements_rejected", J(rec, "refinements_rejected"));
-  row->emplace_back("tracking_fallbacks", J(rec, "tracking_fallbacks"));
-  row->emplace_back("refine_s", J(rec, "refine_s"));
-  AddV2RecordColumns(rec, row);
-  if (full) {
-    row->emplace_back("reached_goal", J(r, "reached_goal"));
-    row->emplace_back("goal_error_m", J(r, "goal_error_m"));
-    row->emplace_back("kidnapped_at_step", J(r, "kidnapped_at_step"));
-    row->emplace_back("lost_detected_at_step", J(r, "lost_detected_at_step"));
-    row->emplace_back("detection_delay_steps", J(r, "detection_delay_steps"));
-    if (r.contains("roadmap")) {
-      row->emplace_back("roadmap_nodes", J(r["roadmap"], "nodes"));
-      row->emplace_back("roadmap_edges", J(r["roadmap"], "edges"));
-    }
-    row->emplace_back("roadmap_build_s", J(r, "roadmap_build_s"));
-    row->emplace_back("policy_solve_s", J(r, "policy_solve_s"));
-    row->emplace_back("rejoin_s", J(r, "rejoin_s"));
-  }
-}
-
 }  // namespace
 
-std::vector<std::string> TrialColumnsAddedInVersion2() {
+std::vector<std::string> TrialColumnsAddedAfter(int version) {
   std::vector<std::string> out;
-  for (const AddedColumn& c : kColumnsAddedInV2) out.emplace_back(c.name);
+  for (const TrialColumn& c : TrialColumns())
+    if (c.since > version) out.emplace_back(c.name);
   return out;
 }
 
@@ -278,36 +115,12 @@ std::string UtcNow() {
 }
 
 const std::set<std::string>& NonDeterministicTrialColumns() {
-  static const std::set<std::string> cols = {"id",
-                                             "study_id",
-                                             "configuration_id",
-                                             "belief_generation_s",
-                                             "targets_s",
-                                             "candidates_s",
-                                             "rollouts_s",
-                                             "replan_compute_s",
-                                             "planning_compute_s",
-                                             "episode_wall_s",
-                                             "roadmap_build_s",
-                                             "policy_solve_s",
-                                             "rejoin_s",
-                                             "belief_update_s",
-                                             "belief_update_per_step_s",
-                                             "shadow_initial_compute_s",
-                                             "shadow_step_compute_s",
-                                             "shadow_step_compute_per_step_s",
-                                             "wall_s",
-                                             "peak_rss_kb",
-                                             "cpu_user_s",
-                                             "cpu_sys_s",
-                                             "host",
-                                             "jobs",
-                                             "concurrent_max",
-                                             "started_at",
-                                             "finished_at",
-                                             "slurm_job_id",
-                                             "slurm_array_task_id",
-                                             "record_json"};
+  static const std::set<std::string> cols = [] {
+    std::set<std::string> c{"id", "study_id", "configuration_id", "record_json"};
+    for (const TrialColumn& t : TrialColumns())
+      if (!t.deterministic) c.insert(t.name);
+    return c;
+  }();
   return cols;
 }
 
@@ -338,15 +151,26 @@ ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path
 
 void ResultsDb::Upgrade() {
   Transaction tx(db_);
-  for (const AddedColumn& c : kColumnsAddedInV2)
-    db_.Exec(std::string("ALTER TABLE trials ADD COLUMN ") + c.name + " " + c.type);
-  std::vector<std::pair<std::int64_t, Row>> updates;
+  std::set<std::string> have;
   {
+    Statement st = db_.Prepare("SELECT name FROM pragma_table_info('trials')");
+    while (st.Step()) have.insert(st.Text(0));
+  }
+  std::vector<const TrialColumn*> added;
+  for (const TrialColumn& c : TrialColumns())
+    if (!have.count(c.name)) {
+      db_.Exec(std::string("ALTER TABLE trials ADD COLUMN ") + c.name + " " + c.type);
+      added.push_back(&c);
+    }
+  std::vector<std::pair<std::int64_t, Row>> updates;
+  if (!added.empty()) {
     Statement st = db_.Prepare("SELECT id, mission, record_json FROM trials WHERE record_json IS NOT NULL");
     while (st.Step()) {
-      Row row;
-      AddV2RecordColumns(RecoveryOf(st.Text(1), Json::parse(st.Text(2))), &row);
-      updates.emplace_back(st.Int(0), std::move(row));
+      Row all = RecordColumnValues(st.Text(1), Json::parse(st.Text(2)), 0), row;
+      for (auto& [col, value] : all)
+        for (const TrialColumn* c : added)
+          if (col == c->name) row.emplace_back(col, value);
+      if (!row.empty()) updates.emplace_back(st.Int(0), std::move(row));
     }
   }
   for (const auto& [id, row] : updates) {
@@ -358,6 +182,10 @@ void ResultsDb::Upgrade() {
     up.Bind(i, id);
     up.Run();
   }
+  db_.Exec(
+      "CREATE TABLE IF NOT EXISTS trial_columns(name TEXT PRIMARY KEY, type TEXT NOT NULL, unit TEXT NOT NULL, "
+      "doc TEXT NOT NULL, deterministic INTEGER NOT NULL, since_version INTEGER NOT NULL)");
+  WriteColumnDocs(db_);
   db_.Exec("UPDATE meta SET value = '" + std::to_string(kSchemaVersion) + "' WHERE key = 'schema_version'");
   tx.Commit();
   schema_version_ = kSchemaVersion;
@@ -366,6 +194,7 @@ void ResultsDb::Upgrade() {
 void ResultsDb::CreateSchema() {
   Transaction tx(db_);
   db_.Exec(SchemaSql());
+  WriteColumnDocs(db_);
   db_.Exec("INSERT OR REPLACE INTO meta(key, value) VALUES('schema_version', '" + std::to_string(kSchemaVersion) +
            "')");
   tx.Commit();
@@ -446,38 +275,21 @@ std::set<std::string> ResultsDb::StoredTrialKeys(const std::string& profile_hash
 }
 
 void ResultsDb::InsertTrial(std::int64_t study_id, const TrialResult& t) {
-  Row row = {{"study_id", study_id},
-             {"trial_key", t.key},
-             {"trial_index", static_cast<std::int64_t>(t.trial_index)},
-             {"scenario", t.scenario},
-             {"mission", t.mission},
-             {"kidnap", t.kidnap},
-             {"kidnap_x", t.kidnap_x},
-             {"kidnap_y", t.kidnap_y},
-             {"kidnap_theta", t.kidnap_theta},
-             {"planner", t.planner},
-             {"configuration_id", t.configuration_id},
-             {"seed", static_cast<std::int64_t>(t.seed)},
-             {"threads", static_cast<std::int64_t>(t.threads)},
-             {"status", t.status},
-             {"error", t.error.empty() ? Value{} : Value{t.error}},
-             {"wall_s", t.wall_s},
-             {"peak_rss_kb", t.peak_rss_kb},
-             {"cpu_user_s", t.cpu_user_s},
-             {"cpu_sys_s", t.cpu_sys_s},
-             {"host", t.host},
-             {"jobs", static_cast<std::int64_t>(t.jobs)},
-             {"concurrent_max", static_cast<std::int64_t>(t.concurrent_max)},
-             {"started_at", t.started_at},
-             {"finished_at", t.finished_at},
-             {"slurm_job_id", t.slurm_job_id.empty() ? Value{} : Value{t.slurm_job_id}},
-             {"slurm_array_task_id", t.slurm_array_task_id.empty() ? Value{} : Value{t.slurm_array_task_id}}};
+  Row row = {{"study_id", study_id}, {"configuration_id", t.configuration_id}};
   Json record;
+  TrialView view;
+  view.trial = &t;
+  view.full = t.mission == "full";
   if (!t.record_json.empty()) {
     record = Json::parse(t.record_json);
-    AddRecordColumns(t.mission, record, &row);
-    row.emplace_back("record_json", t.record_json);
+    view.record = &record;
+    view.recovery = view.full ? &record.at("recovery") : &record;
   }
+  for (const TrialColumn& c : TrialColumns()) {
+    if (c.from_record && !view.record) continue;  // NULL: no record
+    row.emplace_back(c.name, c.value(view));
+  }
+  if (!t.record_json.empty()) row.emplace_back("record_json", t.record_json);
   Transaction tx(db_);
   const std::int64_t trial_id = InsertRow("trials", row);
   if (!record.is_null()) {
@@ -489,18 +301,18 @@ void ResultsDb::InsertTrial(std::int64_t study_id, const TrialResult& t) {
     int k = 0;
     for (const Json& p : rec.value("replans", Json::array())) {
       rp.Bind(1, trial_id).Bind(2, k++);
-      BindValue(rp, 3, J(p, "step"));
-      BindValue(rp, 4, J(p, "reason"));
-      BindValue(rp, 5, J(p, "modes_before"));
-      BindValue(rp, 6, J(p, "candidates"));
-      BindValue(rp, 7, J(p, "chosen"));
-      BindValue(rp, 8, J(p, "chosen_source_label"));
-      BindValue(rp, 9, J(p, "chosen_steps"));
-      BindValue(rp, 10, J(p, "best_score"));
-      BindValue(rp, 11, J(p, "targets_s"));
-      BindValue(rp, 12, J(p, "candidates_s"));
-      BindValue(rp, 13, J(p, "rollouts_s"));
-      BindValue(rp, 14, J(p, "compute_s"));
+      BindValue(rp, 3, JsonValue(p, "step"));
+      BindValue(rp, 4, JsonValue(p, "reason"));
+      BindValue(rp, 5, JsonValue(p, "modes_before"));
+      BindValue(rp, 6, JsonValue(p, "candidates"));
+      BindValue(rp, 7, JsonValue(p, "chosen"));
+      BindValue(rp, 8, JsonValue(p, "chosen_source_label"));
+      BindValue(rp, 9, JsonValue(p, "chosen_steps"));
+      BindValue(rp, 10, JsonValue(p, "best_score"));
+      BindValue(rp, 11, JsonValue(p, "targets_s"));
+      BindValue(rp, 12, JsonValue(p, "candidates_s"));
+      BindValue(rp, 13, JsonValue(p, "rollouts_s"));
+      BindValue(rp, 14, JsonValue(p, "compute_s"));
       rp.Run();
     }
     // Mode counts as change points: (0, n_0), then every step at which the count changed.
@@ -638,17 +450,14 @@ void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string
       Put(&r, "study_id", study_id.at(old_study));
       const Value cfg = Take(&r, "configuration_id");
       if (std::holds_alternative<std::int64_t>(cfg)) Put(&r, "configuration_id", config_id.at(AsInt(cfg)));
-      if (in.schema_version_ < 2) {  // the columns of version 2, from the record
+      if (in.schema_version_ < kSchemaVersion) {  // the columns added since, from the record
         std::string mission, record;
         for (const auto& [k, v] : r) {
           if (k == "mission") mission = AsText(v);
           if (k == "record_json") record = AsText(v);
         }
-        if (!record.empty()) {
-          Row added;
-          AddV2RecordColumns(RecoveryOf(mission, Json::parse(record)), &added);
-          for (auto& [k, v] : added) Put(&r, k, std::move(v));
-        }
+        if (!record.empty())
+          for (auto& [k, v] : RecordColumnValues(mission, Json::parse(record), in.schema_version_)) Put(&r, k, std::move(v));
       }
       trial_id[old] = out.InsertRow("trials", r);
     }

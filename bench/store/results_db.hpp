@@ -32,9 +32,10 @@
 namespace m3p::store {
 
 /// Version 2 (issue 7) added the belief's update cost, the particle belief's counts and the shadow
-/// particle filter's columns to `trials` (kColumnsAddedInV2 in results_db.cpp); version-1 databases
+/// particle filter's columns to `trials`; version 3 (issue 22) the `trial_columns` table (every column's
+/// type, unit and doc, from store/trial_columns.hpp) and the columns declared since. Older databases
 /// stay readable and mergeable.
-inline constexpr int kSchemaVersion = 2;
+inline constexpr int kSchemaVersion = 3;
 
 using Blob = std::vector<unsigned char>;
 using Value = std::variant<std::monostate, std::int64_t, double, std::string, Blob>;
@@ -141,8 +142,8 @@ class ResultsDb {
 /// between two runs of the same trial); everything else is a function of the trial's key.
 const std::set<std::string>& NonDeterministicTrialColumns();
 
-/// The columns that schema version 2 added to `trials`, in their order.
-std::vector<std::string> TrialColumnsAddedInVersion2();
+/// The columns of `trials` added after schema version `version`, in their order.
+std::vector<std::string> TrialColumnsAddedAfter(int version);
 
 /// "2026-12-15T02:24:21Z"
 std::string UtcNow();

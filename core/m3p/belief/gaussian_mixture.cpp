@@ -10,7 +10,6 @@
 
 namespace m3p {
 
-
 std::size_t GaussianMixture::MostLikely() const {
   std::size_t best = 0;
   for (std::size_t i = 1; i < modes_.size(); ++i)
@@ -32,69 +31,99 @@ void GaussianMixture::Normalize() {
   for (Mode& m : modes_) m.weight /= sum;
 }
 
+int SelectBelowThreshold(const std::vector<double>& w, double threshold, std::vector<char>* drop) {
+  drop->assign(w.size(), 0);
+  if (w.size() <= 1) return 0;
+  std::size_t best = 0;
+  for (std::size_t i = 1; i < w.size(); ++i)
+    if (w[i] > w[best]) best = i;
+  int count = 0;
+  for (std::size_t i = 0; i < w.size(); ++i)
+    if (i != best && w[i] < threshold) {
+      (*drop)[i] = 1;
+      ++count;
+    }
+  return count;
+}
+
+int SelectNegligibleModes(const std::vector<double>& w, double total, double threshold, double relative,
+                          double mass_budget, const std::vector<char>* eligible, double strong_relative,
+                          std::vector<char>* drop, double* removed_mass) {
+  if (removed_mass) *removed_mass = 0.0;
+  drop->assign(w.size(), 0);
+  if (w.size() <= 1) return 0;
+  double wmax = 0.0;
+  for (double x : w) wmax = std::max(wmax, x);
+  const double limit = std::min(threshold, relative * wmax);
+  // Candidates (never the heaviest: its weight is not below relative x itself for relative <= 1).
+  thread_local std::vector<std::size_t> light;
+  light.clear();
+  for (std::size_t i = 0; i < w.size(); ++i)
+    if (w[i] < limit && (!eligible || (*eligible)[i] || w[i] < strong_relative * wmax)) light.push_back(i);
+  if (light.empty()) return 0;
+  std::stable_sort(light.begin(), light.end(), [&](std::size_t a, std::size_t b) {
+    if (w[a] != w[b]) return w[a] < w[b];
+    return a > b;
+  });
+  double removed = 0.0;
+  int count = 0;
+  for (std::size_t i : light) {
+    const double x = w[i] / total;
+    if (removed + x > mass_budget) break;
+    removed += x;
+    (*drop)[i] = 1;
+    ++count;
+  }
+  if (removed_mass) *removed_mass = removed;
+  return count;
+}
+
+namespace {
+
+// The modes' weights, and their unexplained marks (PruneRule::kUnexplained's eligibility).
+std::vector<double> Weights(const std::vector<Mode>& modes) {
+  std::vector<double> w(modes.size());
+  for (std::size_t i = 0; i < modes.size(); ++i) w[i] = modes[i].weight;
+  return w;
+}
+
+}  // namespace
+
+void GaussianMixture::RemoveMarked(const std::vector<char>& drop, int count) {
+  if (count > 0) {
+    std::vector<Mode> kept;
+    kept.reserve(modes_.size() - static_cast<std::size_t>(count));
+    for (std::size_t i = 0; i < modes_.size(); ++i)
+      if (!drop[i]) kept.push_back(modes_[i]);
+    modes_ = std::move(kept);
+  }
+  Normalize();
+}
+
 int GaussianMixture::Prune(double threshold) {
   if (modes_.size() <= 1) return 0;
-  const std::size_t best = MostLikely();
-  bool any = false;
-  for (std::size_t i = 0; i < modes_.size() && !any; ++i) any = i != best && modes_[i].weight < threshold;
-  if (!any) {  // the common case: nothing to remove, nothing to copy
-    Normalize();
-    return 0;
-  }
-  std::vector<Mode> kept;
-  kept.reserve(modes_.size());
-  for (std::size_t i = 0; i < modes_.size(); ++i)
-    if (i == best || modes_[i].weight >= threshold) kept.push_back(modes_[i]);
-  const int removed = static_cast<int>(modes_.size() - kept.size());
-  modes_ = std::move(kept);
-  Normalize();
-  return removed;
+  std::vector<char> drop;
+  const int count = SelectBelowThreshold(Weights(modes_), threshold, &drop);
+  RemoveMarked(drop, count);
+  return count;
 }
 
 int GaussianMixture::PruneNegligible(double threshold, double relative, double mass_budget, double* removed_mass,
                                      bool only_unexplained, double strong_relative) {
   if (removed_mass) *removed_mass = 0.0;
   if (modes_.size() <= 1) return 0;
-  double wmax = 0.0;
-  for (const Mode& m : modes_) wmax = std::max(wmax, m.weight);
-  const double limit = std::min(threshold, relative * wmax);
-  // Candidates (never the heaviest: its weight is not below relative x itself for relative <= 1).
-  boost::container::small_vector<std::size_t, 16> light;
-  for (std::size_t i = 0; i < modes_.size(); ++i)
-    if (modes_[i].weight < limit &&
-        (!only_unexplained || modes_[i].unexplained > 0 || modes_[i].weight < strong_relative * wmax))
-      light.push_back(i);
-  if (light.empty()) {
-    Normalize();
-    return 0;
-  }
+  const std::vector<double> w = Weights(modes_);
   double total = 0.0;
-  for (const Mode& m : modes_) total += m.weight;
-  std::stable_sort(light.begin(), light.end(), [&](std::size_t a, std::size_t b) {
-    if (modes_[a].weight != modes_[b].weight) return modes_[a].weight < modes_[b].weight;
-    return a > b;
-  });
-  std::vector<char> drop(modes_.size(), 0);
-  double removed = 0.0;
-  int count = 0;
-  for (std::size_t i : light) {
-    const double w = modes_[i].weight / total;
-    if (removed + w > mass_budget) break;
-    removed += w;
-    drop[i] = 1;
-    ++count;
+  for (double x : w) total += x;
+  std::vector<char> eligible;
+  if (only_unexplained) {
+    eligible.resize(modes_.size());
+    for (std::size_t i = 0; i < modes_.size(); ++i) eligible[i] = modes_[i].unexplained > 0 ? 1 : 0;
   }
-  if (removed_mass) *removed_mass = removed;
-  if (count == 0) {
-    Normalize();
-    return 0;
-  }
-  std::vector<Mode> kept;
-  kept.reserve(modes_.size() - count);
-  for (std::size_t i = 0; i < modes_.size(); ++i)
-    if (!drop[i]) kept.push_back(modes_[i]);
-  modes_ = std::move(kept);
-  Normalize();
+  std::vector<char> drop;
+  const int count = SelectNegligibleModes(w, total, threshold, relative, mass_budget,
+                                          only_unexplained ? &eligible : nullptr, strong_relative, &drop, removed_mass);
+  RemoveMarked(drop, count);
   return count;
 }
 
@@ -199,14 +228,14 @@ int GaussianMixture::ApplyBump(const CollisionMap& map, const UnicycleModel& mod
     EkfPredict(model, u, &predicted);
     const Pose& x = predicted.mean;
     const double sigma = std::sqrt(std::max(0.0, MaxPositionVariance(predicted.cov)));
-    const double tol = std::clamp(tolerance_sigmas * sigma, min_tolerance_m, std::max(min_tolerance_m, max_tolerance_m));
+    const double tol =
+        std::clamp(tolerance_sigmas * sigma, min_tolerance_m, std::max(min_tolerance_m, max_tolerance_m));
     if (map.IsDiskFree(Position(x), robot_radius_m + tol)) continue;  // u would not have bumped here
     // It stays where it was: the robot did not move; the contact, as a measurement, moves it towards
     // where the bump says it is (contact_update).
     Mode out = m;
     if (contact_update && u[0] > 0.0)
-      ContactUpdate(map, robot_radius_m, u[0] * model.params().dt_s, u[0] * model.params().dt_s + tol + 0.05,
-                    &out.g);
+      ContactUpdate(map, robot_radius_m, u[0] * model.params().dt_s, u[0] * model.params().dt_s + tol + 0.05, &out.g);
     kept.push_back(std::move(out));
   }
   const int removed = static_cast<int>(modes_.size() - kept.size());
@@ -367,6 +396,48 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
   stats.merged = Merge(params.merge_distance_m, params.merge_angle_rad);
   stats.modes_after = static_cast<int>(modes_.size());
   return stats;
+}
+
+const ParamDecls<GmmParams>& GmmParamDecls() {
+  static const ParamDecls<GmmParams> decls = [] {
+    ParamDecls<GmmParams> d;
+    // --- Gaussian mixture (eq. 1-3, Algorithm 2) ---
+    d.Real("delta_w", "", 0, 1, "modes below this normalised weight are removed", &GmmParams::delta_w);
+    d.Real("gamma_rate", "", 0, 1e6, "c of Algorithm 2's gamma = exp(-c alpha beta)", &GmmParams::gamma_rate);
+    d.Real("merge_distance_m", "m", 0, 100, "merge modes whose positions are closer than this ...",
+           &GmmParams::merge_distance_m);
+    d.Real("merge_angle_rad", "rad", 0, kPi, "... and whose headings differ by less than this",
+           &GmmParams::merge_angle_rad);
+    d.Size("parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel", &GmmParams::parallel_grain);
+    d.Enum<PruneRule>(
+        "prune_rule",
+        {{"unexplained", PruneRule::kUnexplained},
+         {"negligible", PruneRule::kNegligible},
+         {"paper", PruneRule::kPaper}},
+        "unexplained: as negligible, and only modes that have failed to explain a measurement (or are below "
+        "prune_strong_relative); negligible: remove "
+        "light modes only while their total stays within the mass budget (never equally likely ones); paper: every "
+        "mode below delta_w",
+        &GmmParams::prune_rule);
+    d.Real("prune_relative", "", 0, 1, "negligible: a removed mode is also lighter than this x the heaviest",
+           &GmmParams::prune_relative);
+    d.Real("prune_mass_budget", "", 0, 1, "negligible: the removed modes together weigh at most this",
+           &GmmParams::prune_mass_budget);
+    d.Real("prune_strong_relative", "", 0, 1,
+           "unexplained: a mode lighter than this x the heaviest may go although it explained everything",
+           &GmmParams::prune_strong_relative);
+    d.Enum<ImpossibleRule>(
+        "impossible_rule",
+        {{"robot_disk", ImpossibleRule::kRobotDisk}, {"mean_in_obstacle", ImpossibleRule::kMeanInObstacle}},
+        "a mode is impossible when the robot disk at its mean (shrunk by its uncertainty) collides, or only when the "
+        "mean is inside an obstacle",
+        &GmmParams::impossible_rule);
+    d.Real("impossible_margin_sigmas", "", 0, 100, "robot_disk: shrink the disk by this many sigma_p ...",
+           &GmmParams::impossible_margin_sigmas);
+    d.Real("impossible_min_margin_m", "m", 0, 10, "... and at least this much", &GmmParams::impossible_min_margin_m);
+    return d;
+  }();
+  return decls;
 }
 
 }  // namespace m3p

@@ -22,6 +22,7 @@
 #include "m3p/belief/gaussian.hpp"
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 #include "m3p/models/unicycle.hpp"
 
@@ -68,11 +69,14 @@ struct GmmParams {
   double impossible_min_margin_m = 0.05;  ///< ... and at least this much
 };
 
+/// The fields of GmmParams as parameters (sim/params.cpp mounts them as "gmm.*").
+const ParamDecls<GmmParams>& GmmParamDecls();
+
 struct Mode {
   Gaussian g;
   double weight = 0.0;
-  double beta = 0.0;  ///< Algorithm 2's mismatch duration
-  int label = 0;      ///< stable identity for reporting (survives merges as the heavier mode's)
+  double beta = 0.0;    ///< Algorithm 2's mismatch duration
+  int label = 0;        ///< stable identity for reporting (survives merges as the heavier mode's)
   int unexplained = 0;  ///< updates with an unexpected observation or a missed certain landmark (kUnexplained)
 };
 
@@ -154,10 +158,26 @@ class GaussianMixture {
   int Merge(double distance_m, double angle_rad);
 
  private:
+  // Removes the modes with drop[i] set (`count` of them) and renormalises.
+  void RemoveMarked(const std::vector<char>& drop, int count);
   GmmUpdateStats UpdateImpl(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                             const GmmParams& params, double dt_s, double threshold, bool relative, const Executor& ex);
   std::vector<Mode> modes_;
 };
+
+/// Step 5's selection, the one implementation of the prune rules for the belief (GaussianMixture::Prune,
+/// PruneNegligible) and for the fast rollout's hypothetical beliefs (planning/rollout.cpp).
+///
+/// SelectBelowThreshold (PruneRule::kPaper): every mode with w_i < threshold, but never the heaviest
+/// (the first of equals). SelectNegligibleModes (kNegligible, and kUnexplained when `eligible` is given):
+/// the modes with w_i < min(threshold, relative x w_max) (and, with `eligible`, eligible[i] or w_i <
+/// strong_relative x w_max) are removed lightest first (ties: the higher index first) while the removed
+/// weight, as a fraction of `total` (the weights' sum), stays within mass_budget. Both set (*drop)[i] = 1
+/// for each removed mode (0 otherwise) and return how many; *removed_mass receives the removed fraction.
+int SelectBelowThreshold(const std::vector<double>& w, double threshold, std::vector<char>* drop);
+int SelectNegligibleModes(const std::vector<double>& w, double total, double threshold, double relative,
+                          double mass_budget, const std::vector<char>* eligible, double strong_relative,
+                          std::vector<char>* drop, double* removed_mass = nullptr);
 
 /// Moment-matched merge of a set of modes (wrapped headings), weights summed.
 Mode MergeModes(const std::vector<const Mode*>& parts);

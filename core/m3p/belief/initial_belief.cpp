@@ -99,4 +99,30 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
   return result;
 }
 
+const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
+  static const ParamDecls<InitialBeliefParams> decls = [] {
+    ParamDecls<InitialBeliefParams> d;
+    // --- Algorithm 1 ---
+    d.Real("spacing_m", "m", 0.05, 100, "lattice spacing in x and y", &InitialBeliefParams::spacing_m);
+    d.Real("heading_step_rad", "rad", 0.01, 2 * kPi, "lattice spacing in heading",
+           &InitialBeliefParams::heading_step_rad);
+    d.Real("sigma_position_m", "m", 1e-4, 100, "Sigma_0 position standard deviation",
+           &InitialBeliefParams::sigma_position_m);
+    d.Real("sigma_heading_rad", "rad", 1e-4, 2 * kPi, "Sigma_0 heading standard deviation",
+           &InitialBeliefParams::sigma_heading_rad);
+    d.Real("prefilter_log_ratio", "", 0, 1e9, "drop samples whose log-likelihood is this far below the best",
+           &InitialBeliefParams::prefilter_log_ratio);
+    d.Real("relative_delta_w", "", 0, 1, "while thousands of modes remain, prune below this fraction of the heaviest",
+           &InitialBeliefParams::relative_delta_w);
+    d.Int("iekf_iterations", "", 1, 100, "iterated-EKF iterations inside Algorithm 1",
+          &InitialBeliefParams::iekf_iterations);
+    d.Int("max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",
+          &InitialBeliefParams::max_iterations);
+    d.Int("stable_iterations", "observations", 1, 10000,
+          "converged = the same mode count this many observations in a row", &InitialBeliefParams::stable_iterations);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -27,6 +27,7 @@
 
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 #include "m3p/models/unicycle.hpp"
@@ -45,6 +46,9 @@ struct InitialBeliefParams {
   int stable_iterations = 3;
   std::size_t parallel_grain = 256;  ///< samples per task in the prefilter
 };
+
+/// The fields of InitialBeliefParams as parameters (sim/params.cpp mounts them as "initial_belief.*").
+const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls();
 
 struct InitialBeliefResult {
   GaussianMixture belief;

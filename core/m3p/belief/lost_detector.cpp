@@ -37,4 +37,18 @@ bool LostDetector::Lost() const {
   return dof > 0 && WindowStatistic() > Threshold();
 }
 
+const ParamDecls<LostDetectorParams>& LostDetectorParamDecls() {
+  static const ParamDecls<LostDetectorParams> decls = [] {
+    ParamDecls<LostDetectorParams> d;
+    // --- Lost detection ---
+    d.Int("window", "steps", 1, 100000, "innovation window", &LostDetectorParams::window);
+    d.Real("false_alarm_probability", "", 1e-300, 1, "false alarm probability per window",
+           &LostDetectorParams::false_alarm_probability);
+    d.Real("unmatched_mahalanobis_sq", "", 0, 1e9, "statistic per unexplained measurement",
+           &LostDetectorParams::unmatched_mahalanobis_sq);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

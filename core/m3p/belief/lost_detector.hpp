@@ -17,6 +17,7 @@
 #include <deque>
 
 #include "m3p/belief/measurement_update.hpp"
+#include "m3p/common/param_decl.hpp"
 
 namespace m3p {
 
@@ -25,6 +26,9 @@ struct LostDetectorParams {
   double false_alarm_probability = 1e-7;    ///< per window test (one test per step; see above)
   double unmatched_mahalanobis_sq = 13.82;  ///< contribution of one unexplained measurement
 };
+
+/// The fields of LostDetectorParams as parameters (sim/params.cpp mounts them as "lost_detector.*").
+const ParamDecls<LostDetectorParams>& LostDetectorParamDecls();
 
 class LostDetector {
  public:

@@ -190,4 +190,23 @@ MeasurementFit FitParticle(const LandmarkSensor& sensor, const std::vector<Landm
   return ParticleLikelihood(sensor, params, kernel).Fit(z, x);
 }
 
+const ParamDecls<MeasurementUpdateParams>& MeasurementUpdateParamDecls() {
+  static const ParamDecls<MeasurementUpdateParams> decls = [] {
+    ParamDecls<MeasurementUpdateParams> d;
+    // --- Measurement update and data association ---
+    d.Real("gate_mahalanobis_sq", "", 0, 1e9, "association gate on D^2 (chi2 2 dof 0.9999)",
+           &MeasurementUpdateParams::gate_mahalanobis_sq);
+    d.Real("unmatched_mahalanobis_sq", "", 0, 1e9, "D^2 charged per unexplained measurement (chi2 2 dof 0.999)",
+           &MeasurementUpdateParams::unmatched_mahalanobis_sq);
+    d.Real("margin_sigmas", "", 0, 100, "visibility margin in standard deviations of a mode",
+           &MeasurementUpdateParams::margin_sigmas);
+    d.Real("margin_min_m", "m", 0, 10, "smallest position margin", &MeasurementUpdateParams::margin_min_m);
+    d.Real("margin_max_m", "m", 0, 10, "largest position margin", &MeasurementUpdateParams::margin_max_m);
+    d.Real("margin_min_rad", "rad", 0, kPi, "smallest heading margin", &MeasurementUpdateParams::margin_min_rad);
+    d.Int("iterations", "", 1, 100, "EKF update iterations (> 1: iterated EKF)", &MeasurementUpdateParams::iterations);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "m3p/belief/gaussian.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 
 namespace m3p {
@@ -37,6 +38,9 @@ struct MeasurementUpdateParams {
   double margin_min_rad = 0.02;             ///< smallest heading margin
   int iterations = 1;                       ///< > 1: iterated EKF (Gauss-Newton relinearisation)
 };
+
+/// The fields of MeasurementUpdateParams as parameters (sim/params.cpp mounts them as "measurement.*").
+const ParamDecls<MeasurementUpdateParams>& MeasurementUpdateParamDecls();
 
 struct MeasurementFit {
   double mahalanobis_sq = 0.0;  ///< D^2 of eq. 3 including penalties

@@ -451,6 +451,35 @@ void ParticleFilter::Predict(const Control& u, const Executor& ex) {
   }
 }
 
+void ParticleFilter::ApplyBump(const Control& u, double tolerance_m, const Executor& ex) {
+  const std::uint64_t step = motion_steps_++;
+  const std::size_t n = poses_.size();
+  const std::size_t blocks = NumBlocks(n);
+  block_a_.assign(blocks, 0.0);
+  ex.ForRange(blocks, 1, [&](std::size_t b0, std::size_t b1) {
+    for (std::size_t blk = b0; blk < b1; ++blk) {
+      Rng rng(seed_, StreamPurpose::kParticleFilter, {kMotion, step, static_cast<std::uint64_t>(blk)});
+      const std::size_t end = std::min(n, (blk + 1) * p_.block_size);
+      double ruled_out = 0.0;
+      for (std::size_t i = blk * p_.block_size; i < end; ++i) {
+        if (logw_[i] == kNegInf) continue;
+        const Pose moved = motion_->Propagate(poses_[i], u, motion_->SampleNoiseFast(u, rng));
+        if (map_->IsDiskFree(Position(moved), robot_radius_m_ + tolerance_m)) {
+          logw_[i] = kNegInf;
+          ruled_out += 1.0;
+        }
+      }
+      block_a_[blk] = ruled_out;
+    }
+  });
+  double ruled_out = 0.0;
+  for (double r : block_a_) ruled_out += r;
+  if (ruled_out > 0.0) {
+    double log_total = 0.0, ess = 0.0;
+    NormalizeLogWeights(ex, &log_total, &ess);  // none explained the bump: the next Update re-initialises
+  }
+}
+
 ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation>& z,
                                            const MeasurementUpdateParams& rules, const Executor& ex) {
   ParticleUpdateStats st;
@@ -649,6 +678,56 @@ bool ParticleFilter::Converged() {
     if (std::abs(WrapAngle(poses_[i][2] - mean[2])) > p_.converged_heading_rad) return false;
   }
   return true;
+}
+
+const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls() {
+  static const ParamDecls<ParticleFilterParams> decls = [] {
+    ParamDecls<ParticleFilterParams> d;
+    d.Size("initial_particles", "particles", 1, 1e8, "particles of the global initialisation (about)",
+           &ParticleFilterParams::initial_particles);
+    d.Bool("lattice_initialization", "initialise on a shifted lattice (false: independent draws)",
+           &ParticleFilterParams::lattice_initialization);
+    d.Size("particles_min", "particles", 1, 1e8, "KLD-sampling's lower clamp (the particle budget)",
+           &ParticleFilterParams::min_particles);
+    d.Size("particles_max", "particles", 1, 1e8, "KLD-sampling's upper clamp", &ParticleFilterParams::max_particles);
+    d.Size("block_size", "particles", 1, 1e8, "particles per random stream and parallel task",
+           &ParticleFilterParams::block_size);
+    d.Real("resample_ess_fraction", "", 1e-9, 1, "resample when N_eff falls below this fraction of N",
+           &ParticleFilterParams::resample_ess_fraction);
+    d.Bool("kld_sampling", "adapt the particle count by Fox's KLD bound", &ParticleFilterParams::kld_sampling);
+    d.Real("kld_epsilon", "", 1e-6, 10, "KLD bound's epsilon (AMCL pf_err)", &ParticleFilterParams::kld_epsilon);
+    d.Real("kld_confidence", "", 1e-6, 1 - 1e-12, "KLD bound's 1 - delta; z = its normal quantile",
+           &ParticleFilterParams::kld_confidence);
+    d.Real("bin_size_m", "m", 1e-3, 100, "KLD and cluster bins in x and y", &ParticleFilterParams::bin_size_m);
+    d.Real("bin_heading_rad", "rad", 1e-3, 2 * kPi, "KLD and cluster bins in heading",
+           &ParticleFilterParams::bin_heading_rad);
+    d.Bool("augmented", "augmented MCL's random injection", &ParticleFilterParams::augmented);
+    d.Real("alpha_slow", "", 1e-9, 1, "w_slow's smoothing rate", &ParticleFilterParams::alpha_slow);
+    d.Real("alpha_fast", "", 1e-9, 1, "w_fast's smoothing rate", &ParticleFilterParams::alpha_fast);
+    d.Real("min_injection_fraction", "", 0, 0.999999, "inject only above this fraction (0: Thrun's rule)",
+           &ParticleFilterParams::min_injection_fraction);
+    d.Real("initial_kernel_m", "m", 0, 100, "likelihood kernel of a globally drawn particle (position)",
+           [](ParticleFilterParams& s) -> double& { return s.initial_kernel.sigma_m; });
+    d.Real("initial_kernel_rad", "rad", 0, 2 * kPi, "... (heading)",
+           [](ParticleFilterParams& s) -> double& { return s.initial_kernel.sigma_rad; });
+    d.Real("kernel_decay", "", 1e-6, 0.999999, "kernel shrink factor per resampling generation",
+           &ParticleFilterParams::kernel_decay);
+    d.Real("kernel_m", "m", 0, 100, "the kernels' floor (position; 0: point particles)",
+           [](ParticleFilterParams& s) -> double& { return s.kernel.sigma_m; });
+    d.Real("kernel_rad", "rad", 0, 2 * kPi, "the kernels' floor (heading)",
+           [](ParticleFilterParams& s) -> double& { return s.kernel.sigma_rad; });
+    d.Bool("roughen", "jitter resampled copies by their kernel", &ParticleFilterParams::roughen);
+    d.Real("roughening_scale", "", 0, 100, "jitter at the floor = this x the floor kernel",
+           &ParticleFilterParams::roughening_scale);
+    d.Real("min_cluster_weight", "", 0, 0.999999, "lighter clusters are not hypotheses (modes)",
+           &ParticleFilterParams::min_cluster_weight);
+    d.Real("converged_radius_m", "m", 1e-6, 1e6, "converged: every hypothesis particle this close ...",
+           &ParticleFilterParams::converged_radius_m);
+    d.Real("converged_heading_rad", "rad", 1e-6, kPi, "... and within this heading of their mean",
+           &ParticleFilterParams::converged_heading_rad);
+    return d;
+  }();
+  return decls;
 }
 
 }  // namespace m3p

@@ -43,6 +43,7 @@
 
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 #include "m3p/models/unicycle.hpp"
@@ -80,6 +81,9 @@ struct ParticleFilterParams {
   double converged_radius_m = 0.5;           ///< converged: every particle of the hypotheses this close ...
   double converged_heading_rad = 0.2;        ///< ... to their mean, and this close to their mean heading
 };
+
+/// The fields of ParticleFilterParams as parameters (sim/params.cpp mounts them as "pf.*").
+const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls();
 
 /// Validates the parameters; throws InputError naming `source` and the field.
 void ValidateParticleFilterParams(const ParticleFilterParams& params, const std::string& source);
@@ -168,6 +172,12 @@ class ParticleFilter {
 
   /// Motion update with control u (eq. 10, sampled).
   void Predict(const Control& u, const Executor& ex = Serial());
+
+  /// The bump measurement of a robot with a bumper: u was commanded and the bumper stopped the robot
+  /// where it was. Each particle samples its motion as Predict does (the next motion stream); where its
+  /// robot disk grown by `tolerance_m` ends free, u would not have bumped there and the particle is
+  /// ruled out; the others stay where they were (the robot did not move).
+  void ApplyBump(const Control& u, double tolerance_m, const Executor& ex = Serial());
 
   /// Measurement update with the observation z under the shared measurement rules, then augmented
   /// MCL's averages and, when due, KLD resampling with injection.

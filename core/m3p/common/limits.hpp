@@ -45,6 +45,9 @@ inline constexpr double kMaxLatticePoses = 4e6;
 /// mission builds at most firm.max_nodes (<= 5,000, sim/params.cpp) sampled nodes, plus start, goal and
 /// the rejoined belief, with at most firm.max_neighbours (<= 100) edges out of and into each: by default
 /// 600 nodes and about 12,000 edges.
+/// FIRM's default node budget (FirmParams::max_nodes): a scenario's roadmap.min_nodes may not exceed it
+/// (scenario/validate.cpp), or it would silently become this.
+inline constexpr int kFirmMaxNodesDefault = 600;
 inline constexpr std::size_t kMaxRoadmapNodes = 10'000;
 inline constexpr std::size_t kMaxRoadmapEdges = 1'000'000;
 

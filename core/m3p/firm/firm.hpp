@@ -24,23 +24,25 @@
 #include "m3p/belief/gaussian.hpp"
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/common/limits.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/planning/models.hpp"
 
 namespace m3p {
 
 struct FirmParams {
-  int min_nodes = 80;                ///< sampled nodes at least (start and goal come on top)
-  int max_nodes = 600;               ///< mission: grow the roadmap up to this many nodes ...
-  int node_batch = 10;               ///< ... this many at a time, until start reaches goal
-  double node_clearance_m = 0.15;    ///< extra clearance of sampled nodes beyond the robot radius
-  double connection_radius_m = 6.0;  ///< connect nodes closer than this ...
-  int max_neighbours = 10;           ///< ... at most this many nearest ones per node
-  double edge_clearance_m = 0.05;    ///< nominal edge paths keep this clearance beyond the radius
-  int monte_carlo_runs = 10;         ///< closed-loop simulations per edge
-  double weight_information = 1.0;   ///< cost weight of the summed covariance trace
-  double weight_distance = 0.01;     ///< cost weight of the distance travelled [1/m]
-  double weight_time = 0.001;        ///< cost weight of the steps taken
-  double failure_cost = 200.0;       ///< cost-to-go of failure in dynamic programming
+  int min_nodes = 80;                            ///< sampled nodes at least (start and goal come on top)
+  int max_nodes = limits::kFirmMaxNodesDefault;  ///< mission: grow the roadmap up to this many nodes ...
+  int node_batch = 10;                           ///< ... this many at a time, until start reaches goal
+  double node_clearance_m = 0.15;                ///< extra clearance of sampled nodes beyond the robot radius
+  double connection_radius_m = 6.0;              ///< connect nodes closer than this ...
+  int max_neighbours = 10;                       ///< ... at most this many nearest ones per node
+  double edge_clearance_m = 0.05;                ///< nominal edge paths keep this clearance beyond the radius
+  int monte_carlo_runs = 10;                     ///< closed-loop simulations per edge
+  double weight_information = 1.0;               ///< cost weight of the summed covariance trace
+  double weight_distance = 0.01;                 ///< cost weight of the distance travelled [1/m]
+  double weight_time = 0.001;                    ///< cost weight of the steps taken
+  double failure_cost = 200.0;                   ///< cost-to-go of failure in dynamic programming
   // Controllers.
   double lqr_position_weight = 10.0;      ///< TV-LQR state cost on x, y
   double lqr_heading_weight = 1.0;        ///< TV-LQR state cost on theta
@@ -74,6 +76,9 @@ struct FirmParams {
   double node_state_noise_rad = 1e-4;
   MeasurementUpdateParams measurement;  ///< the EKF's association and gating
 };
+
+/// The fields of FirmParams as parameters (sim/params.cpp mounts them as "firm.*").
+const ParamDecls<FirmParams>& FirmParamDecls();
 
 struct FirmNode {
   Pose pose = Pose::Zero();

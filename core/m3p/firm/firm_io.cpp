@@ -19,6 +19,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/output_file.hpp"
 #include "m3p/common/tolerant_xml.hpp"
@@ -43,13 +44,6 @@ json CovJson(const Mat3& c) {
   json rows = json::array();
   for (int r = 0; r < 3; ++r) rows.push_back(json::array({c(r, 0), c(r, 1), c(r, 2)}));
   return rows;
-}
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
 }
 
 /// "" when `cov` is a usable stationary covariance (symmetric, positive semi-definite), else what it is.

@@ -314,4 +314,29 @@ int AddFirmNode(FirmRoadmap* roadmap, const Models& models, const FirmNode& node
   return self;
 }
 
+const ParamDecls<FirmParams>& FirmParamDecls() {
+  static const ParamDecls<FirmParams> decls = [] {
+    ParamDecls<FirmParams> d;
+    // --- FIRM (the full mission) ---
+    d.Int("min_nodes", "nodes", 1, 100000, "sampled roadmap nodes at least", &FirmParams::min_nodes);
+    // Bounded so that any roadmap a mission builds fits a roadmap file (limits.hpp).
+    d.Int("max_nodes", "nodes", 1, 5000, "grow the roadmap up to this many nodes ...", &FirmParams::max_nodes);
+    d.Int("node_batch", "nodes", 1, 100000, "... this many at a time", &FirmParams::node_batch);
+    d.Real("connection_radius_m", "m", 0, 1e6, "connect nodes closer than this ...", &FirmParams::connection_radius_m);
+    d.Int("max_neighbours", "", 1, 100, "... at most this many nearest ones per node", &FirmParams::max_neighbours);
+    d.Int("monte_carlo_runs", "", 1, 100000, "closed-loop simulations per edge", &FirmParams::monte_carlo_runs);
+    d.Real("failure_cost", "", 0, 1e300, "cost-to-go of failure in dynamic programming", &FirmParams::failure_cost);
+    d.Int("stabilizer_step_limit", "steps", 0, 1000000, "steps allowed in a node stabilizer",
+          &FirmParams::stabilizer_step_limit);
+    d.Enum<FirmParams::TimeoutPolicy>(
+        "stabilizer_timeout",
+        {{"continue", FirmParams::TimeoutPolicy::kContinue}, {"fail", FirmParams::TimeoutPolicy::kFail}},
+        "an edge whose belief misses the funnel by its step limit: the policy goes on from the node (and DP prices "
+        "it so), or the mission ends edge_failed (DP's terminal failure)",
+        &FirmParams::stabilizer_timeout);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -273,4 +273,35 @@ ProcessedPath CeresPathSmoother::Process(const std::vector<Pose>& path, const Pl
   return finish();
 }
 
+const ParamDecls<CeresSmootherParams>& CeresSmootherParamDecls() {
+  static const ParamDecls<CeresSmootherParams> decls = [] {
+    ParamDecls<CeresSmootherParams> d;
+    // --- The Ceres refinement (post_process = ceres; the maths in planning/ceres_smoother.hpp) ---
+    d.Bool("shortcut_first", "refine the shortcut path (true) or the raw RRT* path (false)",
+           &CeresSmootherParams::shortcut_first);
+    d.Real("spacing_m", "m", 0.01, 100, "densification: at most this far between optimised points",
+           &CeresSmootherParams::spacing_m);
+    d.Real("w_smooth", "m", 0, 1e9, "weight of the bending energy (second differences)",
+           &CeresSmootherParams::w_smooth);
+    d.Real("w_length", "", 0, 1e9, "weight of the elastic-band length", &CeresSmootherParams::w_length);
+    d.Real("w_clearance", "1/m^2", 0, 1e9, "weight of the clearance shortfall below the target",
+           &CeresSmootherParams::w_clearance);
+    d.Real("clearance_margin_m", "m", 0, 10, "clearance target = validity radius + this margin",
+           &CeresSmootherParams::clearance_margin_m);
+    d.Real("w_curvature", "m", 0, 1e9, "weight of the curvature above the bound", &CeresSmootherParams::w_curvature);
+    d.Real("max_curvature_per_m", "1/m", 1e-6, 1e6, "curvature bound (omega_max / v_max keeps full speed)",
+           &CeresSmootherParams::max_curvature_per_m);
+    d.Real("w_original", "1/m^2", 0, 1e9, "weight of the distance to the densified input path",
+           &CeresSmootherParams::w_original);
+    d.Real("keep_start_heading_max_rad", "rad", 0, kPi,
+           "keep the start heading when the first leg leaves within this of it",
+           &CeresSmootherParams::keep_start_heading_max_rad);
+    d.Int("max_iterations", "", 0, 100000, "Levenberg-Marquardt iteration bound", &CeresSmootherParams::max_iterations);
+    d.Real("field_resolution_m", "m", 0.01, 10, "grid spacing of the sampled clearance field",
+           &CeresSmootherParams::field_resolution_m);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -52,6 +52,7 @@
 #include <string>
 #include <vector>
 
+#include "m3p/common/param_decl.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/planning/path_processing.hpp"
 
@@ -74,6 +75,9 @@ struct CeresSmootherParams {
   /// Empty if valid; otherwise names the first offending field and what it expects.
   std::string Invalid() const;
 };
+
+/// The fields of CeresSmootherParams as parameters (sim/params.cpp mounts them as "ceres.*").
+const ParamDecls<CeresSmootherParams>& CeresSmootherParamDecls();
 
 class CeresPathSmoother final : public PathPostProcessor {
  public:

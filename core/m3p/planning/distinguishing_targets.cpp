@@ -208,4 +208,21 @@ bool NoModeCanBeSingledOut(const GaussianMixture& belief, const UniquenessGraph&
   return true;
 }
 
+const ParamDecls<DistinguishParams>& DistinguishParamDecls() {
+  static const ParamDecls<DistinguishParams> decls = [] {
+    ParamDecls<DistinguishParams> d;
+    d.Real("range_tolerance_m", "m", 0, 100, "same-ID landmarks closer in range look alike ...",
+           &DistinguishParams::range_tolerance_m);
+    d.Real("bearing_tolerance_rad", "rad", 0, kPi, "... and in bearing", &DistinguishParams::bearing_tolerance_rad);
+    d.Int("max_view_comparisons", "", 1, 1000000000,
+          "view comparisons per target ranking (nodes ranked per mode shrink with the mode count)",
+          &DistinguishParams::max_view_comparisons);
+    d.Real("max_replay_error_m", "m", 0, 1e6,
+           "indistinguishable test: some node within this replay error must have been compared",
+           &DistinguishParams::max_replay_error_m);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -33,6 +33,7 @@
 #include <vector>
 
 #include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/planning/models.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
 
@@ -52,6 +53,9 @@ struct DistinguishParams {
   /// over cells of this size whose centres keep the robot disk free).
   double reachability_cell_m = 0.25;
 };
+
+/// The fields of DistinguishParams as parameters (sim/params.cpp mounts them as "distinguish.*").
+const ParamDecls<DistinguishParams>& DistinguishParamDecls();
 
 /// v_j = to (+) (from (-) v): pose v, seen from `from`, replayed from `to`.
 Pose TransportPose(const Pose& from, const Pose& to, const Pose& v);

@@ -193,4 +193,34 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
   return choice;
 }
 
+const ParamDecls<ExplorationParams>& ExplorationParamDecls() {
+  static const ParamDecls<ExplorationParams> decls = [] {
+    ParamDecls<ExplorationParams> d;
+    // --- Information first (planning/exploration.hpp) ---
+    d.Int("max_planning_modes", "modes", 1, 1000000000,
+          "NBM3P plans for beliefs of at most this many modes; larger ones explore first",
+          &ExplorationParams::max_planning_modes);
+    d.Real("max_collision_risk", "", 0, 1, "largest weight of modes an exploratory motion may drive into an obstacle",
+           &ExplorationParams::max_collision_risk);
+    d.Real("max_drive_m", "m", 0.25, 1000,
+           "longest drive of an exploratory primitive (0.25, 0.5, 1 m, then doubling up to this)",
+           &ExplorationParams::max_drive_m);
+    d.Real("clearance_m", "m", 0, 10, "extra clearance when a mode's exploratory path is checked",
+           &ExplorationParams::clearance_m);
+    d.Real("constraint_margin_m", "m", 0, 10,
+           "while exploring, remove modes whose robot disk, shrunk by this, collides",
+           &ExplorationParams::constraint_margin_m);
+    d.Real("info_tolerance", "", 0, 1,
+           "primitives within this fraction of the most informative count as equally informative",
+           &ExplorationParams::info_tolerance);
+    d.Int("max_motions", "motions", 0, 1000000, "exploratory motions per recovery at most",
+          &ExplorationParams::max_motions);
+    d.Int("max_uninformative_motions", "motions", 0, 1000000,
+          "... and at most this many in a row that are expected to learn nothing",
+          &ExplorationParams::max_uninformative_motions);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

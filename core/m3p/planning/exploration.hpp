@@ -37,6 +37,7 @@
 
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/planning/models.hpp"
 
 namespace m3p {
@@ -79,6 +80,9 @@ struct ExplorationParams {
   int max_uninformative_motions = 0;
   std::size_t parallel_grain = 64;  ///< modes per task
 };
+
+/// The fields of ExplorationParams as parameters (sim/params.cpp mounts them as "exploration.*").
+const ParamDecls<ExplorationParams>& ExplorationParamDecls();
 
 /// One evaluated primitive.
 struct ExplorationMotion {

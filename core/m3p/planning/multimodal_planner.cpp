@@ -343,4 +343,51 @@ PolicyChoice RandomPolicyPlanner::ChoosePolicy(const GaussianMixture& belief,
   return c;
 }
 
+const ParamDecls<Nbm3pParams>& Nbm3pParamDecls() {
+  static const ParamDecls<Nbm3pParams> decls = [] {
+    ParamDecls<Nbm3pParams> d;
+    d.Int("candidates_per_mode", "", 1, 64,
+          "RRT* candidates per mode, each from its own stream (1: the paper's one per mode)",
+          &Nbm3pParams::candidates_per_mode);
+    d.Bool("align_final_heading", "turn to the target node's heading at the end of a policy",
+           &Nbm3pParams::align_final_heading);
+    // --- Targets, candidates and the choice (Algorithms 4 and 5; robustness rules) ---
+    d.Enum<TargetRule>(
+        "target_rule",
+        {{"distinguishing", TargetRule::kDistinguishing}, {"uniqueness_graph", TargetRule::kUniquenessGraph}},
+        "distinguishing: the node that tells the most mode weight apart (planning/distinguishing_targets.hpp); "
+        "uniqueness_graph: Algorithm 4",
+        &Nbm3pParams::target_rule);
+    d.Enum<PolicySelection>(
+        "selection", {{"chance_constrained", PolicySelection::kChanceConstrained}, {"paper", PolicySelection::kPaper}},
+        "chance_constrained: the most informative policy whose collision risk is within max_collision_risk; paper: "
+        "Algorithm 5, sum of w x (gain - c_fail / k)",
+        &Nbm3pParams::selection);
+    d.Enum<InformationMeasure>(
+        "information",
+        {{"modes_then_entropy", InformationMeasure::kModeCountThenEntropy},
+         {"modes", InformationMeasure::kModeCount},
+         {"entropy", InformationMeasure::kWeightEntropy}},
+        "what a rollout counts: modes removed (ties broken by the drop of the weights' entropy), modes only, or the "
+        "entropy drop",
+        &Nbm3pParams::information);
+    d.Real("max_collision_risk", "", 0, 1,
+           "chance_constrained: largest weight of hypotheses whose own robot may collide",
+           &Nbm3pParams::max_collision_risk);
+    d.Int("targets_per_mode", "targets", 1, 1000, "candidates per mode: its best targets",
+          &Nbm3pParams::targets_per_mode);
+    d.Bool("skip_visited_targets", "do not send a mode again to a target it reached without progress",
+           &Nbm3pParams::skip_visited_targets);
+    d.Int("max_candidate_modes", "modes", 0, 1000000,
+          "plan candidates from at most this many (heaviest, spread-out) modes (0: all)",
+          &Nbm3pParams::max_candidate_modes);
+    d.Real("candidate_spacing_m", "m", 0, 1e6, "candidate source modes at least this far apart ...",
+           &Nbm3pParams::candidate_spacing_m);
+    d.Real("candidate_spacing_rad", "rad", 0, kPi, "... or this far apart in heading",
+           &Nbm3pParams::candidate_spacing_rad);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -15,6 +15,7 @@
 
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/models.hpp"
 #include "m3p/planning/path_processing.hpp"
@@ -134,6 +135,9 @@ struct Nbm3pParams {
   /// not depend on it.
   int candidates_per_mode = 1;
 };
+
+/// The fields of Nbm3pParams as parameters (sim/params.cpp mounts them as "nbm3p.*").
+const ParamDecls<Nbm3pParams>& Nbm3pParamDecls();
 
 /// The names Nbm3pParams::controls accepts.
 inline const std::vector<std::string>& ControlsKindNames() {

@@ -190,4 +190,25 @@ TrackedControls TrackPath(const Pose& start, const std::vector<Pose>& waypoints,
   return out;
 }
 
+const ParamDecls<PathTrackingParams>& PathTrackingParamDecls() {
+  static const ParamDecls<PathTrackingParams> decls = [] {
+    ParamDecls<PathTrackingParams> d;
+    d.Real("corner_turn_rad", "rad", 0.01, kPi, "vertices turning more are corners: turn in place",
+           &PathTrackingParams::corner_turn_rad);
+    d.Real("max_fillet_tangent_m", "m", 0, 100, "a fillet starts at most this far before its vertex",
+           &PathTrackingParams::max_fillet_tangent_m);
+    d.Real("turn_in_place_above_rad", "rad", 0, kPi,
+           "heading error at a stretch's start above which the robot turns in place first",
+           &PathTrackingParams::turn_in_place_above_rad);
+    d.Real("heading_gain_per_m", "1/m", 0, 1e3, "k_theta of the path-following law",
+           &PathTrackingParams::heading_gain_per_m);
+    d.Real("lateral_gain_per_m2", "1/m^2", 0, 1e3, "k_d of the path-following law",
+           &PathTrackingParams::lateral_gain_per_m2);
+    d.Real("end_tolerance_m", "m", 1e-6, 10, "noise-free end error above which a straight correction is added",
+           &PathTrackingParams::end_tolerance_m);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

@@ -38,6 +38,7 @@
 #include <string>
 #include <vector>
 
+#include "m3p/common/param_decl.hpp"
 #include "m3p/common/types.hpp"
 #include "m3p/models/unicycle.hpp"
 
@@ -54,6 +55,9 @@ struct PathTrackingParams {
   /// Empty if valid; otherwise names the first offending field and what it expects.
   std::string Invalid() const;
 };
+
+/// The fields of PathTrackingParams as parameters (sim/params.cpp mounts them as "tracking.*").
+const ParamDecls<PathTrackingParams>& PathTrackingParamDecls();
 
 struct TrackedControls {
   std::vector<Control> controls;

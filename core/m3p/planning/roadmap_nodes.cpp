@@ -23,4 +23,18 @@ std::vector<Pose> SampleRoadmapNodes(const CollisionMap& map, double robot_radiu
   return nodes;
 }
 
+const ParamDecls<RoadmapNodeParams>& RoadmapNodeParamDecls() {
+  static const ParamDecls<RoadmapNodeParams> decls = [] {
+    ParamDecls<RoadmapNodeParams> d;
+    // --- Roadmap nodes and the uniqueness graph (Algorithm 4) ---
+    // Bounded by memory (limits.hpp): the uniqueness graph may join every pair of nodes.
+    d.Int("count", "nodes", 1, 5000, "roadmap nodes sampled for the uniqueness graph (and FIRM)",
+          &RoadmapNodeParams::count);
+    d.Real("clearance_m", "m", 0, 10, "extra clearance of a roadmap node beyond the robot radius",
+           &RoadmapNodeParams::clearance_m);
+    return d;
+  }();
+  return decls;
+}
+
 }  // namespace m3p

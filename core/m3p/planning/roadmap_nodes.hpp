@@ -5,6 +5,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "m3p/common/param_decl.hpp"
 #include "m3p/common/types.hpp"
 #include "m3p/geometry/collision_map.hpp"
 
@@ -15,6 +16,9 @@ struct RoadmapNodeParams {
   double clearance_m = 0.15;  ///< extra clearance beyond the robot radius a node must have
   int max_attempts_per_node = 1000;
 };
+
+/// The fields of RoadmapNodeParams as parameters (sim/params.cpp mounts them as "roadmap.*").
+const ParamDecls<RoadmapNodeParams>& RoadmapNodeParamDecls();
 
 /// `count` poses whose disks of radius robot_radius + clearance are collision free, drawn from the
 /// stream (seed, kRoadmapNodes). Fewer are returned only if the free space is (nearly) empty.

@@ -247,41 +247,23 @@ struct FastScratch {
 };
 
 // Which of the normalised log-weights `lw` (modes in belief order) survive GaussianMixture's pruning
-// step under gmm.prune_rule: kPaper, below delta_w goes but never the heaviest (Prune); kNegligible,
-// below min(delta_w, prune_relative x w_max), lightest first (ties: the later mode first) while the
-// removed mass stays within prune_mass_budget (PruneNegligible); kUnexplained, the same among the modes
-// `eligible` marks (those that have failed to explain a measurement: in the belief or in this rollout).
+// step under gmm.prune_rule: the belief's own selection (SelectBelowThreshold, SelectNegligibleModes) on
+// the weights exp(lw), with `eligible` marking, for kUnexplained, the modes that have failed to explain a
+// measurement (in the belief or in this rollout).
 void PruneKeep(const std::vector<double>& lw, const GmmParams& gmm, std::vector<char>* keep,
                const std::vector<char>* eligible = nullptr) {
   const std::size_t n = lw.size();
-  keep->assign(n, 1);
-  if (n <= 1) return;
-  std::size_t heaviest = 0;
-  for (std::size_t p = 1; p < n; ++p)
-    if (lw[p] > lw[heaviest]) heaviest = p;
+  thread_local std::vector<double> w;
+  w.resize(n);
+  for (std::size_t p = 0; p < n; ++p) w[p] = std::exp(lw[p]);
   if (gmm.prune_rule == PruneRule::kPaper) {
-    for (std::size_t p = 0; p < n; ++p) (*keep)[p] = p == heaviest || std::exp(lw[p]) >= gmm.delta_w ? 1 : 0;
-    return;
+    SelectBelowThreshold(w, gmm.delta_w, keep);
+  } else {
+    const bool only_eligible = gmm.prune_rule == PruneRule::kUnexplained && eligible;
+    SelectNegligibleModes(w, 1.0, gmm.delta_w, gmm.prune_relative, gmm.prune_mass_budget,
+                          only_eligible ? eligible : nullptr, gmm.prune_strong_relative, keep);
   }
-  const double limit = std::min(gmm.delta_w, gmm.prune_relative * std::exp(lw[heaviest]));
-  thread_local std::vector<std::size_t> light;
-  light.clear();
-  const bool only_eligible = gmm.prune_rule == PruneRule::kUnexplained && eligible;
-  for (std::size_t p = 0; p < n; ++p)
-    if (std::exp(lw[p]) < limit &&
-        (!only_eligible || (*eligible)[p] || lw[p] < lw[heaviest] + std::log(gmm.prune_strong_relative)))
-      light.push_back(p);
-  std::stable_sort(light.begin(), light.end(), [&](std::size_t a, std::size_t b) {
-    if (lw[a] != lw[b]) return lw[a] < lw[b];
-    return a > b;
-  });
-  double removed = 0.0;
-  for (std::size_t p : light) {
-    const double w = std::exp(lw[p]);
-    if (removed + w > gmm.prune_mass_budget) break;
-    removed += w;
-    (*keep)[p] = 0;
-  }
+  for (char& k : *keep) k = k ? 0 : 1;  // drop -> keep
 }
 
 // kNegligible: is any weight below the pruning limit (so that an update without charges may still
@@ -502,8 +484,8 @@ void RolloutAllHypotheses(const GaussianMixture& belief, const std::vector<Contr
         }
         // Nothing charged: the weights stay as they are, and so do the survivors unless a light
         // mode that the negligible rule's mass budget kept last step may go now.
-        const bool prune = any_charged || (gmm.prune_rule != PruneRule::kPaper &&
-                                           AnyBelowNegligibleLimit(g.log_weight, max_log, gmm));
+        const bool prune =
+            any_charged || (gmm.prune_rule != PruneRule::kPaper && AnyBelowNegligibleLimit(g.log_weight, max_log, gmm));
         if (!prune) {
           next.survivors = g.survivors;
           next.log_weight = g.log_weight;
@@ -570,6 +552,33 @@ void ValidateRolloutParams(const RolloutParams& params) {
   if (params.model == "fast" && params.collision_model == CollisionModel::kHypothesis)
     throw InputError("planner configuration", "rollout.collision_model",
                      "paper or avoidable with rollout.model = fast (hypothesis needs the exact model)");
+}
+
+const ParamDecls<RolloutParams>& RolloutParamDecls() {
+  static const ParamDecls<RolloutParams> decls = [] {
+    ParamDecls<RolloutParams> d;
+    // --- Algorithm 6 ---
+    d.Real("c_fail", "", 0, 1e300, "collision penalty of Algorithm 6 (charged c_fail / k)", &RolloutParams::c_fail);
+    d.Int("max_steps", "steps", 0, 10000000, "rollout horizon (0: the whole policy)", &RolloutParams::max_steps);
+    d.Choice("model", {"exact", "fast"},
+             "exact: every mode's filter per (policy, hypothesis); fast: observation agreement classes per "
+             "policy, modes^2 instead of modes^3, with collision_model paper or avoidable (planning/rollout.hpp)",
+             &RolloutParams::model);
+    d.Real("agreement_sigmas", "", 0, 1e3,
+           "fast model: observations agree within this many sensor sigmas in range and bearing",
+           &RolloutParams::agreement_sigmas);
+    d.Enum<CollisionModel>(
+        "collision_model",
+        {{"avoidable", CollisionModel::kAvoidable},
+         {"paper", CollisionModel::kPaper},
+         {"hypothesis", CollisionModel::kHypothesis}},
+        "avoidable: stop where the receding horizon replans, charge only collisions it could not avoid; paper: any "
+        "mode collides -> -c_fail / k; hypothesis: only the hypothesised robot collides, other modes driven into "
+        "obstacles are removed",
+        &RolloutParams::collision_model);
+    return d;
+  }();
+  return decls;
 }
 
 }  // namespace m3p

@@ -72,6 +72,7 @@
 #include <vector>
 
 #include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/planning/models.hpp"
 
 namespace m3p {
@@ -94,6 +95,9 @@ struct RolloutParams {
   std::string model = "exact";
   double agreement_sigmas = 1.0;  ///< fast: observations agree within this many innovation sigmas
 };
+
+/// The fields of RolloutParams as parameters (sim/params.cpp mounts them as "rollout.*").
+const ParamDecls<RolloutParams>& RolloutParamDecls();
 
 struct RolloutResult {
   double gain = 0.0;            ///< Delta I_ij (mode count reduction minus the collision charge)

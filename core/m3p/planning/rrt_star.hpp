@@ -19,6 +19,7 @@
 #include <string>
 #include <vector>
 
+#include "m3p/common/param_decl.hpp"
 #include "m3p/common/types.hpp"
 #include "m3p/geometry/collision_map.hpp"
 
@@ -39,6 +40,9 @@ struct RrtStarParams {
   std::string backend = "ompl";
 };
 
+/// The fields of RrtStarParams as parameters (sim/params.cpp mounts them as "rrt.*").
+const ParamDecls<RrtStarParams>& RrtStarParamDecls();
+
 struct PlannedPath {
   bool solved = false;          ///< an exact solution was found
   std::vector<Pose> waypoints;  ///< start ... goal
@@ -51,6 +55,10 @@ struct PlannedPath {
 /// Mix64(stream_key + a), so the result stays a function of the key.
 PlannedPath PlanRrtStar(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
                         const RrtStarParams& params, std::uint64_t stream_key);
+
+/// One run of the OMPL backend (no retries); `iterations` planner iterations from the stream `stream_key`.
+PlannedPath PlanRrtStarOmplOnce(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,
+                                const RrtStarParams& params, int iterations, std::uint64_t stream_key);
 
 /// One run of the native backend (no retries); `iterations` samples from the stream `stream_key`.
 PlannedPath PlanRrtStarNativeOnce(const CollisionMap& map, double robot_radius_m, const Pose& start, const Pose& goal,

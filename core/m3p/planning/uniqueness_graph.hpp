@@ -18,6 +18,7 @@
 
 #include <vector>
 
+#include "m3p/common/param_decl.hpp"
 #include "m3p/common/types.hpp"
 #include "m3p/models/landmark_sensor.hpp"
 
@@ -26,6 +27,9 @@ namespace m3p {
 struct UniquenessGraphParams {
   double min_separation_m = 0.0;  ///< join only nodes farther apart than this (authors: 2 x range)
 };
+
+/// The fields of UniquenessGraphParams as parameters (sim/params.cpp mounts them as "uniqueness.*").
+const ParamDecls<UniquenessGraphParams>& UniquenessGraphParamDecls();
 
 class UniquenessGraph {
  public:
@@ -62,6 +66,9 @@ struct TargetSelectionParams {
   double min_target_distance_m = 1.0;    ///< targets closer to the mode than this are skipped
   int min_visible_landmarks = 1;         ///< targets must see at least this many landmarks
 };
+
+/// The fields of TargetSelectionParams as parameters (sim/params.cpp mounts them as "targets.*").
+const ParamDecls<TargetSelectionParams>& TargetSelectionParamDecls();
 
 /// Algorithm 4 for every mode at once (the neighbourhoods are shared). Returns one node index per
 /// mean (-1 where the neighbourhood holds no eligible node).

@@ -29,6 +29,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/tolerant_xml.hpp"
 #include "m3p/scenario/scenario.hpp"
@@ -38,13 +39,6 @@ namespace m3p {
 namespace {
 
 namespace fs = std::filesystem;
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
-}
 
 std::string Line(int line) { return "line " + std::to_string(line); }
 

@@ -14,6 +14,7 @@
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/scenario/scenario.hpp"
@@ -29,13 +30,6 @@ std::string Count(double v) {
   else
     std::snprintf(buf, sizeof(buf), "%.3g", v);
   return buf;
-}
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
 }
 
 /// Cells of a grid of `cell` over `extent` as the constructors compute them (ceil, at least 1).

@@ -25,6 +25,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 #include "m3p/scenario/scenario.hpp"
 
 namespace m3p {
@@ -54,13 +55,6 @@ constexpr double kUniqueOffsetM = 0.3;  // corridor landmarks sit this far north
 constexpr double kKidnapLocal[3] = {0.25, 0.25, 0.8};
 constexpr double kStartLocal[3] = {0.75, 0.25, 1.5707963267948966};
 constexpr double kGoalLocal[3] = {0.50, 0.50, 0.0};
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
-}
 
 Polygon Rect(std::string name, double x0, double y0, double x1, double y1) {
   Polygon p;

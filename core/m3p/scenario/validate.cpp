@@ -10,21 +10,14 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 #include "m3p/common/limits.hpp"
-#include "m3p/firm/firm.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/scenario/scenario.hpp"
 
 namespace m3p {
 
 namespace {
-
-std::string Num(double v) {
-  std::ostringstream out;
-  out.precision(10);
-  out << v;
-  return out.str();
-}
 
 std::string Point(const Vec2& p) {
   std::ostringstream out;
@@ -161,7 +154,7 @@ void ValidateScenario(const Scenario& scenario, bool require_kidnap) {
            "expected a number in (0, " + Num(max_radius_m) + "], got " + Num(scenario.robot_radius_m));
 
   // FIRM samples at most max_nodes nodes: a larger minimum would silently become max_nodes.
-  const int max_nodes = FirmParams{}.max_nodes;
+  const int max_nodes = limits::kFirmMaxNodesDefault;
   if (scenario.min_roadmap_nodes < 1 || scenario.min_roadmap_nodes > max_nodes)
     v.Fail("roadmap.min_nodes", "expected an integer in [1, " + std::to_string(max_nodes) +
                                     "] (FIRM grows its roadmap to at most " + std::to_string(max_nodes) +

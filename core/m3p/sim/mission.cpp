@@ -4,6 +4,7 @@
 
 #include "m3p/belief/lost_detector.hpp"
 #include "m3p/common/error.hpp"
+#include "m3p/common/format.hpp"
 #include "m3p/common/rng.hpp"
 
 namespace m3p {
@@ -11,7 +12,6 @@ namespace m3p {
 namespace {
 
 using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 
 enum class Leg { kGoal, kLost, kCollision, kStepLimit, kUnreachable, kGoalFunnelMissed, kEdgeFailed, kNotLocalized };
 

@@ -10,536 +10,71 @@
 #include "m3p/common/format.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/common/tolerant_xml.hpp"
+#include "m3p/sim/registry.hpp"
 
 namespace m3p {
 
 namespace {
 
-std::string RealText(double v) { return Format("%.17g", v); }
-
-// Parsers accept exactly one value: the whole text, no trailing garbage.
-bool ParseReal(const std::string& text, double* out) {
-  const std::optional<double> v = ParseDouble(text);
-  if (!v || !std::isfinite(*v)) return false;
-  *out = *v;
-  return true;
-}
-
-bool ParseInteger(const std::string& text, long long* out) {
-  const std::optional<double> v = ParseDouble(text);  // accepts "1e3" as a count
-  if (!v || !std::isfinite(*v) || std::floor(*v) != *v || std::abs(*v) > 9.0e15) return false;
-  *out = static_cast<long long>(*v);
-  return true;
-}
-
-bool ParseBool(const std::string& text, bool* out) {
-  if (text == "true" || text == "yes" || text == "on" || text == "1") return *out = true, true;
-  if (text == "false" || text == "no" || text == "off" || text == "0") return *out = false, true;
-  return false;
-}
-
-ParamInfo Base(std::string name, ParamKind kind, std::string unit, double lo, double hi, std::string doc) {
-  ParamInfo p;
-  p.name = std::move(name);
-  p.kind = kind;
-  p.unit = std::move(unit);
-  p.min = lo;
-  p.max = hi;
-  p.doc = std::move(doc);
-  return p;
-}
-
-ParamInfo Real(std::string name, std::string unit, double lo, double hi, std::string doc,
-               double& (*field)(PlannerConfig&)) {
-  ParamInfo p = Base(std::move(name), ParamKind::kReal, std::move(unit), lo, hi, std::move(doc));
-  p.get = [field](const PlannerConfig& c) { return RealText(field(const_cast<PlannerConfig&>(c))); };
-  p.set = [field, lo, hi](PlannerConfig* c, const std::string& text) {
-    double v = 0.0;
-    if (!ParseReal(text, &v) || v < lo || v > hi) return false;
-    field(*c) = v;
-    return true;
-  };
-  return p;
-}
-
-template <typename Int>
-ParamInfo Integer(std::string name, std::string unit, double lo, double hi, std::string doc,
-                  Int& (*field)(PlannerConfig&)) {
-  ParamInfo p = Base(std::move(name), ParamKind::kInt, std::move(unit), lo, hi, std::move(doc));
-  p.get = [field](const PlannerConfig& c) { return std::to_string(field(const_cast<PlannerConfig&>(c))); };
-  p.set = [field, lo, hi](PlannerConfig* c, const std::string& text) {
-    long long v = 0;
-    if (!ParseInteger(text, &v) || static_cast<double>(v) < lo || static_cast<double>(v) > hi) return false;
-    field(*c) = static_cast<Int>(v);
-    return true;
-  };
-  return p;
-}
-
-ParamInfo Int(std::string name, std::string unit, double lo, double hi, std::string doc,
-              int& (*field)(PlannerConfig&)) {
-  return Integer<int>(std::move(name), std::move(unit), lo, hi, std::move(doc), field);
-}
-
-ParamInfo Size(std::string name, std::string unit, double lo, double hi, std::string doc,
-               std::size_t& (*field)(PlannerConfig&)) {
-  return Integer<std::size_t>(std::move(name), std::move(unit), lo, hi, std::move(doc), field);
-}
-
-ParamInfo Bool(std::string name, std::string doc, bool& (*field)(PlannerConfig&)) {
-  ParamInfo p = Base(std::move(name), ParamKind::kBool, "", 0, 1, std::move(doc));
-  p.get = [field](const PlannerConfig& c) {
-    return std::string(field(const_cast<PlannerConfig&>(c)) ? "true" : "false");
-  };
-  p.set = [field](PlannerConfig* c, const std::string& text) {
-    bool v = false;
-    if (!ParseBool(text, &v)) return false;
-    field(*c) = v;
-    return true;
-  };
-  return p;
-}
-
-ParamInfo Choice(std::string name, std::vector<std::string> choices, std::string doc,
-                 std::string& (*field)(PlannerConfig&)) {
-  ParamInfo p = Base(std::move(name), ParamKind::kChoice, "", 0, 0, std::move(doc));
-  p.choices = choices;
-  p.get = [field](const PlannerConfig& c) { return field(const_cast<PlannerConfig&>(c)); };
-  p.set = [field, choices](PlannerConfig* c, const std::string& text) {
-    if (std::find(choices.begin(), choices.end(), text) == choices.end()) return false;
-    field(*c) = text;
-    return true;
-  };
-  return p;
-}
-
-// A choice bound to an enum field: `names` lists (text, value) in the documented order.
-template <typename E>
-ParamInfo EnumChoice(std::string name, std::vector<std::pair<std::string, E>> names, std::string doc,
-                     E& (*field)(PlannerConfig&)) {
-  ParamInfo p = Base(std::move(name), ParamKind::kChoice, "", 0, 0, std::move(doc));
-  for (const auto& [text, value] : names) p.choices.push_back(text);
-  p.get = [field, names](const PlannerConfig& c) {
-    const E v = field(const_cast<PlannerConfig&>(c));
-    for (const auto& [text, value] : names)
-      if (value == v) return text;
-    return std::string("?");
-  };
-  p.set = [field, names](PlannerConfig* c, const std::string& text) {
-    for (const auto& [t, value] : names)
-      if (t == text) {
-        field(*c) = value;
-        return true;
-      }
-    return false;
-  };
-  return p;
-}
-
 using C = PlannerConfig;
 
 std::vector<ParamInfo> MakeParams() {
-  std::vector<ParamInfo> v;
+  ParamDecls<C> all;
   // --- The planner and its swappable steps ---
-  v.push_back(Choice("planner", {"nbm3p", "random"},
-                     "policy choice: nbm3p (Algorithms 5-6) or random (the paper's Remark 1 baseline)",
-                     [](C& c) -> std::string& { return c.planner; }));
-  v.push_back(Choice("belief", {"gmm", "particles"},
-                     "the robot's belief: gmm (the mixture, Algorithms 1-2) or particles (the particle filter's "
-                     "clusters are the modes; sim/particle_recovery.hpp)",
-                     [](C& c) -> std::string& { return c.belief; }));
-  v.push_back(Choice("post_process", PathPostProcessorNames(),
-                     "path post-processing between RRT* and the controls (ceres: planning/ceres_smoother.hpp)",
-                     [](C& c) -> std::string& { return c.path_post_processor; }));
-  // --- The Ceres refinement (post_process = ceres; the maths in planning/ceres_smoother.hpp) ---
-  v.push_back(Bool("ceres.shortcut_first", "refine the shortcut path (true) or the raw RRT* path (false)",
-                   [](C& c) -> bool& { return c.ceres.shortcut_first; }));
-  v.push_back(Real("ceres.spacing_m", "m", 0.01, 100, "densification: at most this far between optimised points",
-                   [](C& c) -> double& { return c.ceres.spacing_m; }));
-  v.push_back(Real("ceres.w_smooth", "m", 0, 1e9, "weight of the bending energy (second differences)",
-                   [](C& c) -> double& { return c.ceres.w_smooth; }));
-  v.push_back(Real("ceres.w_length", "", 0, 1e9, "weight of the elastic-band length",
-                   [](C& c) -> double& { return c.ceres.w_length; }));
-  v.push_back(Real("ceres.w_clearance", "1/m^2", 0, 1e9, "weight of the clearance shortfall below the target",
-                   [](C& c) -> double& { return c.ceres.w_clearance; }));
-  v.push_back(Real("ceres.clearance_margin_m", "m", 0, 10, "clearance target = validity radius + this margin",
-                   [](C& c) -> double& { return c.ceres.clearance_margin_m; }));
-  v.push_back(Real("ceres.w_curvature", "m", 0, 1e9, "weight of the curvature above the bound",
-                   [](C& c) -> double& { return c.ceres.w_curvature; }));
-  v.push_back(Real("ceres.max_curvature_per_m", "1/m", 1e-6, 1e6,
-                   "curvature bound (omega_max / v_max keeps full speed)",
-                   [](C& c) -> double& { return c.ceres.max_curvature_per_m; }));
-  v.push_back(Real("ceres.w_original", "1/m^2", 0, 1e9, "weight of the distance to the densified input path",
-                   [](C& c) -> double& { return c.ceres.w_original; }));
-  v.push_back(Real("ceres.keep_start_heading_max_rad", "rad", 0, kPi,
-                   "keep the start heading when the first leg leaves within this of it",
-                   [](C& c) -> double& { return c.ceres.keep_start_heading_max_rad; }));
-  v.push_back(Int("ceres.max_iterations", "", 0, 100000, "Levenberg-Marquardt iteration bound",
-                  [](C& c) -> int& { return c.ceres.max_iterations; }));
-  v.push_back(Real("ceres.field_resolution_m", "m", 0.01, 10, "grid spacing of the sampled clearance field",
-                   [](C& c) -> double& { return c.ceres.field_resolution_m; }));
-  // --- Gaussian mixture (eq. 1-3, Algorithm 2) ---
-  v.push_back(Real("gmm.delta_w", "", 0, 1, "modes below this normalised weight are removed",
-                   [](C& c) -> double& { return c.gmm.delta_w; }));
-  v.push_back(Real("gmm.gamma_rate", "", 0, 1e6, "c of Algorithm 2's gamma = exp(-c alpha beta)",
-                   [](C& c) -> double& { return c.gmm.gamma_rate; }));
-  v.push_back(Real("gmm.merge_distance_m", "m", 0, 100, "merge modes whose positions are closer than this ...",
-                   [](C& c) -> double& { return c.gmm.merge_distance_m; }));
-  v.push_back(Real("gmm.merge_angle_rad", "rad", 0, kPi, "... and whose headings differ by less than this",
-                   [](C& c) -> double& { return c.gmm.merge_angle_rad; }));
-  v.push_back(Size("gmm.parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel",
-                   [](C& c) -> std::size_t& { return c.gmm.parallel_grain; }));
-  v.push_back(EnumChoice<PruneRule>(
-      "gmm.prune_rule",
-      {{"unexplained", PruneRule::kUnexplained}, {"negligible", PruneRule::kNegligible}, {"paper", PruneRule::kPaper}},
-      "unexplained: as negligible, and only modes that have failed to explain a measurement (or are below "
-      "prune_strong_relative); negligible: remove "
-      "light modes only while their total stays within the mass budget (never equally likely ones); paper: every "
-      "mode below delta_w",
-      [](C& c) -> PruneRule& { return c.gmm.prune_rule; }));
-  v.push_back(Real("gmm.prune_relative", "", 0, 1,
-                   "negligible: a removed mode is also lighter than this x the heaviest",
-                   [](C& c) -> double& { return c.gmm.prune_relative; }));
-  v.push_back(Real("gmm.prune_mass_budget", "", 0, 1, "negligible: the removed modes together weigh at most this",
-                   [](C& c) -> double& { return c.gmm.prune_mass_budget; }));
-  v.push_back(Real("gmm.prune_strong_relative", "", 0, 1,
-                   "unexplained: a mode lighter than this x the heaviest may go although it explained everything",
-                   [](C& c) -> double& { return c.gmm.prune_strong_relative; }));
-  v.push_back(EnumChoice<ImpossibleRule>(
-      "gmm.impossible_rule",
-      {{"robot_disk", ImpossibleRule::kRobotDisk}, {"mean_in_obstacle", ImpossibleRule::kMeanInObstacle}},
-      "a mode is impossible when the robot disk at its mean (shrunk by its uncertainty) collides, or only when the "
-      "mean is inside an obstacle",
-      [](C& c) -> ImpossibleRule& { return c.gmm.impossible_rule; }));
-  v.push_back(Real("gmm.impossible_margin_sigmas", "", 0, 100, "robot_disk: shrink the disk by this many sigma_p ...",
-                   [](C& c) -> double& { return c.gmm.impossible_margin_sigmas; }));
-  v.push_back(Real("gmm.impossible_min_margin_m", "m", 0, 10, "... and at least this much",
-                   [](C& c) -> double& { return c.gmm.impossible_min_margin_m; }));
-  // --- Measurement update and data association ---
-  v.push_back(Real("measurement.gate_mahalanobis_sq", "", 0, 1e9, "association gate on D^2 (chi2 2 dof 0.9999)",
-                   [](C& c) -> double& { return c.gmm.measurement.gate_mahalanobis_sq; }));
-  v.push_back(Real("measurement.unmatched_mahalanobis_sq", "", 0, 1e9,
-                   "D^2 charged per unexplained measurement (chi2 2 dof 0.999)",
-                   [](C& c) -> double& { return c.gmm.measurement.unmatched_mahalanobis_sq; }));
-  v.push_back(Real("measurement.margin_sigmas", "", 0, 100, "visibility margin in standard deviations of a mode",
-                   [](C& c) -> double& { return c.gmm.measurement.margin_sigmas; }));
-  v.push_back(Real("measurement.margin_min_m", "m", 0, 10, "smallest position margin",
-                   [](C& c) -> double& { return c.gmm.measurement.margin_min_m; }));
-  v.push_back(Real("measurement.margin_max_m", "m", 0, 10, "largest position margin",
-                   [](C& c) -> double& { return c.gmm.measurement.margin_max_m; }));
-  v.push_back(Real("measurement.margin_min_rad", "rad", 0, kPi, "smallest heading margin",
-                   [](C& c) -> double& { return c.gmm.measurement.margin_min_rad; }));
-  v.push_back(Int("measurement.iterations", "", 1, 100, "EKF update iterations (> 1: iterated EKF)",
-                  [](C& c) -> int& { return c.gmm.measurement.iterations; }));
-  // --- Algorithm 1 ---
-  v.push_back(Real("initial_belief.spacing_m", "m", 0.05, 100, "lattice spacing in x and y",
-                   [](C& c) -> double& { return c.initial_belief.spacing_m; }));
-  v.push_back(Real("initial_belief.heading_step_rad", "rad", 0.01, 2 * kPi, "lattice spacing in heading",
-                   [](C& c) -> double& { return c.initial_belief.heading_step_rad; }));
-  v.push_back(Real("initial_belief.sigma_position_m", "m", 1e-4, 100, "Sigma_0 position standard deviation",
-                   [](C& c) -> double& { return c.initial_belief.sigma_position_m; }));
-  v.push_back(Real("initial_belief.sigma_heading_rad", "rad", 1e-4, 2 * kPi, "Sigma_0 heading standard deviation",
-                   [](C& c) -> double& { return c.initial_belief.sigma_heading_rad; }));
-  v.push_back(Real("initial_belief.prefilter_log_ratio", "", 0, 1e9,
-                   "drop samples whose log-likelihood is this far below the best",
-                   [](C& c) -> double& { return c.initial_belief.prefilter_log_ratio; }));
-  v.push_back(Real("initial_belief.relative_delta_w", "", 0, 1,
-                   "while thousands of modes remain, prune below this fraction of the heaviest",
-                   [](C& c) -> double& { return c.initial_belief.relative_delta_w; }));
-  v.push_back(Int("initial_belief.iekf_iterations", "", 1, 100, "iterated-EKF iterations inside Algorithm 1",
-                  [](C& c) -> int& { return c.initial_belief.iekf_iterations; }));
-  v.push_back(Int("initial_belief.max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",
-                  [](C& c) -> int& { return c.initial_belief.max_iterations; }));
-  v.push_back(Int("initial_belief.stable_iterations", "observations", 1, 10000,
-                  "converged = the same mode count this many observations in a row",
-                  [](C& c) -> int& { return c.initial_belief.stable_iterations; }));
-  // --- Roadmap nodes and the uniqueness graph (Algorithm 4) ---
-  // Bounded by memory (limits.hpp): the uniqueness graph may join every pair of nodes.
-  v.push_back(Int("roadmap.count", "nodes", 1, 5000, "roadmap nodes sampled for the uniqueness graph (and FIRM)",
-                  [](C& c) -> int& { return c.roadmap.count; }));
-  v.push_back(Real("roadmap.clearance_m", "m", 0, 10, "extra clearance of a roadmap node beyond the robot radius",
-                   [](C& c) -> double& { return c.roadmap.clearance_m; }));
-  v.push_back(Real("uniqueness.min_separation_m", "m", 0, 1e6,
-                   "join only uniqueness-graph nodes farther apart than this (authors: 2 x range)",
-                   [](C& c) -> double& { return c.uniqueness.min_separation_m; }));
-  v.push_back(Real("targets.neighbourhood_radius_m", "m", 0, 1e6, "R of Algorithm 4",
-                   [](C& c) -> double& { return c.nbm3p.targets.neighbourhood_radius_m; }));
-  v.push_back(Real("targets.min_target_distance_m", "m", 0, 1e6, "targets closer to the mode than this are skipped",
-                   [](C& c) -> double& { return c.nbm3p.targets.min_target_distance_m; }));
-  v.push_back(Int("targets.min_visible_landmarks", "landmarks", 0, 1000, "targets must see at least this many",
-                  [](C& c) -> int& { return c.nbm3p.targets.min_visible_landmarks; }));
-  // --- RRT* ---
-  v.push_back(Int("rrt.iterations", "", 1, 10000000, "RRT* iteration budget (deterministic termination)",
-                  [](C& c) -> int& { return c.nbm3p.rrt.iterations; }));
-  v.push_back(Real("rrt.range_m", "m", 0, 1e6, "maximum motion length (0: OMPL's default)",
-                   [](C& c) -> double& { return c.nbm3p.rrt.range_m; }));
-  v.push_back(Real("rrt.goal_bias", "", 0, 1, "goal bias", [](C& c) -> double& { return c.nbm3p.rrt.goal_bias; }));
-  v.push_back(Real("rrt.rewire_factor", "", 0, 100, "RRT* rewire factor",
-                   [](C& c) -> double& { return c.nbm3p.rrt.rewire_factor; }));
-  v.push_back(Real("rrt.heading_weight", "", 0, 100, "weight of the SO(2) part of the SE(2) metric",
-                   [](C& c) -> double& { return c.nbm3p.rrt.heading_weight; }));
-  v.push_back(Real("rrt.goal_tolerance", "", 0, 100, "SE(2) distance at which the goal counts as reached",
-                   [](C& c) -> double& { return c.nbm3p.rrt.goal_tolerance; }));
-  v.push_back(Real("rrt.clearance_m", "m", 0, 10, "inflation of the robot radius for planning",
-                   [](C& c) -> double& { return c.nbm3p.rrt.clearance_m; }));
-  v.push_back(Real("rrt.escape_radius_m", "m", 0, 100, "near the start only the bare radius must be free",
-                   [](C& c) -> double& { return c.nbm3p.rrt.escape_radius_m; }));
-  v.push_back(Int("rrt.attempts", "", 1, 20, "RRT* runs on failure (each with twice the iterations)",
-                  [](C& c) -> int& { return c.nbm3p.rrt.attempts; }));
-  v.push_back(Int("nbm3p.candidates_per_mode", "", 1, 64,
-                  "RRT* candidates per mode, each from its own stream (1: the paper's one per mode)",
-                  [](C& c) -> int& { return c.nbm3p.candidates_per_mode; }));
-  v.push_back(Choice("rrt.backend", {"ompl", "native"},
-                     "RRT* implementation: OMPL's RRTstar, or m3p's own (the same algorithm, several times faster)",
-                     [](C& c) -> std::string& { return c.nbm3p.rrt.backend; }));
-  v.push_back(Bool("nbm3p.align_final_heading", "turn to the target node's heading at the end of a policy",
-                   [](C& c) -> bool& { return c.nbm3p.align_final_heading; }));
-  // --- Targets, candidates and the choice (Algorithms 4 and 5; robustness rules) ---
-  v.push_back(EnumChoice<TargetRule>(
-      "nbm3p.target_rule",
-      {{"distinguishing", TargetRule::kDistinguishing}, {"uniqueness_graph", TargetRule::kUniquenessGraph}},
-      "distinguishing: the node that tells the most mode weight apart (planning/distinguishing_targets.hpp); "
-      "uniqueness_graph: Algorithm 4",
-      [](C& c) -> TargetRule& { return c.nbm3p.target_rule; }));
-  v.push_back(Real("distinguish.range_tolerance_m", "m", 0, 100, "same-ID landmarks closer in range look alike ...",
-                   [](C& c) -> double& { return c.nbm3p.distinguish.range_tolerance_m; }));
-  v.push_back(Real("distinguish.bearing_tolerance_rad", "rad", 0, kPi, "... and in bearing",
-                   [](C& c) -> double& { return c.nbm3p.distinguish.bearing_tolerance_rad; }));
-  v.push_back(Int("distinguish.max_view_comparisons", "", 1, 1000000000,
-                  "view comparisons per target ranking (nodes ranked per mode shrink with the mode count)",
-                  [](C& c) -> int& { return c.nbm3p.distinguish.max_view_comparisons; }));
-  v.push_back(Real("distinguish.max_replay_error_m", "m", 0, 1e6,
-                   "indistinguishable test: some node within this replay error must have been compared",
-                   [](C& c) -> double& { return c.nbm3p.distinguish.max_replay_error_m; }));
-  v.push_back(EnumChoice<PolicySelection>(
-      "nbm3p.selection",
-      {{"chance_constrained", PolicySelection::kChanceConstrained}, {"paper", PolicySelection::kPaper}},
-      "chance_constrained: the most informative policy whose collision risk is within max_collision_risk; paper: "
-      "Algorithm 5, sum of w x (gain - c_fail / k)",
-      [](C& c) -> PolicySelection& { return c.nbm3p.selection; }));
-  v.push_back(EnumChoice<InformationMeasure>(
-      "nbm3p.information",
-      {{"modes_then_entropy", InformationMeasure::kModeCountThenEntropy},
-       {"modes", InformationMeasure::kModeCount},
-       {"entropy", InformationMeasure::kWeightEntropy}},
-      "what a rollout counts: modes removed (ties broken by the drop of the weights' entropy), modes only, or the "
-      "entropy drop",
-      [](C& c) -> InformationMeasure& { return c.nbm3p.information; }));
-  v.push_back(Real("nbm3p.max_collision_risk", "", 0, 1,
-                   "chance_constrained: largest weight of hypotheses whose own robot may collide",
-                   [](C& c) -> double& { return c.nbm3p.max_collision_risk; }));
-  v.push_back(Int("nbm3p.targets_per_mode", "targets", 1, 1000, "candidates per mode: its best targets",
-                  [](C& c) -> int& { return c.nbm3p.targets_per_mode; }));
-  v.push_back(Bool("nbm3p.skip_visited_targets", "do not send a mode again to a target it reached without progress",
-                   [](C& c) -> bool& { return c.nbm3p.skip_visited_targets; }));
-  v.push_back(Int("nbm3p.max_candidate_modes", "modes", 0, 1000000,
-                  "plan candidates from at most this many (heaviest, spread-out) modes (0: all)",
-                  [](C& c) -> int& { return c.nbm3p.max_candidate_modes; }));
-  v.push_back(Real("nbm3p.candidate_spacing_m", "m", 0, 1e6, "candidate source modes at least this far apart ...",
-                   [](C& c) -> double& { return c.nbm3p.candidate_spacing_m; }));
-  v.push_back(Real("nbm3p.candidate_spacing_rad", "rad", 0, kPi, "... or this far apart in heading",
-                   [](C& c) -> double& { return c.nbm3p.candidate_spacing_rad; }));
+  all.Choice("planner", RegisteredPlannerNames(),
+             "the planner (a registered one: m3p params lists them with their docs)",
+             [](C& c) -> std::string& { return c.planner; });
+  all.Choice("belief", RegisteredBeliefNames(),
+             "the robot's belief (a registered one: gmm, the mixture of Algorithms 1-2, or particles, the "
+             "particle filter's clusters as the modes)",
+             [](C& c) -> std::string& { return c.belief; });
+  all.Choice("post_process", PathPostProcessorNames(),
+             "path post-processing between RRT* and the controls (ceres: planning/ceres_smoother.hpp)",
+             [](C& c) -> std::string& { return c.path_post_processor; });
+  all.Mount(
+      "ceres.", +[](C& c) -> CeresSmootherParams& { return c.ceres; }, CeresSmootherParamDecls());
+  all.Mount(
+      "gmm.", +[](C& c) -> GmmParams& { return c.gmm; }, GmmParamDecls());
+  all.Mount(
+      "measurement.", +[](C& c) -> MeasurementUpdateParams& { return c.gmm.measurement; },
+      MeasurementUpdateParamDecls());
+  all.Mount(
+      "initial_belief.", +[](C& c) -> InitialBeliefParams& { return c.initial_belief; }, InitialBeliefParamDecls());
+  all.Mount(
+      "roadmap.", +[](C& c) -> RoadmapNodeParams& { return c.roadmap; }, RoadmapNodeParamDecls());
+  all.Mount(
+      "uniqueness.", +[](C& c) -> UniquenessGraphParams& { return c.uniqueness; }, UniquenessGraphParamDecls());
+  all.Mount(
+      "targets.", +[](C& c) -> TargetSelectionParams& { return c.nbm3p.targets; }, TargetSelectionParamDecls());
+  all.Mount(
+      "rrt.", +[](C& c) -> RrtStarParams& { return c.nbm3p.rrt; }, RrtStarParamDecls());
+  all.Mount(
+      "nbm3p.", +[](C& c) -> Nbm3pParams& { return c.nbm3p; }, Nbm3pParamDecls());
+  all.Mount(
+      "distinguish.", +[](C& c) -> DistinguishParams& { return c.nbm3p.distinguish; }, DistinguishParamDecls());
   // --- Controls from a path (planning/controls.hpp, planning/path_tracking.hpp) ---
-  v.push_back(Choice("controls", ControlsKindNames(),
-                     "turn_and_drive, track (continuous controls), or auto: track when post_process is ceres",
-                     [](C& c) -> std::string& { return c.nbm3p.controls; }));
-  v.push_back(Real("tracking.corner_turn_rad", "rad", 0.01, kPi, "vertices turning more are corners: turn in place",
-                   [](C& c) -> double& { return c.nbm3p.tracking.corner_turn_rad; }));
-  v.push_back(Real("tracking.max_fillet_tangent_m", "m", 0, 100, "a fillet starts at most this far before its vertex",
-                   [](C& c) -> double& { return c.nbm3p.tracking.max_fillet_tangent_m; }));
-  v.push_back(Real("tracking.turn_in_place_above_rad", "rad", 0, kPi,
-                   "heading error at a stretch's start above which the robot turns in place first",
-                   [](C& c) -> double& { return c.nbm3p.tracking.turn_in_place_above_rad; }));
-  v.push_back(Real("tracking.heading_gain_per_m", "1/m", 0, 1e3, "k_theta of the path-following law",
-                   [](C& c) -> double& { return c.nbm3p.tracking.heading_gain_per_m; }));
-  v.push_back(Real("tracking.lateral_gain_per_m2", "1/m^2", 0, 1e3, "k_d of the path-following law",
-                   [](C& c) -> double& { return c.nbm3p.tracking.lateral_gain_per_m2; }));
-  v.push_back(Real("tracking.end_tolerance_m", "m", 1e-6, 10,
-                   "noise-free end error above which a straight correction is added",
-                   [](C& c) -> double& { return c.nbm3p.tracking.end_tolerance_m; }));
-  // --- Algorithm 6 ---
-  v.push_back(Real("rollout.c_fail", "", 0, 1e300, "collision penalty of Algorithm 6 (charged c_fail / k)",
-                   [](C& c) -> double& { return c.nbm3p.rollout.c_fail; }));
-  v.push_back(Int("rollout.max_steps", "steps", 0, 10000000, "rollout horizon (0: the whole policy)",
-                  [](C& c) -> int& { return c.nbm3p.rollout.max_steps; }));
-  v.push_back(
-      Choice("rollout.model", {"exact", "fast"},
-             "exact: every mode's filter per (policy, hypothesis); fast: observation agreement classes per "
-             "policy, modes^2 instead of modes^3, with collision_model paper or avoidable (planning/rollout.hpp)",
-             [](C& c) -> std::string& { return c.nbm3p.rollout.model; }));
-  v.push_back(Real("rollout.agreement_sigmas", "", 0, 1e3,
-                   "fast model: observations agree within this many sensor sigmas in range and bearing",
-                   [](C& c) -> double& { return c.nbm3p.rollout.agreement_sigmas; }));
-  v.push_back(EnumChoice<CollisionModel>(
-      "rollout.collision_model",
-      {{"avoidable", CollisionModel::kAvoidable},
-       {"paper", CollisionModel::kPaper},
-       {"hypothesis", CollisionModel::kHypothesis}},
-      "avoidable: stop where the receding horizon replans, charge only collisions it could not avoid; paper: any "
-      "mode collides -> -c_fail / k; hypothesis: only the hypothesised robot collides, other modes driven into "
-      "obstacles are removed",
-      [](C& c) -> CollisionModel& { return c.nbm3p.rollout.collision_model; }));
-  // --- Information first (planning/exploration.hpp) ---
-  v.push_back(Int("exploration.max_planning_modes", "modes", 1, 1000000000,
-                  "NBM3P plans for beliefs of at most this many modes; larger ones explore first",
-                  [](C& c) -> int& { return c.exploration.max_planning_modes; }));
-  v.push_back(Real("exploration.max_collision_risk", "", 0, 1,
-                   "largest weight of modes an exploratory motion may drive into an obstacle",
-                   [](C& c) -> double& { return c.exploration.max_collision_risk; }));
-  v.push_back(Real("exploration.max_drive_m", "m", 0.25, 1000,
-                   "longest drive of an exploratory primitive (0.25, 0.5, 1 m, then doubling up to this)",
-                   [](C& c) -> double& { return c.exploration.max_drive_m; }));
-  v.push_back(Real("exploration.clearance_m", "m", 0, 10, "extra clearance when a mode's exploratory path is checked",
-                   [](C& c) -> double& { return c.exploration.clearance_m; }));
-  v.push_back(Real("exploration.constraint_margin_m", "m", 0, 10,
-                   "while exploring, remove modes whose robot disk, shrunk by this, collides",
-                   [](C& c) -> double& { return c.exploration.constraint_margin_m; }));
-  v.push_back(Real("exploration.info_tolerance", "", 0, 1,
-                   "primitives within this fraction of the most informative count as equally informative",
-                   [](C& c) -> double& { return c.exploration.info_tolerance; }));
-  v.push_back(Int("exploration.max_motions", "motions", 0, 1000000, "exploratory motions per recovery at most",
-                  [](C& c) -> int& { return c.exploration.max_motions; }));
-  v.push_back(Int("exploration.max_uninformative_motions", "motions", 0, 1000000,
-                  "... and at most this many in a row that are expected to learn nothing",
-                  [](C& c) -> int& { return c.exploration.max_uninformative_motions; }));
-  // --- Receding horizon (Algorithm 3) ---
-  v.push_back(Int("execution.max_steps", "steps", 1, 100000000, "step limit of a recovery",
-                  [](C& c) -> int& { return c.execution.max_steps; }));
-  v.push_back(Int("execution.lookahead_steps", "steps", 0, 100000, "foresee mode collisions this many steps ahead",
-                  [](C& c) -> int& { return c.execution.lookahead_steps; }));
-  v.push_back(Int("execution.min_steps_between_lookahead_replans", "steps", 0, 100000,
-                  "replan for a foreseen collision at most this often",
-                  [](C& c) -> int& { return c.execution.min_steps_between_lookahead_replans; }));
-  v.push_back(Bool("execution.remove_impossible_modes", "drop impossible modes (gmm.impossible_rule)",
-                   [](C& c) -> bool& { return c.execution.remove_impossible_modes; }));
-  v.push_back(Bool("execution.bump_sensing",
-                   "the robot has a bumper: a step into an obstacle is not made and the bump is a measurement "
-                   "(false: a collision ends the recovery)",
-                   [](C& c) -> bool& { return c.execution.bump_sensing; }));
-  v.push_back(Real("execution.bump_tolerance_sigmas", "", 0, 100,
-                   "a mode explains a bump when its predicted disk, grown by this many position sigmas, touches",
-                   [](C& c) -> double& { return c.execution.bump_tolerance_sigmas; }));
-  v.push_back(Real("execution.bump_tolerance_min_m", "m", 0, 10, "... grown by at least this much",
-                   [](C& c) -> double& { return c.execution.bump_tolerance_min_m; }));
-  v.push_back(Bool("execution.bump_contact_update",
-                   "a bump also updates each kept mode with its distance to contact (an EKF update)",
-                   [](C& c) -> bool& { return c.execution.bump_contact_update; }));
-  v.push_back(Bool("execution.lookahead_skips_accepted_modes",
-                   "the look-ahead lets be the modes whose collision the chosen policy's risk accepted",
-                   [](C& c) -> bool& { return c.execution.lookahead_skips_accepted_modes; }));
-  v.push_back(Int("execution.replan_every_change_up_to_modes", "modes", 0, 1000000000,
-                  "replan on every change of the mode count up to this many modes (the paper: always) ...",
-                  [](C& c) -> int& { return c.execution.replan_every_change_up_to_modes; }));
-  v.push_back(Real("execution.replan_drop_fraction", "", 0, 1,
-                   "... above it, once the count fell below this fraction of the count at the last replan",
-                   [](C& c) -> double& { return c.execution.replan_drop_fraction; }));
-  v.push_back(Int("execution.fallback_targets_per_mode", "targets", 0, 1000,
-                  "nothing informative within the risk bound: plan again once with this many targets per mode",
-                  [](C& c) -> int& { return c.execution.fallback_targets_per_mode; }));
-  v.push_back(Int("execution.max_replans", "", 0, 100000000,
-                  "compute budget: planning decisions per recovery (0: none); then compute_budget",
-                  [](C& c) -> int& { return c.execution.max_replans; }));
-  v.push_back(Real("execution.max_planning_s", "s", 0, 1e9,
-                   "compute budget: planning compute per recovery (0: none; wall-clock, not seed-determined)",
-                   [](C& c) -> double& { return c.execution.max_planning_s; }));
-  v.push_back(Real("execution.correct_position_m", "m", 0, 1e6, "correct = surviving mode this close to the truth",
-                   [](C& c) -> double& { return c.execution.correct_position_m; }));
-  v.push_back(Real("execution.correct_heading_rad", "rad", 0, kPi, "... and within this heading error",
-                   [](C& c) -> double& { return c.execution.correct_heading_rad; }));
-  // --- Lost detection ---
-  v.push_back(Int("lost_detector.window", "steps", 1, 100000, "innovation window",
-                  [](C& c) -> int& { return c.lost_detector.window; }));
-  v.push_back(Real("lost_detector.false_alarm_probability", "", 1e-300, 1, "false alarm probability per window",
-                   [](C& c) -> double& { return c.lost_detector.false_alarm_probability; }));
-  v.push_back(Real("lost_detector.unmatched_mahalanobis_sq", "", 0, 1e9, "statistic per unexplained measurement",
-                   [](C& c) -> double& { return c.lost_detector.unmatched_mahalanobis_sq; }));
-  // --- The particle-filter baseline (belief = particles, and the shadow filter) ---
-  v.push_back(
-      Bool("shadow_pf.enabled",
-           "run the particle filter beside the belief on the same controls and observations (record: shadow_pf)",
-           [](C& c) -> bool& { return c.shadow_pf.enabled; }));
-  v.push_back(Size("pf.initial_particles", "particles", 1, 1e8, "particles of the global initialisation (about)",
-                   [](C& c) -> std::size_t& { return c.particle_filter.initial_particles; }));
-  v.push_back(Bool("pf.lattice_initialization", "initialise on a shifted lattice (false: independent draws)",
-                   [](C& c) -> bool& { return c.particle_filter.lattice_initialization; }));
-  v.push_back(Size("pf.particles_min", "particles", 1, 1e8, "KLD-sampling's lower clamp (the particle budget)",
-                   [](C& c) -> std::size_t& { return c.particle_filter.min_particles; }));
-  v.push_back(Size("pf.particles_max", "particles", 1, 1e8, "KLD-sampling's upper clamp",
-                   [](C& c) -> std::size_t& { return c.particle_filter.max_particles; }));
-  v.push_back(Size("pf.block_size", "particles", 1, 1e8, "particles per random stream and parallel task",
-                   [](C& c) -> std::size_t& { return c.particle_filter.block_size; }));
-  v.push_back(Real("pf.resample_ess_fraction", "", 1e-9, 1, "resample when N_eff falls below this fraction of N",
-                   [](C& c) -> double& { return c.particle_filter.resample_ess_fraction; }));
-  v.push_back(Bool("pf.kld_sampling", "adapt the particle count by Fox's KLD bound",
-                   [](C& c) -> bool& { return c.particle_filter.kld_sampling; }));
-  v.push_back(Real("pf.kld_epsilon", "", 1e-6, 10, "KLD bound's epsilon (AMCL pf_err)",
-                   [](C& c) -> double& { return c.particle_filter.kld_epsilon; }));
-  v.push_back(Real("pf.kld_confidence", "", 1e-6, 1 - 1e-12, "KLD bound's 1 - delta; z = its normal quantile",
-                   [](C& c) -> double& { return c.particle_filter.kld_confidence; }));
-  v.push_back(Real("pf.bin_size_m", "m", 1e-3, 100, "KLD and cluster bins in x and y",
-                   [](C& c) -> double& { return c.particle_filter.bin_size_m; }));
-  v.push_back(Real("pf.bin_heading_rad", "rad", 1e-3, 2 * kPi, "KLD and cluster bins in heading",
-                   [](C& c) -> double& { return c.particle_filter.bin_heading_rad; }));
-  v.push_back(Bool("pf.augmented", "augmented MCL's random injection",
-                   [](C& c) -> bool& { return c.particle_filter.augmented; }));
-  v.push_back(Real("pf.alpha_slow", "", 1e-9, 1, "w_slow's smoothing rate",
-                   [](C& c) -> double& { return c.particle_filter.alpha_slow; }));
-  v.push_back(Real("pf.alpha_fast", "", 1e-9, 1, "w_fast's smoothing rate",
-                   [](C& c) -> double& { return c.particle_filter.alpha_fast; }));
-  v.push_back(Real("pf.min_injection_fraction", "", 0, 0.999999, "inject only above this fraction (0: Thrun's rule)",
-                   [](C& c) -> double& { return c.particle_filter.min_injection_fraction; }));
-  v.push_back(Real("pf.initial_kernel_m", "m", 0, 100, "likelihood kernel of a globally drawn particle (position)",
-                   [](C& c) -> double& { return c.particle_filter.initial_kernel.sigma_m; }));
-  v.push_back(Real("pf.initial_kernel_rad", "rad", 0, 2 * kPi, "... (heading)",
-                   [](C& c) -> double& { return c.particle_filter.initial_kernel.sigma_rad; }));
-  v.push_back(Real("pf.kernel_decay", "", 1e-6, 0.999999, "kernel shrink factor per resampling generation",
-                   [](C& c) -> double& { return c.particle_filter.kernel_decay; }));
-  v.push_back(Real("pf.kernel_m", "m", 0, 100, "the kernels' floor (position; 0: point particles)",
-                   [](C& c) -> double& { return c.particle_filter.kernel.sigma_m; }));
-  v.push_back(Real("pf.kernel_rad", "rad", 0, 2 * kPi, "the kernels' floor (heading)",
-                   [](C& c) -> double& { return c.particle_filter.kernel.sigma_rad; }));
-  v.push_back(Bool("pf.roughen", "jitter resampled copies by their kernel",
-                   [](C& c) -> bool& { return c.particle_filter.roughen; }));
-  v.push_back(Real("pf.roughening_scale", "", 0, 100, "jitter at the floor = this x the floor kernel",
-                   [](C& c) -> double& { return c.particle_filter.roughening_scale; }));
-  v.push_back(Real("pf.min_cluster_weight", "", 0, 0.999999, "lighter clusters are not hypotheses (modes)",
-                   [](C& c) -> double& { return c.particle_filter.min_cluster_weight; }));
-  v.push_back(Real("pf.converged_radius_m", "m", 1e-6, 1e6, "converged: every hypothesis particle this close ...",
-                   [](C& c) -> double& { return c.particle_filter.converged_radius_m; }));
-  v.push_back(Real("pf.converged_heading_rad", "rad", 1e-6, kPi, "... and within this heading of their mean",
-                   [](C& c) -> double& { return c.particle_filter.converged_heading_rad; }));
-  // --- FIRM (the full mission) ---
-  v.push_back(Int("firm.min_nodes", "nodes", 1, 100000, "sampled roadmap nodes at least",
-                  [](C& c) -> int& { return c.firm.min_nodes; }));
-  // Bounded so that any roadmap a mission builds fits a roadmap file (limits.hpp).
-  v.push_back(Int("firm.max_nodes", "nodes", 1, 5000, "grow the roadmap up to this many nodes ...",
-                  [](C& c) -> int& { return c.firm.max_nodes; }));
-  v.push_back(Int("firm.node_batch", "nodes", 1, 100000, "... this many at a time",
-                  [](C& c) -> int& { return c.firm.node_batch; }));
-  v.push_back(Real("firm.connection_radius_m", "m", 0, 1e6, "connect nodes closer than this ...",
-                   [](C& c) -> double& { return c.firm.connection_radius_m; }));
-  v.push_back(Int("firm.max_neighbours", "", 1, 100, "... at most this many nearest ones per node",
-                  [](C& c) -> int& { return c.firm.max_neighbours; }));
-  v.push_back(Int("firm.monte_carlo_runs", "", 1, 100000, "closed-loop simulations per edge",
-                  [](C& c) -> int& { return c.firm.monte_carlo_runs; }));
-  v.push_back(Real("firm.failure_cost", "", 0, 1e300, "cost-to-go of failure in dynamic programming",
-                   [](C& c) -> double& { return c.firm.failure_cost; }));
-  v.push_back(Int("firm.stabilizer_step_limit", "steps", 0, 1000000, "steps allowed in a node stabilizer",
-                  [](C& c) -> int& { return c.firm.stabilizer_step_limit; }));
-  v.push_back(EnumChoice<FirmParams::TimeoutPolicy>(
-      "firm.stabilizer_timeout",
-      {{"continue", FirmParams::TimeoutPolicy::kContinue}, {"fail", FirmParams::TimeoutPolicy::kFail}},
-      "an edge whose belief misses the funnel by its step limit: the policy goes on from the node (and DP prices "
-      "it so), or the mission ends edge_failed (DP's terminal failure)",
-      [](C& c) -> FirmParams::TimeoutPolicy& { return c.firm.stabilizer_timeout; }));
-  v.push_back(Int("mission.max_steps", "steps", 1, 100000000, "the whole mission's step limit",
-                  [](C& c) -> int& { return c.mission.max_steps; }));
-  v.push_back(Int("mission.default_kidnap_step", "steps", 0, 100000000,
-                  "kidnap after this many steps when the scenario sets no trigger",
-                  [](C& c) -> int& { return c.mission.default_kidnap_step; }));
-  v.push_back(Bool("mission.kidnap", "kidnap the robot on the way (false: a plain FIRM run)",
-                   [](C& c) -> bool& { return c.mission.kidnap; }));
-  return v;
+  all.Choice("controls", ControlsKindNames(),
+             "turn_and_drive, track (continuous controls), or auto: track when post_process is ceres",
+             [](C& c) -> std::string& { return c.nbm3p.controls; });
+  all.Mount(
+      "tracking.", +[](C& c) -> PathTrackingParams& { return c.nbm3p.tracking; }, PathTrackingParamDecls());
+  all.Mount(
+      "rollout.", +[](C& c) -> RolloutParams& { return c.nbm3p.rollout; }, RolloutParamDecls());
+  all.Mount(
+      "exploration.", +[](C& c) -> ExplorationParams& { return c.exploration; }, ExplorationParamDecls());
+  all.Mount(
+      "execution.", +[](C& c) -> ExecutionParams& { return c.execution; }, ExecutionParamDecls());
+  all.Mount(
+      "lost_detector.", +[](C& c) -> LostDetectorParams& { return c.lost_detector; }, LostDetectorParamDecls());
+  all.Mount(
+      "shadow_pf.", +[](C& c) -> ShadowFilterParams& { return c.shadow_pf; }, ShadowFilterParamDecls());
+  all.Mount(
+      "pf.", +[](C& c) -> ParticleFilterParams& { return c.particle_filter; }, ParticleFilterParamDecls());
+  all.Mount(
+      "firm.", +[](C& c) -> FirmParams& { return c.firm; }, FirmParamDecls());
+  all.Mount(
+      "mission.", +[](C& c) -> MissionParams& { return c.mission; }, MissionParamDecls());
+  return all.items();
 }
 
 std::vector<PlannerPreset> MakePresets() {
@@ -622,24 +157,6 @@ std::string Suggest(std::string_view name) {
 
 }  // namespace
 
-std::string ParamInfo::Expected() const {
-  const std::string u = unit.empty() ? std::string() : " [" + unit + "]";
-  switch (kind) {
-    case ParamKind::kReal:
-      return Format("a number in [%g, %g]", min, max) + u;
-    case ParamKind::kInt:
-      return Format("an integer in [%.0f, %.0f]", min, max) + u;
-    case ParamKind::kBool:
-      return "true or false";
-    case ParamKind::kChoice: {
-      std::string s = "one of ";
-      for (std::size_t i = 0; i < choices.size(); ++i) s += (i ? ", " : "") + choices[i];
-      return s;
-    }
-  }
-  return "a value";
-}
-
 const std::vector<ParamInfo>& PlannerParams() {
   static const std::vector<ParamInfo> params = MakeParams();
   return params;
@@ -690,6 +207,82 @@ const PlannerPreset* FindPlannerPreset(std::string_view name) {
   return nullptr;
 }
 
+namespace {
+
+bool Reads(const std::vector<std::string>& reads, std::string_view name) {
+  for (const std::string& r : reads)
+    if (r == name || (!r.empty() && r.back() == '.' && name.substr(0, r.size()) == r)) return true;
+  return false;
+}
+
+bool StartsWith(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
+
+// The shadow particle filter reads the particle filter's parameters whatever the belief.
+const std::vector<std::string>& ShadowReads() {
+  static const std::vector<std::string> reads{"pf."};
+  return reads;
+}
+
+// The conditions under which a parameter that some part reads can matter at all.
+struct ParamCondition {
+  std::vector<std::string> names;  ///< names or prefixes ("ceres.")
+  bool (*holds)(const PlannerConfig&);
+  const char* needs;
+  std::vector<std::pair<std::string, std::string>> enable;  ///< overrides under which it holds
+};
+const std::vector<ParamCondition>& Conditions() {
+  static const std::vector<ParamCondition> conditions = {
+      {{"ceres."}, [](const C& c) { return c.path_post_processor == "ceres"; }, "post_process = ceres", {{"post_process", "ceres"}}},
+      {{"tracking."},
+       [](const C& c) { return c.nbm3p.controls == "track" || (c.nbm3p.controls == "auto" && c.path_post_processor == "ceres"); },
+       "tracked controls (controls = track, or auto with post_process = ceres)", {{"controls", "track"}}},
+      {{"execution.bump_tolerance_sigmas", "execution.bump_tolerance_min_m", "execution.bump_contact_update"},
+       [](const C& c) { return c.execution.bump_sensing; }, "a robot with a bumper (execution.bump_sensing = true)", {{"execution.bump_sensing", "true"}}},
+      {{"gmm.prune_relative", "gmm.prune_mass_budget"}, [](const C& c) { return c.gmm.prune_rule != PruneRule::kPaper; },
+       "gmm.prune_rule = negligible or unexplained", {{"gmm.prune_rule", "negligible"}}},
+      {{"gmm.prune_strong_relative"}, [](const C& c) { return c.gmm.prune_rule == PruneRule::kUnexplained; },
+       "gmm.prune_rule = unexplained", {{"gmm.prune_rule", "unexplained"}}},
+      {{"gmm.impossible_margin_sigmas", "gmm.impossible_min_margin_m"},
+       [](const C& c) { return c.gmm.impossible_rule == ImpossibleRule::kRobotDisk; }, "gmm.impossible_rule = robot_disk", {{"gmm.impossible_rule", "robot_disk"}}},
+      {{"pf.kld_epsilon", "pf.kld_confidence"}, [](const C& c) { return c.particle_filter.kld_sampling; },
+       "pf.kld_sampling = true", {{"pf.kld_sampling", "true"}}},
+      {{"pf.alpha_slow", "pf.alpha_fast", "pf.min_injection_fraction"},
+       [](const C& c) { return c.particle_filter.augmented; }, "pf.augmented = true", {{"pf.augmented", "true"}}},
+      {{"pf.roughening_scale"}, [](const C& c) { return c.particle_filter.roughen; }, "pf.roughen = true", {{"pf.roughen", "true"}}},
+      {{"rollout.agreement_sigmas"}, [](const C& c) { return c.nbm3p.rollout.model == "fast"; }, "rollout.model = fast", {{"rollout.model", "fast"}}},
+      {{"nbm3p.max_collision_risk"},
+       [](const C& c) { return c.nbm3p.selection == PolicySelection::kChanceConstrained; },
+       "nbm3p.selection = chance_constrained", {{"nbm3p.selection", "chance_constrained"}}},
+      // Algorithm 6's collision charge enters only the paper's score (the chance-constrained rule
+      // bounds the collision risk instead).
+      {{"rollout.c_fail"}, [](const C& c) { return c.nbm3p.selection == PolicySelection::kPaper; },
+       "nbm3p.selection = paper", {{"nbm3p.selection", "paper"}}},
+  };
+  return conditions;
+}
+
+const ParamCondition* ConditionOf(std::string_view name) {
+  for (const ParamCondition& c : Conditions())
+    if (Reads(c.names, name)) return &c;
+  return nullptr;
+}
+
+}  // namespace
+
+std::string ParamInapplicability(const ParamInfo& param, const PlannerConfig& config) {
+  const PlannerRegistration* planner = FindRegisteredPlanner(config.planner);
+  const BeliefRegistration* belief = FindRegisteredBelief(config.belief);
+  const bool read = Reads(LoopReads(), param.name) || (planner && Reads(planner->reads, param.name)) ||
+                    (belief && Reads(belief->reads, param.name)) ||
+                    (config.shadow_pf.enabled && Reads(ShadowReads(), param.name));
+  if (!read)
+    return "neither planner " + config.planner + " nor belief " + config.belief +
+           " (nor the recovery loop) reads it (m3p params says which parameters apply to what)";
+  const ParamCondition* cond = ConditionOf(param.name);
+  if (cond && !cond->holds(config)) return std::string("it has no effect here: it needs ") + cond->needs;
+  return {};
+}
+
 PlannerConfig MakePlannerConfig(const std::string& preset,
                                 const std::vector<std::pair<std::string, std::string>>& overrides,
                                 const std::string& source, const std::string& field,
@@ -705,6 +298,14 @@ PlannerConfig MakePlannerConfig(const std::string& preset,
   const std::string prefix = overrides_field.empty() ? field + ".set" : overrides_field;
   const std::string join = prefix.rfind("--", 0) == 0 ? " " : ".";
   for (const auto& [name, value] : overrides) SetPlannerParam(&config, name, value, source, prefix + join + name);
+  // Every parameter set must matter to this configuration (the preset's own overrides too).
+  auto check = [&](const std::string& name, const std::string& src, const std::string& where) {
+    const std::string why = ParamInapplicability(*FindPlannerParam(name), config);
+    if (!why.empty()) throw InputError(src, where, "does not apply to planner " + config.planner + " with belief " +
+                                                       config.belief + ": " + why);
+  };
+  for (const auto& [name, value] : p->overrides) check(name, "planner preset " + p->name, name);
+  for (const auto& [name, value] : overrides) check(name, source, prefix + join + name);
   // Combinations no single parameter's range can refuse (planning/rollout.hpp).
   if (config.nbm3p.rollout.model == "fast" && config.nbm3p.rollout.collision_model == CollisionModel::kHypothesis)
     throw InputError(source, prefix + join + "rollout.collision_model",
@@ -712,10 +313,33 @@ PlannerConfig MakePlannerConfig(const std::string& preset,
   return config;
 }
 
+std::vector<std::pair<std::string, std::string>> ParamEnablers(const ParamInfo& param) {
+  const ParamCondition* c = ConditionOf(param.name);
+  return c ? c->enable : std::vector<std::pair<std::string, std::string>>{};
+}
+
+std::string ParamReaders(const ParamInfo& param) {
+  std::string out;
+  if (Reads(LoopReads(), param.name)) {
+    out = "all";
+  } else {
+    std::string planners, beliefs;
+    for (const PlannerRegistration& p : RegisteredPlanners())
+      if (Reads(p.reads, param.name)) planners += (planners.empty() ? "" : ", ") + p.name;
+    for (const BeliefRegistration& b : RegisteredBeliefs())
+      if (Reads(b.reads, param.name)) beliefs += (beliefs.empty() ? "" : ", ") + b.name;
+    if (!planners.empty()) out = "planners " + planners;
+    if (!beliefs.empty()) out += (out.empty() ? "" : "; ") + std::string("beliefs ") + beliefs;
+    if (Reads(ShadowReads(), param.name)) out += (out.empty() ? "" : "; ") + std::string("the shadow filter");
+  }
+  if (const ParamCondition* c = ConditionOf(param.name)) out += std::string(", with ") + c->needs;
+  return out;
+}
+
 std::string ParamsMarkdownTable() {
   const PlannerConfig defaults;
   std::ostringstream out;
-  out << "| parameter | default | unit | valid | meaning |\n|---|---|---|---|---|\n";
+  out << "| parameter | default | unit | valid | applies to | meaning |\n|---|---|---|---|---|---|\n";
   for (const ParamInfo& p : PlannerParams()) {
     std::string valid;
     switch (p.kind) {
@@ -734,7 +358,8 @@ std::string ParamsMarkdownTable() {
     }
     std::string def = p.get(defaults);
     if (p.kind == ParamKind::kReal) def = Format("%g", std::stod(def));
-    out << "| `" << p.name << "` | " << def << " | " << p.unit << " | " << valid << " | " << p.doc << " |\n";
+    out << "| `" << p.name << "` | " << def << " | " << p.unit << " | " << valid << " | " << ParamReaders(p) << " | "
+        << p.doc << " |\n";
   }
   return out.str();
 }

@@ -17,28 +17,14 @@
 #include <utility>
 #include <vector>
 
+#include "m3p/common/param_decl.hpp"
 #include "m3p/sim/planner_config.hpp"
 
 namespace m3p {
 
-enum class ParamKind { kReal, kInt, kBool, kChoice };
-
-struct ParamInfo {
-  std::string name;  ///< dotted, e.g. "rollout.c_fail"
-  ParamKind kind = ParamKind::kReal;
-  std::string unit;  ///< "m", "s", "rad", "m/s", "" (dimensionless or a count)
-  double min = 0.0;  ///< valid closed range for kReal and kInt
-  double max = 0.0;
-  std::vector<std::string> choices;  ///< kChoice
-  std::string doc;
-  /// The field's current value as canonical text (reals round-trip: %.17g).
-  std::function<std::string(const PlannerConfig&)> get;
-  /// Parses, checks and stores `text`; returns false when the value is invalid (see Expected()).
-  std::function<bool(PlannerConfig*, const std::string& text)> set;
-
-  /// "a number in [0, 1e+06] (m)" and the like, for error messages and the docs.
-  std::string Expected() const;
-};
+/// One parameter of an episode's configuration: a field of a module's parameter struct as the module
+/// declared it (common/param_decl.hpp), mounted under its prefix.
+using ParamInfo = FieldParam<PlannerConfig>;
 
 /// Every parameter, in a stable documented order.
 const std::vector<ParamInfo>& PlannerParams();
@@ -50,6 +36,20 @@ const ParamInfo* FindPlannerParam(std::string_view name);
 /// caller's input names the entry (e.g. "planners[2].set.rollout.c_fail"); empty: the name.
 void SetPlannerParam(PlannerConfig* config, const std::string& name, const std::string& value,
                      const std::string& source, const std::string& field = {});
+
+/// Why `param` cannot matter to `config` ("" when it can): neither the configuration's planner, nor
+/// its belief, nor the recovery loop reads it (sim/registry.hpp), or a condition of its own does not
+/// hold (ceres.* needs post_process = ceres, ...). MakePlannerConfig refuses every parameter it sets
+/// for which this is not empty.
+std::string ParamInapplicability(const ParamInfo& param, const PlannerConfig& config);
+
+/// What reads `param`, in words: "all" (the recovery loop and the mission), or the planners and beliefs
+/// that do, with the condition under which it matters ("planners nbm3p, random, with post_process = ceres").
+std::string ParamReaders(const ParamInfo& param);
+
+/// The overrides under which the condition of `param` holds (none when it has none): the registry
+/// test sets them before probing a parameter such as ceres.w_smooth.
+std::vector<std::pair<std::string, std::string>> ParamEnablers(const ParamInfo& param);
 
 /// Every parameter as (name, canonical value), in PlannerParams() order.
 std::vector<std::pair<std::string, std::string>> DescribeConfig(const PlannerConfig& config);

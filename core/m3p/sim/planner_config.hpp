@@ -9,6 +9,7 @@
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/belief/lost_detector.hpp"
 #include "m3p/belief/particle_filter.hpp"
+#include "m3p/common/param_decl.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/planning/ceres_smoother.hpp"
 #include "m3p/planning/exploration.hpp"
@@ -40,8 +41,8 @@ struct ExecutionParams {
   double bump_tolerance_min_m = 0.05;
   /// The bump also updates each kept mode as a measurement of its distance to contact (ApplyBump).
   bool bump_contact_update = true;
-  double correct_position_m = 0.5;      ///< "correct": surviving mode this close to the truth ...
-  double correct_heading_rad = 0.3;     ///< ... in position and heading
+  double correct_position_m = 0.5;   ///< "correct": surviving mode this close to the truth ...
+  double correct_heading_rad = 0.3;  ///< ... in position and heading
   /// Algorithm 3 replans whenever the number of modes changes. A belief of more than this many modes
   /// replans on a change only once its count has fallen below replan_drop_fraction x the count at the
   /// last replan (a policy chosen because it removes 40 of 60 modes is not re-planned after each one).
@@ -57,6 +58,9 @@ struct ExecutionParams {
                                 ///< a function of its seed alone
 };
 
+/// The fields of ExecutionParams as parameters (sim/params.cpp mounts them as "execution.*").
+const ParamDecls<ExecutionParams>& ExecutionParamDecls();
+
 /// The full mission (sim/mission.hpp): FIRM from the start, the kidnapping, the recovery, FIRM again.
 struct MissionParams {
   int max_steps = 20000;          ///< the whole mission's step limit
@@ -64,11 +68,17 @@ struct MissionParams {
   bool kidnap = true;             ///< false: no kidnapping (a plain FIRM run)
 };
 
+/// The fields of MissionParams as parameters (sim/params.cpp mounts them as "mission.*").
+const ParamDecls<MissionParams>& MissionParamDecls();
+
 /// The shadow particle filter (sim/shadow_filter.hpp): the particle filter of `particle_filter` run
 /// beside the mixture on the same controls and observations, recorded in RecoveryRecord::shadow_pf.
 struct ShadowFilterParams {
   bool enabled = false;
 };
+
+/// The fields of ShadowFilterParams as parameters (sim/params.cpp mounts them as "shadow_pf.*").
+const ParamDecls<ShadowFilterParams>& ShadowFilterParamDecls();
 
 /// Every choice of an episode that is not a fact of the world. Each field is declared once, with
 /// its name, unit, range and doc, in sim/params.hpp (the registry studies and `m3p run --set` use).

@@ -16,50 +16,14 @@
 #include <vector>
 
 #include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/belief/particle_filter.hpp"
 #include "m3p/common/executor.hpp"
+#include "m3p/planning/decision.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/planner_config.hpp"
 
 namespace m3p {
-
-struct ReplanRecord {
-  int step = 0;        ///< executed steps before this replan
-  std::string reason;  ///< "initial", "modes_changed", "lookahead_collision", "policy_done", "observation_changed"
-  /// "nbm3p" (Algorithms 4-6), "exploration" (an exploratory motion, planning/exploration.hpp), or
-  /// "none" (nothing admissible: the recovery ends here)
-  std::string kind = "nbm3p";
-  int modes_before = 0;
-  std::vector<int> mode_labels;       ///< labels of the modes alive at this replan
-  std::vector<int> targets;           ///< target node per mode (-1: none eligible)
-  std::vector<int> candidate_labels;  ///< source mode label of each candidate
-  int candidates = 0;
-  int chosen = -1;               ///< index into the candidates
-  int chosen_source_label = -1;  ///< label of the mode the chosen policy was planned from
-  int chosen_steps = 0;          ///< length of the chosen policy
-  double best_score = 0.0;
-  std::vector<double> scores;
-  std::vector<double> risks;        ///< per candidate: weight of the hypotheses whose own robot collides
-  double chosen_risk = 0.0;         ///< risk of the chosen policy (or exploratory motion)
-  double chosen_information = 0.0;  ///< its expected information (modes, or nats for exploration)
-  bool informative = false;         ///< the choice is expected to tell modes apart
-  int targets_per_mode = 1;         ///< targets per mode the candidates were planned for
-  double targets_s = 0.0;
-  /// Compute of the candidate (RRT*, post-processing, controls) and rollout tasks, each summed over
-  /// threads: the two phases run as one pipeline (MultiModalPlanner::PlanAndChoose) and overlap.
-  double candidates_s = 0.0;
-  double rollouts_s = 0.0;
-  double pipeline_s = 0.0;  ///< wall time of candidates and rollouts together
-  double span_s = 0.0;      ///< their critical path (wall time with unlimited threads)
-  double compute_s = 0.0;   ///< wall time of the replan: targets + pipeline
-  // Path post-processing and controls, one entry per candidate (in candidate order).
-  std::vector<PathRefinementStats> candidate_paths;
-  std::vector<std::string> candidate_controls;  ///< "track" or "turn_and_drive"
-  int refinements = 0;           ///< candidates whose path an optimiser refined (PathRefinementStats::attempted)
-  int refinements_rejected = 0;  ///< ... whose refinement failed the validity check (input path kept)
-  int tracking_fallbacks = 0;    ///< candidates whose tracked trajectory failed the check (turn-and-drive used)
-  double refine_s = 0.0;         ///< sum of the candidates' refinement times (part of candidates_s)
-};
 
 /// The shadow particle filter of a recovery (issue 7; sim/shadow_filter.hpp): the particle-filter
 /// baseline run on exactly the controls and observations the mixture received, from the same moment
@@ -168,9 +132,6 @@ class EpisodeObserver {
   virtual void OnSensorData(int /*step*/, const Control* /*control*/, const std::vector<LandmarkObservation>& /*z*/) {}
 };
 
-/// The planner named by config.planner ("nbm3p" or "random"); throws InputError for others.
-std::unique_ptr<MultiModalPlanner> MakeMultiModalPlanner(const PlannerConfig& config);
-
 /// Shared, immutable per-scenario state (collision map, models, uniqueness graph), built once and
 /// reusable across episodes and threads.
 class RecoveryWorld {
@@ -198,16 +159,38 @@ struct RobotState {
   int step = 0;
 };
 
-/// Runs Algorithm 1 at robot->truth, then the receding-horizon loop until one mode is left, the
-/// true robot collides, or `max_steps` more steps have run (or the recovery ends early: "unsolvable",
-/// "compute_budget"). Advances *robot; the belief at the end is left in *final_belief when given. The
-/// record's steps and mode history count from this call. `start_belief` (tests, studies of a given
-/// belief): start from this belief instead of running Algorithm 1.
-/// With config.belief == "particles" the loop of sim/particle_recovery.hpp runs instead (no
-/// start_belief); with config.shadow_pf.enabled the shadow particle filter follows the episode's data.
+/// The receding-horizon loop (Algorithm 3) over the configured belief (belief/belief.hpp) and planner
+/// (planning/decision.hpp), both found in the registry (sim/registry.hpp): the belief is generated at
+/// robot->truth (Algorithm 1 for the mixture), then the loop decides, executes one control on the true
+/// robot, updates the belief (move or bump, observe, free space) and replans when NextReplan says
+/// (sim/replan_trigger.hpp), until the belief is localized, the true robot collides, `max_steps` more
+/// steps have run, or the recovery ends early ("unsolvable", "no_candidates", "compute_budget"). The
+/// evaluation against the truth is an observer of the loop (sim/truth_monitor.hpp) that the planner
+/// never sees. Advances *robot; the belief's hypotheses at the end are left in *final_belief when
+/// given. The record's steps and mode history count from this call. `start_belief` (tests, studies of
+/// a given belief): start from this mixture instead of generating the belief (belief gmm only). With
+/// config.shadow_pf.enabled the shadow particle filter follows the episode's data.
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief = nullptr, const GaussianMixture* start_belief = nullptr);
+
+/// What one executed control did to the true robot.
+enum class StepOutcome {
+  kMoved,     ///< the robot moved; *z is the observation at the new pose
+  kBumped,    ///< bump_sensing: the step would have put the robot into an obstacle, the bumper stopped it
+              ///< where it was (pose unchanged); *z is the observation there
+  kCollided,  ///< no bump sensing: the robot is in collision (record->collided is set)
+};
+
+/// Algorithm 3, line 6, on the simulated true robot: control u with the execution noise of the stream
+/// (seed, kExecution, robot->step); the distance is added to the record and robot->step advances (also
+/// on a bump, which counts in record->bumps).
+StepOutcome ExecuteOnTrueRobot(const RecoveryWorld& world, std::uint64_t seed, const Control& u, RobotState* robot,
+                               RecoveryRecord* record, std::vector<LandmarkObservation>* z, bool bump_sensing);
+
+/// The particle filter of config for this world (its models, config.particle_filter, seed): the
+/// belief "particles" and the shadow filter.
+ParticleFilter MakeParticleFilter(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed);
 
 /// Runs one recovery from the scenario's kidnap pose.
 RecoveryRecord RunRecovery(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,

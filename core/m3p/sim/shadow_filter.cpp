@@ -2,13 +2,13 @@
 
 #include <chrono>
 
-#include "m3p/sim/particle_recovery.hpp"
+#include "m3p/belief/particle_belief.hpp"
+#include "m3p/common/format.hpp"
 
 namespace m3p {
 
 namespace {
 using Clock = std::chrono::steady_clock;
-double Seconds(Clock::time_point a, Clock::time_point b) { return std::chrono::duration<double>(b - a).count(); }
 }  // namespace
 
 ShadowParticleFilter::ShadowParticleFilter(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,

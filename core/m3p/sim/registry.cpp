@@ -1,0 +1,163 @@
+#include "m3p/sim/registry.hpp"
+
+#include "m3p/belief/mixture_belief.hpp"
+#include "m3p/belief/particle_belief.hpp"
+#include "m3p/planning/nbm3p_decision.hpp"
+#include "m3p/sim/recovery.hpp"
+
+namespace m3p {
+
+Nbm3pParams Nbm3pParamsOf(const PlannerConfig& config) {
+  Nbm3pParams p = config.nbm3p;
+  p.rollout.lookahead_steps = config.execution.lookahead_steps;
+  p.rollout.unprotected_steps = config.execution.min_steps_between_lookahead_replans;
+  p.rollout.remove_impossible_modes = config.execution.remove_impossible_modes;
+  return p;
+}
+
+namespace {
+
+// The decision procedure of NBM3P and the random policy (planning/nbm3p_decision.hpp) around `planner`.
+std::unique_ptr<RecoveryPlanner> CandidatePlanner(std::unique_ptr<MultiModalPlanner> planner,
+                                                  const PlannerConfig& config, bool final_choice) {
+  Nbm3pDecisionParams d;
+  d.exploration = config.exploration;
+  d.exploration.bump_sensing = config.execution.bump_sensing;
+  d.measurement = config.gmm.measurement;
+  d.distinguish = config.nbm3p.distinguish;
+  d.targets_per_mode = config.nbm3p.targets_per_mode;
+  d.fallback_targets_per_mode = config.execution.fallback_targets_per_mode;
+  d.bump_sensing = config.execution.bump_sensing;
+  d.final_choice = final_choice;
+  return std::make_unique<CandidatePolicyPlanner>(std::move(planner), std::move(d));
+}
+
+// What NBM3P's candidate machinery reads (targets, RRT*, post-processing, controls, exploration).
+const std::vector<std::string>& CandidateReads() {
+  static const std::vector<std::string> reads{"rrt.",
+                                              "targets.",
+                                              "distinguish.",
+                                              "uniqueness.",
+                                              "controls",
+                                              "tracking.",
+                                              "post_process",
+                                              "ceres.",
+                                              "exploration.",
+                                              "nbm3p.align_final_heading",
+                                              "nbm3p.target_rule",
+                                              "nbm3p.targets_per_mode",
+                                              "nbm3p.skip_visited_targets",
+                                              "nbm3p.max_candidate_modes",
+                                              "nbm3p.candidate_spacing_m",
+                                              "nbm3p.candidate_spacing_rad",
+                                              "nbm3p.candidates_per_mode",
+                                              "execution.fallback_targets_per_mode"};
+  return reads;
+}
+
+std::vector<std::string> Join(std::vector<std::string> a, const std::vector<std::string>& b) {
+  a.insert(a.end(), b.begin(), b.end());
+  return a;
+}
+
+std::vector<PlannerRegistration> MakePlanners() {
+  std::vector<PlannerRegistration> v;
+  v.push_back({"nbm3p",
+               "NBM3P: a disambiguating target per mode, one RRT* policy per mode, every policy rolled out from "
+               "every mode, the most informative within the risk bound (Algorithms 3-6)",
+               "Agarwal, Tamjidi and Chakravorty, M3P: the case of a kidnapped robot",
+               Join(CandidateReads(), {"nbm3p.", "rollout.", "gmm.", "execution.lookahead_skips_accepted_modes",
+                                       "execution.remove_impossible_modes"}),
+               [](const PlannerConfig& c) {
+                 const Nbm3pParams p = Nbm3pParamsOf(c);
+                 const bool paper = p.selection == PolicySelection::kPaper;
+                 return CandidatePlanner(std::make_unique<Nbm3pPlanner>(p), c, paper);
+               }});
+  v.push_back({"random",
+               "the random policy of the paper's Remark 1: NBM3P's targets and candidates, one drawn at random",
+               "Agarwal, Tamjidi and Chakravorty, Remark 1", CandidateReads(), [](const PlannerConfig& c) {
+                 return CandidatePlanner(std::make_unique<RandomPolicyPlanner>(Nbm3pParamsOf(c)), c, false);
+               }});
+  return v;
+}
+
+std::vector<BeliefRegistration> MakeBeliefs() {
+  std::vector<BeliefRegistration> v;
+  v.push_back(
+      {"gmm",
+       "the Gaussian mixture, one EKF per mode (Algorithms 1-2; belief/mixture_belief.hpp)",
+       {"gmm.", "measurement.", "initial_belief.", "execution.remove_impossible_modes", "execution.bump_contact_update",
+        "exploration.max_planning_modes", "exploration.clearance_m", "exploration.constraint_margin_m"},
+       [](const RecoveryWorld& w, const PlannerConfig& c, std::uint64_t seed) -> std::unique_ptr<Belief> {
+         return std::make_unique<MixtureBelief>(w.map(), w.motion(), w.sensor(), w.scenario().robot_radius_m, c.gmm,
+                                                c.initial_belief, c.exploration.max_planning_modes, seed);
+       }});
+  v.push_back({"particles",
+               "the particle filter, its clusters as the modes (belief/particle_belief.hpp)",
+               {"pf.", "measurement.", "initial_belief.max_iterations", "initial_belief.stable_iterations"},
+               [](const RecoveryWorld& w, const PlannerConfig& c, std::uint64_t seed) -> std::unique_ptr<Belief> {
+                 return std::make_unique<ParticleBelief>(
+                     w.map(), w.motion(), w.sensor(), w.scenario().robot_radius_m, c.particle_filter, c.gmm.measurement,
+                     c.initial_belief.max_iterations, c.initial_belief.stable_iterations, seed);
+               }});
+  return v;
+}
+
+template <typename R>
+const R* FindIn(const std::vector<R>& v, std::string_view name) {
+  for (const R& r : v)
+    if (r.name == name) return &r;
+  return nullptr;
+}
+
+}  // namespace
+
+const std::vector<PlannerRegistration>& RegisteredPlanners() {
+  static const std::vector<PlannerRegistration> planners = MakePlanners();
+  return planners;
+}
+
+const std::vector<BeliefRegistration>& RegisteredBeliefs() {
+  static const std::vector<BeliefRegistration> beliefs = MakeBeliefs();
+  return beliefs;
+}
+
+const PlannerRegistration* FindRegisteredPlanner(std::string_view name) { return FindIn(RegisteredPlanners(), name); }
+const BeliefRegistration* FindRegisteredBelief(std::string_view name) { return FindIn(RegisteredBeliefs(), name); }
+
+std::vector<std::string> RegisteredPlannerNames() {
+  std::vector<std::string> out;
+  for (const PlannerRegistration& p : RegisteredPlanners()) out.push_back(p.name);
+  return out;
+}
+
+std::vector<std::string> RegisteredBeliefNames() {
+  std::vector<std::string> out;
+  for (const BeliefRegistration& b : RegisteredBeliefs()) out.push_back(b.name);
+  return out;
+}
+
+const std::vector<std::string>& LoopReads() {
+  static const std::vector<std::string> reads{"planner",
+                                              "belief",
+                                              "roadmap.",
+                                              "execution.max_steps",
+                                              "execution.lookahead_steps",
+                                              "execution.min_steps_between_lookahead_replans",
+                                              "execution.bump_sensing",
+                                              "execution.bump_tolerance_sigmas",
+                                              "execution.bump_tolerance_min_m",
+                                              "execution.replan_every_change_up_to_modes",
+                                              "execution.replan_drop_fraction",
+                                              "execution.max_replans",
+                                              "execution.max_planning_s",
+                                              "execution.correct_position_m",
+                                              "execution.correct_heading_rad",
+                                              "shadow_pf.",
+                                              "lost_detector.",
+                                              "firm.",
+                                              "mission."};
+  return reads;
+}
+
+}  // namespace m3p

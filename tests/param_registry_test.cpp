@@ -1,0 +1,259 @@
+// The parameter registry against the parts that read it (issue 22): every parameter is read by some
+// part (the recovery loop and mission, a registered planner, a registered belief, the shadow filter);
+// where a configuration does not read it, setting it is refused (exit 2 at the command line); where it
+// does, setting it to its probe value changes some record of a small probe corpus, run here for real,
+// or, for a parameter declared compute-only (a task grain), changes none.
+//
+// The probe corpus (six_corridor): the paper's kidnap pose and a blind random kidnap pose (the large
+// belief that explores first), recoveries cut short; the full mission for the mission's parameters
+// (firm.*, mission.*, lost_detector.*). A parameter is probed under each part that claims it: a
+// planner's parameters with that planner (on the mixture), a belief's with NBM3P on that belief, the
+// loop's with NBM3P on every belief, the shadow filter's with the shadow on; a parameter with a
+// condition of its own (ceres.* needs post_process = ceres) is probed with the condition made true
+// (ParamEnablers).
+#include <gtest/gtest.h>
+
+#include <map>
+#include <nlohmann/json.hpp>
+#include <set>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "m3p/common/error.hpp"
+#include "m3p/sim/episode.hpp"
+#include "m3p/sim/params.hpp"
+#include "m3p/sim/registry.hpp"
+#include "test_support.hpp"
+
+namespace m3p {
+namespace {
+
+using Json = nlohmann::json;
+using Overrides = std::vector<std::pair<std::string, std::string>>;
+
+// The record without what measures time.
+void StripTimings(Json* j) {
+  if (j->is_object()) {
+    for (auto it = j->begin(); it != j->end();) {
+      const std::string& k = it.key();
+      if (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0) {
+        it = j->erase(it);
+      } else {
+        StripTimings(&it.value());
+        ++it;
+      }
+    }
+  } else if (j->is_array()) {
+    for (Json& x : *j) StripTimings(&x);
+  }
+}
+
+struct Episode {
+  const char* name;
+  MissionKind mission;
+  KidnapSpec kidnap;
+  std::uint64_t seed;
+  Overrides limits;  // cut the episode short
+};
+
+KidnapSpec Random() {
+  KidnapSpec k;
+  k.kind = KidnapSpec::Kind::kRandom;
+  return k;
+}
+
+// Seed 4's random kidnap pose is blind (Algorithm 1 leaves hundreds of modes: exploration first).
+const std::vector<Episode>& RecoverProbes() {
+  static const std::vector<Episode> probes = {
+      {"paper pose", MissionKind::kRecover, KidnapSpec{}, 7, {{"execution.max_steps", "300"}}},
+      {"blind pose", MissionKind::kRecover, Random(), 4, {{"execution.max_steps", "150"}}},
+  };
+  return probes;
+}
+const std::vector<Episode>& MissionProbes() {
+  static const std::vector<Episode> probes = {
+      {"full mission", MissionKind::kFull, KidnapSpec{}, 1, {{"mission.max_steps", "700"}}},
+  };
+  return probes;
+}
+
+bool MissionParam(const std::string& name) {
+  return name.rfind("firm.", 0) == 0 || name.rfind("mission.", 0) == 0 || name.rfind("lost_detector.", 0) == 0;
+}
+
+// Runs the episode under (preset nbm3p + overrides); the timing-free record, or the error it threw.
+std::string RunProbe(const Overrides& overrides, const Episode& e) {
+  Overrides all = e.limits;
+  all.insert(all.end(), overrides.begin(), overrides.end());
+  try {
+    const PlannerConfig config = MakePlannerConfig("nbm3p", all, "param_registry_test");
+    const Scenario scenario = WithKidnap(test::SixCorridor(), e.kidnap, e.seed);
+    const RecoveryWorld world(scenario, config, e.seed);
+    Json j = Json::parse(EpisodeResultToJson(RunEpisode(world, config, e.mission, e.seed, Serial()), -1));
+    StripTimings(&j);
+    return j.dump();
+  } catch (const std::exception& ex) {
+    return std::string("error: ") + ex.what();
+  }
+}
+
+// A value other than the default that should change what the parameter governs.
+std::string ProbeValue(const ParamInfo& p, const PlannerConfig& base) {
+  if (!p.probe.empty()) return p.probe;
+  const std::string now = p.get(base);
+  switch (p.kind) {
+    case ParamKind::kBool:
+      return now == "true" ? "false" : "true";
+    case ParamKind::kChoice:
+      for (const std::string& c : p.choices)
+        if (c != now) return c;
+      return now;
+    case ParamKind::kReal: {
+      const double d = std::stod(now);
+      if (d == 0.0) return std::to_string(std::min(p.max, 1.0));
+      return ParamRealText(d * 4.0 <= p.max ? d * 4.0 : std::max(p.min, d / 4.0));
+    }
+    case ParamKind::kInt: {
+      const long long d = std::stoll(now);
+      if (d == 0) return "1";
+      return std::to_string(static_cast<double>(d) * 2 <= p.max ? d * 2 : std::max<long long>(1, d / 2));
+    }
+  }
+  return now;
+}
+
+struct Combo {
+  std::string planner, belief;
+  bool shadow = false;
+  std::string Name() const { return planner + "/" + belief + (shadow ? "+shadow" : ""); }
+  Overrides Base() const {
+    Overrides o{{"planner", planner}, {"belief", belief}};
+    if (shadow) o.push_back({"shadow_pf.enabled", "true"});
+    return o;
+  }
+};
+
+bool Claims(const std::vector<std::string>& reads, const std::string& name) {
+  for (const std::string& r : reads)
+    if (r == name || (!r.empty() && r.back() == '.' && name.rfind(r, 0) == 0)) return true;
+  return false;
+}
+
+// The parts that claim `p`, as the combinations it is probed under.
+std::vector<Combo> CombosFor(const ParamInfo& p) {
+  std::vector<Combo> out;
+  auto add = [&](Combo c) {
+    for (const Combo& o : out)
+      if (o.Name() == c.Name()) return;
+    out.push_back(std::move(c));
+  };
+  if (Claims(LoopReads(), p.name))
+    for (const std::string& b : RegisteredBeliefNames()) add({"nbm3p", b});
+  for (const PlannerRegistration& r : RegisteredPlanners())
+    if (Claims(r.reads, p.name)) add({r.name, "gmm"});
+  for (const BeliefRegistration& r : RegisteredBeliefs())
+    if (Claims(r.reads, p.name)) add({"nbm3p", r.name});
+  if (out.empty() && p.name.rfind("pf.", 0) == 0) add({"nbm3p", "gmm", true});  // the shadow filter's
+  return out;
+}
+
+TEST(ParamRegistry, EveryParameterIsReadBySomePart) {
+  for (const ParamInfo& p : PlannerParams()) EXPECT_FALSE(ParamReaders(p).empty()) << p.name << " is read by nothing";
+}
+
+// Where a registered (planner, belief) does not read a parameter, setting it is an InputError that
+// names it.
+TEST(ParamRegistry, ParametersNothingReadsAreRefused) {
+  int refused = 0;
+  for (const std::string& planner : RegisteredPlannerNames())
+    for (const std::string& belief : RegisteredBeliefNames()) {
+      const Overrides base{{"planner", planner}, {"belief", belief}};
+      const PlannerConfig config = MakePlannerConfig("nbm3p", base, "test");
+      for (const ParamInfo& p : PlannerParams()) {
+        if (ParamInapplicability(p, config).empty()) continue;
+        Overrides o = base;
+        o.push_back({p.name, ProbeValue(p, config)});
+        try {
+          (void)MakePlannerConfig("nbm3p", o, "cmd", "--planner", "--set");
+          // A parameter whose own condition this very value makes true is applicable after all.
+          const PlannerConfig set = MakePlannerConfig("nbm3p", o, "cmd");
+          EXPECT_TRUE(ParamInapplicability(p, set).empty()) << p.name << " accepted for " << planner << "/" << belief;
+        } catch (const InputError& e) {
+          ++refused;
+          EXPECT_NE(std::string(e.what()).find("--set " + p.name), std::string::npos) << e.what();
+        }
+      }
+    }
+  EXPECT_GT(refused, 20);
+  // The issue's example: the compute budget applies to the particle belief too.
+  EXPECT_NO_THROW((void)MakePlannerConfig("pf", {{"execution.max_replans", "1"}}, "test"));
+}
+
+TEST(ParamRegistry, PresetsSetOnlyWhatTheirPartsRead) {
+  for (const PlannerPreset& preset : PlannerPresets())
+    EXPECT_NO_THROW((void)MakePlannerConfig(preset.name, {}, "test")) << preset.name;
+}
+
+// One test per (part combination): every parameter claimed there, probed.
+class ParamEffect : public ::testing::TestWithParam<std::string> {};
+
+TEST_P(ParamEffect, EveryClaimedParameterChangesTheProbeCorpus) {
+  std::map<std::string, std::string> baseline;  // (enablers + probe episode) -> record
+  std::vector<std::string> failures;
+  int probed = 0;
+  for (const ParamInfo& p : PlannerParams()) {
+    for (const Combo& combo : CombosFor(p)) {
+      if (combo.Name() != GetParam()) continue;
+      Overrides base = combo.Base();
+      for (const auto& e : ParamEnablers(p)) base.push_back(e);
+      const PlannerConfig config = MakePlannerConfig("nbm3p", base, "test");
+      if (!ParamInapplicability(p, config).empty()) {
+        failures.push_back(p.name + ": claimed by " + combo.Name() + " but refused: " + ParamInapplicability(p, config));
+        continue;
+      }
+      const std::string value = ProbeValue(p, config);
+      Overrides probe = base;
+      probe.push_back({p.name, value});
+      bool changed = false;
+      std::string first_error;
+      for (const Episode& e : MissionParam(p.name) ? MissionProbes() : RecoverProbes()) {
+        std::string key;
+        for (const auto& [k, v] : base) key += k + "=" + v + ";";
+        key += e.name;
+        if (!baseline.count(key)) baseline[key] = RunProbe(base, e);
+        const std::string with = RunProbe(probe, e);
+        if (with.rfind("error: ", 0) == 0 && first_error.empty()) first_error = with;
+        if (with != baseline[key]) {
+          changed = true;
+          if (p.changes_results) break;  // one changed record is enough
+        }
+      }
+      ++probed;
+      if (p.changes_results && !changed)
+        failures.push_back(p.name + " = " + value + " changed no record" + (first_error.empty() ? "" : " (" + first_error + ")"));
+      if (!p.changes_results && changed) failures.push_back(p.name + " = " + value + " is compute-only but changed a record");
+    }
+  }
+  std::ostringstream all;
+  for (const std::string& f : failures) all << "\n  " << f;
+  EXPECT_TRUE(failures.empty()) << GetParam() << ", " << failures.size() << " of " << probed << ":" << all.str();
+  EXPECT_GT(probed, 0);
+}
+
+std::vector<std::string> AllCombos() {
+  std::set<std::string> names;
+  for (const ParamInfo& p : PlannerParams())
+    for (const Combo& c : CombosFor(p)) names.insert(c.Name());
+  return {names.begin(), names.end()};
+}
+
+INSTANTIATE_TEST_SUITE_P(Registered, ParamEffect, ::testing::ValuesIn(AllCombos()), [](const auto& info) {
+  std::string n = info.param;
+  for (char& c : n)
+    if (!std::isalnum(static_cast<unsigned char>(c))) c = '_';
+  return n;
+});
+
+}  // namespace
+}  // namespace m3p
