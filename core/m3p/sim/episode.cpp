@@ -122,12 +122,12 @@ EpisodeResult RunEpisode(const RecoveryWorld& world, const PlannerConfig& config
   if (!sc.kidnap) throw InputError(sc.source, "kidnap", "a kidnap pose is required (both missions kidnap the robot)");
   if (mission == MissionKind::kFull) {
     result.full = RunMission(world, config, config.firm, config.mission, seed, executor, options.observer,
-                             options.roadmap, options.offline_roadmap);
+                             options.roadmap, options.offline_roadmap, options.planner);
     result.recovery = result.full.recovery;
   } else {
     RobotState robot{*sc.kidnap, 0};
     result.recovery = Recover(world, config, seed, executor, options.observer, &robot, config.execution.max_steps,
-                              options.final_belief);
+                              options.final_belief, nullptr, options.planner);
   }
   return result;
 }

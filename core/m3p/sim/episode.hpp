@@ -65,6 +65,7 @@ struct EpisodeOptions {
   const FirmRoadmap* roadmap = nullptr;     ///< full: a prebuilt or loaded roadmap instead of building one
   FirmRoadmap* offline_roadmap = nullptr;   ///< full: receives the roadmap before the localized belief joined
   GaussianMixture* final_belief = nullptr;  ///< recover: receives the belief at the end
+  const RecoveryPlanner* planner = nullptr;  ///< decide with this planner instead of config.planner's (Recover)
 };
 
 /// Runs the episode. The world must have been built for (scenario, config, seed).

@@ -223,7 +223,7 @@ FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig&
 
 MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config, const FirmParams& firm,
                          const MissionParams& params, std::uint64_t seed, const Executor& executor,
-                         MissionObserver* observer, const FirmRoadmap* given, FirmRoadmap* offline_roadmap) {
+                         MissionObserver* observer, const FirmRoadmap* given, FirmRoadmap* offline_roadmap, const RecoveryPlanner* planner) {
   const Clock::time_point t_mission = Clock::now();
   const Scenario& sc = world.scenario();
   if (!sc.start) throw InputError(sc.source, "start", "a start pose is required for the mission");
@@ -280,7 +280,7 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
     const int recovery_start = robot.step;
     // The recovery's own step limit applies inside the mission too (and the mission's, whichever is first).
     const int recovery_steps = std::min(config.execution.max_steps, params.max_steps - robot.step);
-    rec.recovery = Recover(world, config, seed, executor, &tap, &robot, recovery_steps, &belief);
+    rec.recovery = Recover(world, config, seed, executor, &tap, &robot, recovery_steps, &belief, nullptr, planner);
     double replans_s = 0.0;
     for (const ReplanRecord& r : rec.recovery.replans) replans_s += r.compute_s;
     rec.timeline.push_back({"lost", recovery_start, recovery_start, rec.recovery.belief_generation_s});

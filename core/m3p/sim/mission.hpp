@@ -95,6 +95,6 @@ int FindOrAddNode(FirmRoadmap* roadmap, const Models& models, const Pose& pose, 
 MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config, const FirmParams& firm,
                          const MissionParams& params, std::uint64_t seed, const Executor& executor,
                          MissionObserver* observer = nullptr, const FirmRoadmap* roadmap = nullptr,
-                         FirmRoadmap* offline_roadmap = nullptr);
+                         FirmRoadmap* offline_roadmap = nullptr, const RecoveryPlanner* planner = nullptr);
 
 }  // namespace m3p

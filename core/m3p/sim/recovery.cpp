@@ -202,9 +202,11 @@ void RecordCounts(const Belief& belief, RecoveryRecord* rec) {
 
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
-                       GaussianMixture* final_belief, const GaussianMixture* start_belief) {
+                       GaussianMixture* final_belief, const GaussianMixture* start_belief,
+                       const RecoveryPlanner* planner_override) {
   const Clock::time_point t_episode = Clock::now();
   RecoveryParts parts = MakeParts(world, config, seed);
+  const RecoveryPlanner& planner = planner_override ? *planner_override : *parts.planner;
   Belief& belief = *parts.belief;
   if (start_belief) belief.StartFrom(*start_belief);  // InputError where the belief cannot
   std::optional<ShadowParticleFilter> shadow;
@@ -321,7 +323,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
       ctx.replan_index = static_cast<int>(rec.replans.size());
       state.step = step;
       t0 = Clock::now();
-      Decision d = parts.planner->Decide(belief, ctx, state);
+      Decision d = planner.Decide(belief, ctx, state);
       ReplanRecord r = std::move(d.record);
       r.compute_s = Seconds(t0, Clock::now());
       planning_s += r.compute_s;

@@ -169,10 +169,13 @@ struct RobotState {
 /// never sees. Advances *robot; the belief's hypotheses at the end are left in *final_belief when
 /// given. The record's steps and mode history count from this call. `start_belief` (tests, studies of
 /// a given belief): start from this mixture instead of generating the belief (belief gmm only). With
-/// config.shadow_pf.enabled the shadow particle filter follows the episode's data.
+/// config.shadow_pf.enabled the shadow particle filter follows the episode's data. `planner`: decide with
+/// this planner instead of the registry's config.planner (a planner written elsewhere, e.g. in Python;
+/// the record names it config.planner all the same).
 RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
-                       GaussianMixture* final_belief = nullptr, const GaussianMixture* start_belief = nullptr);
+                       GaussianMixture* final_belief = nullptr, const GaussianMixture* start_belief = nullptr,
+                       const RecoveryPlanner* planner = nullptr);
 
 /// What one executed control did to the true robot.
 enum class StepOutcome {
