@@ -323,3 +323,47 @@ TEST_F(CliTest, BadRoadmapFileIsExitTwo) {
 }
 
 }  // namespace
+
+namespace {
+
+// The trials table of profiles/STUDIES.md is `m3p columns --markdown` (the one declaration of the
+// columns, bench/store/trial_columns.cpp): the two cannot drift apart.
+TEST_F(CliTest, TheDocumentedTrialColumnsAreTheDeclaredOnes) {
+  const Result r = Run("columns --markdown");
+  ASSERT_EQ(r.code, 0) << r.err;
+  const std::string doc = ReadFile(fs::path(M3P_SOURCE_DIR) / "profiles/STUDIES.md");
+  const std::string begin = "<!-- trial-columns:begin -->\n", end = "<!-- trial-columns:end -->";
+  const std::size_t a = doc.find(begin), b = doc.find(end);
+  ASSERT_NE(a, std::string::npos);
+  ASSERT_NE(b, std::string::npos);
+  EXPECT_EQ(doc.substr(a + begin.size(), b - a - begin.size()), r.out)
+      << "regenerate the table: m3p columns --markdown";
+}
+
+// `m3p params` lists the registered planners and beliefs, and what reads each parameter.
+TEST_F(CliTest, ParamsListTheRegistries) {
+  const Result r = Run("params");
+  ASSERT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("- nbm3p: "), std::string::npos);
+  EXPECT_NE(r.out.find("- particles: "), std::string::npos);
+  EXPECT_NE(r.out.find("| applies to |"), std::string::npos);
+  EXPECT_NE(r.out.find("planners nbm3p, random, with post_process = ceres"), std::string::npos) << r.out;
+}
+
+// A parameter the configuration does not read is refused, naming it (issue 22's example works both
+// ways: the compute budget applies to the particle belief).
+TEST_F(CliTest, ParametersNothingReadsAreRefused) {
+  // The random policy runs no rollouts and the particle belief is no mixture: nothing reads gmm.*.
+  Result r = Run("run --mission recover --planner pf-random --set pf.particles_min=1 --set gmm.delta_w=0.5 --quiet");
+  EXPECT_EQ(r.code, 2) << r.err;
+  EXPECT_NE(r.err.find("--set gmm.delta_w"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("does not apply to planner random with belief particles"), std::string::npos) << r.err;
+  r = Run("run --mission recover --set ceres.w_smooth=1 --quiet");
+  EXPECT_EQ(r.code, 2);
+  EXPECT_NE(r.err.find("needs post_process = ceres"), std::string::npos) << r.err;
+  r = Run("run --mission recover --planner pf --set execution.max_replans=1 --set pf.initial_particles=20000 --quiet");
+  EXPECT_EQ(r.code, 0) << r.err;
+  EXPECT_NE(r.out.find("compute_budget"), std::string::npos) << r.out;
+}
+
+}  // namespace
