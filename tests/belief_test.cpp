@@ -48,14 +48,14 @@ void ExpectWellFormed(const Belief& b, const std::string& when) {
   }
 }
 
-struct Run {
+struct DriveRun {
   std::vector<std::vector<std::pair<int, Pose>>> history;  // (label, mean) after each step
   bool localized = false;
 };
 
 // Generates the belief at the kidnap pose and drives a fixed control sequence along corridor C2
 // (the paper's pose faces up it), with the recovery's sensing streams; checks the contract on the way.
-Run Drive(const std::string& kind, const Executor& ex, bool check) {
+DriveRun Drive(const std::string& kind, const Executor& ex, bool check) {
   const Scenario& sc = test::SixCorridor();
   const PlannerConfig config = ConfigFor(kind);
   const std::uint64_t seed = 3;
@@ -70,7 +70,7 @@ Run Drive(const std::string& kind, const Executor& ex, bool check) {
   const BeliefGenerationStats g = belief->Generate(sense, ex);
   EXPECT_GT(g.samples, 0u);
   EXPECT_GE(g.iterations, 1);
-  Run run;
+  DriveRun run;
   if (check) ExpectWellFormed(*belief, "after generation");
   RecoveryRecord rec;
   std::vector<LandmarkObservation> z;
@@ -103,7 +103,7 @@ TEST_P(BeliefContract, WellFormedThroughGenerationMotionAndObservation) { (void)
 // A label names one hypothesis: from one step to the next its mean moves by at most a step's motion
 // (0.05 m) plus what one update can shift it.
 TEST_P(BeliefContract, LabelsAreStable) {
-  const Run run = Drive(GetParam(), Serial(), false);
+  const DriveRun run = Drive(GetParam(), Serial(), false);
   int continued = 0;
   for (std::size_t k = 1; k < run.history.size(); ++k) {
     std::map<int, Pose> before(run.history[k - 1].begin(), run.history[k - 1].end());
@@ -118,9 +118,9 @@ TEST_P(BeliefContract, LabelsAreStable) {
 }
 
 TEST_P(BeliefContract, SameResultWithAnyThreadCount) {
-  const Run one = Drive(GetParam(), Serial(), false);
+  const DriveRun one = Drive(GetParam(), Serial(), false);
   const TbbExecutor four(4);
-  const Run many = Drive(GetParam(), four, false);
+  const DriveRun many = Drive(GetParam(), four, false);
   ASSERT_EQ(one.history.size(), many.history.size());
   for (std::size_t k = 0; k < one.history.size(); ++k) {
     ASSERT_EQ(one.history[k].size(), many.history[k].size()) << "step " << k;

@@ -50,7 +50,14 @@ class ProfileReader {
     for (std::size_t i = 0; i < scenarios.size(); ++i) {
       const std::string field = Index("scenarios", i);
       ScenarioEntry e;
-      e.name = Scalar(scenarios[i], field);
+      if (scenarios[i].IsMap()) {
+        // {name: rooms:8, kidnaps: [paper]}: the scenario's own kidnap settings.
+        ExpectMap(scenarios[i], field, {"name", "kidnaps"});
+        e.name = Scalar(Required(scenarios[i], "name", field), Child(field, "name"));
+        if (const YAML::Node k = scenarios[i]["kidnaps"]) e.kidnaps = Kidnaps(k, field + ".kidnaps");
+      } else {
+        e.name = Scalar(scenarios[i], field);
+      }
       e.where = ResolveScenario(e.name);
       if (!seen.insert(e.name).second) throw InputError(source_, field, "scenario '" + e.name + "' is listed twice");
       p.scenarios.push_back(e);
@@ -65,21 +72,7 @@ class ProfileReader {
     }
 
     if (const YAML::Node k = root["kidnaps"]) {
-      const YAML::Node ks = Sequence(k, "kidnaps");
-      for (std::size_t i = 0; i < ks.size(); ++i) {
-        const std::string field = Index("kidnaps", i);
-        if (ks[i].IsSequence()) {
-          if (ks[i].size() != 3) throw InputError(source_, field, "expected a pose [x, y, theta] (m, m, rad)");
-          std::string text;
-          for (std::size_t j = 0; j < 3; ++j) {
-            if (j) text += ',';
-            text += Scalar(ks[i][j], Index(field, j));
-          }
-          p.kidnaps.push_back(KidnapSpec::Parse(text, source_, field));
-        } else {
-          p.kidnaps.push_back(KidnapSpec::Parse(Scalar(ks[i], field), source_, field));
-        }
-      }
+      p.kidnaps = Kidnaps(k, "kidnaps");
     } else {
       p.kidnaps = {KidnapSpec{}};
     }
@@ -181,13 +174,36 @@ class ProfileReader {
     return path.string();
   }
 
+  // A list of kidnap settings: names (paper, random, random_seeing) or poses [x, y, theta].
+  std::vector<KidnapSpec> Kidnaps(const YAML::Node& node, const std::string& path) const {
+    std::vector<KidnapSpec> out;
+    const YAML::Node ks = Sequence(node, path);
+    for (std::size_t i = 0; i < ks.size(); ++i) {
+      const std::string field = Index(path, i);
+      if (ks[i].IsSequence()) {
+        if (ks[i].size() != 3) throw InputError(source_, field, "expected a pose [x, y, theta] (m, m, rad)");
+        std::string text;
+        for (std::size_t j = 0; j < 3; ++j) {
+          if (j) text += ',';
+          text += Scalar(ks[i][j], Index(field, j));
+        }
+        out.push_back(KidnapSpec::Parse(text, source_, field));
+      } else {
+        out.push_back(KidnapSpec::Parse(Scalar(ks[i], field), source_, field));
+      }
+    }
+    return out;
+  }
+
   // Every scenario loads and has what the study asks of it, before any trial runs.
   void CheckScenarios(const StudyProfile& p) const {
     const bool full = std::find(p.missions.begin(), p.missions.end(), MissionKind::kFull) != p.missions.end();
-    const bool own_kidnap = std::any_of(p.kidnaps.begin(), p.kidnaps.end(),
-                                        [](const KidnapSpec& k) { return k.kind == KidnapSpec::Kind::kScenario; });
     for (std::size_t i = 0; i < p.scenarios.size(); ++i) {
       const std::string field = Index("scenarios", i);
+      const std::vector<KidnapSpec>& kidnaps = p.scenarios[i].kidnaps ? *p.scenarios[i].kidnaps : p.kidnaps;
+      const std::string kidnaps_field = p.scenarios[i].kidnaps ? field + ".kidnaps" : std::string("kidnaps");
+      const bool own_kidnap = std::any_of(kidnaps.begin(), kidnaps.end(),
+                                          [](const KidnapSpec& k) { return k.kind == KidnapSpec::Kind::kScenario; });
       Scenario s;
       try {
         s = LoadScenario(p.scenarios[i].where);
@@ -201,12 +217,12 @@ class ProfileReader {
       if (own_kidnap && !s.kidnap)
         throw InputError(source_, field,
                          "scenario '" + p.scenarios[i].name + "' has no kidnap pose, which kidnaps: [paper] needs");
-      for (std::size_t k = 0; k < p.kidnaps.size(); ++k) {
-        if (p.kidnaps[k].kind != KidnapSpec::Kind::kPose) continue;
+      for (std::size_t k = 0; k < kidnaps.size(); ++k) {
+        if (kidnaps[k].kind != KidnapSpec::Kind::kPose) continue;
         try {
-          (void)WithKidnap(s, p.kidnaps[k], 0);
+          (void)WithKidnap(s, kidnaps[k], 0);
         } catch (const InputError& e) {
-          throw InputError(source_, Index("kidnaps", k), "in scenario '" + p.scenarios[i].name + "': " + e.what());
+          throw InputError(source_, Index(kidnaps_field, k), "in scenario '" + p.scenarios[i].name + "': " + e.what());
         }
       }
     }
@@ -340,7 +356,7 @@ std::vector<TrialSpec> ExpandTrials(const StudyProfile& p) {
   std::vector<TrialSpec> out;
   for (std::uint64_t seed : p.seeds)
     for (std::size_t s = 0; s < p.scenarios.size(); ++s)
-      for (const KidnapSpec& kidnap : p.kidnaps)
+      for (const KidnapSpec& kidnap : p.scenarios[s].kidnaps ? *p.scenarios[s].kidnaps : p.kidnaps)
         for (MissionKind mission : p.missions)
           for (std::size_t pl = 0; pl < p.planners.size(); ++pl)
             for (int threads : p.threads) {

@@ -31,6 +31,8 @@ struct PlannerEntry {
 struct ScenarioEntry {
   std::string name;   ///< as the profile names it (label in the database)
   std::string where;  ///< what LoadScenario() is given (a path resolved against the profile's folder)
+  /// The scenario's own kidnap settings (`{name: rooms:8, kidnaps: [paper]}`) instead of the profile's.
+  std::optional<std::vector<KidnapSpec>> kidnaps;
 };
 
 struct StudyLimits {

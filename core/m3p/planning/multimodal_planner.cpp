@@ -343,6 +343,28 @@ PolicyChoice RandomPolicyPlanner::ChoosePolicy(const GaussianMixture& belief,
   return c;
 }
 
+namespace {
+Nbm3pParams OneSourceMode(Nbm3pParams p) {
+  p.max_candidate_modes = 1;
+  p.candidates_per_mode = 1;
+  return p;
+}
+}  // namespace
+
+MostLikelyPlanner::MostLikelyPlanner(Nbm3pParams params) : nbm3p_(OneSourceMode(std::move(params))) {}
+
+PolicyChoice MostLikelyPlanner::ChoosePolicy(const GaussianMixture& belief,
+                                             const std::vector<CandidatePolicy>& candidates,
+                                             const PlanningContext& /*ctx*/) const {
+  PolicyChoice c;
+  c.modes = static_cast<int>(belief.size());
+  if (candidates.empty()) return c;
+  c.best = 0;
+  c.scores.assign(candidates.size(), 0.0);
+  c.informative = true;  // its target tells the heaviest mode apart; nothing is evaluated
+  return c;
+}
+
 const ParamDecls<Nbm3pParams>& Nbm3pParamDecls() {
   static const ParamDecls<Nbm3pParams> decls = [] {
     ParamDecls<Nbm3pParams> d;

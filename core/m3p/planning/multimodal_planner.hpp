@@ -239,4 +239,28 @@ class RandomPolicyPlanner final : public MultiModalPlanner {
   Nbm3pPlanner nbm3p_;
 };
 
+/// The most-likely-hypothesis heuristic (Nourbakhsh et al. 1995; Cassandra, Kaelbling and Kurien 1996)
+/// on NBM3P's machinery: act as if the heaviest mode were the truth and go where it would be told apart
+/// from the others: the heaviest mode's best distinguishing target (Nbm3pParams::max_candidate_modes = 1
+/// picks it: the first of equally heavy modes), one RRT* policy to it, executed without rollouts. Known
+/// to dither when two hypotheses are close in weight: nothing here keeps it from doing so.
+class MostLikelyPlanner final : public MultiModalPlanner {
+ public:
+  explicit MostLikelyPlanner(Nbm3pParams params);
+  std::string name() const override { return "mlh"; }
+  std::vector<int> SelectTargets(const GaussianMixture& belief, const PlanningContext& ctx) const override {
+    return nbm3p_.SelectTargets(belief, ctx);
+  }
+  std::vector<CandidatePolicy> GenerateCandidates(const GaussianMixture& belief, const std::vector<int>& targets,
+                                                  const PlanningContext& ctx) const override {
+    return nbm3p_.GenerateCandidates(belief, targets, ctx);
+  }
+  /// The heaviest mode's candidate for its best target (the first); nothing is evaluated.
+  PolicyChoice ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
+                            const PlanningContext& ctx) const override;
+
+ private:
+  Nbm3pPlanner nbm3p_;
+};
+
 }  // namespace m3p

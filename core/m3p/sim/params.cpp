@@ -62,6 +62,9 @@ std::vector<ParamInfo> MakeParams() {
       "rollout.", +[](C& c) -> RolloutParams& { return c.nbm3p.rollout; }, RolloutParamDecls());
   all.Mount(
       "exploration.", +[](C& c) -> ExplorationParams& { return c.exploration; }, ExplorationParamDecls());
+  all.Mount("local_search.", +[](C& c) -> LocalSearchParams& { return c.local_search; }, LocalSearchParamDecls());
+  all.Mount("entropy_greedy.", +[](C& c) -> EntropyGreedyParams& { return c.entropy_greedy; },
+            EntropyGreedyParamDecls());
   all.Mount(
       "execution.", +[](C& c) -> ExecutionParams& { return c.execution; }, ExecutionParamDecls());
   all.Mount(
@@ -288,9 +291,17 @@ PlannerConfig MakePlannerConfig(const std::string& preset,
                                 const std::string& source, const std::string& field,
                                 const std::string& overrides_field) {
   const PlannerPreset* p = FindPlannerPreset(preset);
+  // A registered planner without a preset of its own is the defaults with planner = its name.
+  PlannerPreset registered;
+  if (!p && FindRegisteredPlanner(preset)) {
+    registered = {preset, "", {{"planner", preset}}};
+    p = &registered;
+  }
   if (!p) {
     std::string names;
     for (const PlannerPreset& q : PlannerPresets()) names += (names.empty() ? "" : ", ") + q.name;
+    for (const std::string& q : RegisteredPlannerNames())
+      if (!FindPlannerPreset(q)) names += ", " + q;
     throw InputError(source, field, "unknown planner '" + preset + "' (expected one of " + names + ")");
   }
   PlannerConfig config;

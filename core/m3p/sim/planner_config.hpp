@@ -13,6 +13,8 @@
 #include "m3p/firm/firm.hpp"
 #include "m3p/planning/ceres_smoother.hpp"
 #include "m3p/planning/exploration.hpp"
+#include "m3p/planning/greedy_localization.hpp"
+#include "m3p/planning/local_search.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
@@ -93,6 +95,8 @@ struct PlannerConfig {
   UniquenessGraphParams uniqueness;
   Nbm3pParams nbm3p;
   ExplorationParams exploration;
+  LocalSearchParams local_search;         ///< nearest_informative and entropy_greedy (planning/local_search.hpp)
+  EntropyGreedyParams entropy_greedy;
   ExecutionParams execution;
   LostDetectorParams lost_detector;
   FirmParams firm;                       ///< the Gaussian planner of the full mission

@@ -2,6 +2,7 @@
 
 #include "m3p/belief/mixture_belief.hpp"
 #include "m3p/belief/particle_belief.hpp"
+#include "m3p/planning/greedy_localization.hpp"
 #include "m3p/planning/nbm3p_decision.hpp"
 #include "m3p/sim/recovery.hpp"
 
@@ -55,9 +56,32 @@ const std::vector<std::string>& CandidateReads() {
   return reads;
 }
 
+// MLH plans from the heaviest mode alone, once per target: the source-mode and variant settings are not
+// its to read.
+const std::vector<std::string>& MlhReads() {
+  static const std::vector<std::string> reads = [] {
+    std::vector<std::string> r;
+    for (const std::string& x : CandidateReads())
+      if (x != "nbm3p.max_candidate_modes" && x != "nbm3p.candidate_spacing_m" && x != "nbm3p.candidate_spacing_rad" &&
+          x != "nbm3p.candidates_per_mode")
+        r.push_back(x);
+    return r;
+  }();
+  return reads;
+}
+
 std::vector<std::string> Join(std::vector<std::string> a, const std::vector<std::string>& b) {
   a.insert(a.end(), b.begin(), b.end());
   return a;
+}
+
+GreedyLocalizationParams GreedyOf(const PlannerConfig& c) {
+  GreedyLocalizationParams g;
+  g.search = c.local_search;
+  g.measurement = c.gmm.measurement;
+  g.max_collision_risk = c.exploration.max_collision_risk;
+  g.bump_sensing = c.execution.bump_sensing;
+  return g;
 }
 
 std::vector<PlannerRegistration> MakePlanners() {
@@ -77,6 +101,36 @@ std::vector<PlannerRegistration> MakePlanners() {
                "the random policy of the paper's Remark 1: NBM3P's targets and candidates, one drawn at random",
                "Agarwal, Tamjidi and Chakravorty, Remark 1", CandidateReads(), [](const PlannerConfig& c) {
                  return CandidatePlanner(std::make_unique<RandomPolicyPlanner>(Nbm3pParamsOf(c)), c, false);
+               }});
+  // --- The field's baselines (issue 21; planning/greedy_localization.hpp, profiles/ALGORITHMS.md) ---
+  v.push_back({"random_walk",
+               "the naive random policy: exploratory motions drawn at random among those within the risk bound",
+               "the random-walk baseline of active localization",
+               {"exploration.max_drive_m", "exploration.max_collision_risk"},
+               [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
+                 ExplorationParams xp = c.exploration;
+                 xp.bump_sensing = c.execution.bump_sensing;
+                 return std::make_unique<RandomWalkPlanner>(xp, c.gmm.measurement);
+               }});
+  v.push_back({"mlh",
+               "the most-likely-hypothesis heuristic: the heaviest mode's distinguishing target, one RRT* policy, "
+               "no rollouts",
+               "Nourbakhsh, Powers and Birchfield 1995; Cassandra, Kaelbling and Kurien 1996", MlhReads(),
+               [](const PlannerConfig& c) {
+                 return CandidatePlanner(std::make_unique<MostLikelyPlanner>(Nbm3pParamsOf(c)), c, false);
+               }});
+  v.push_back({"nearest_informative",
+               "greedy localization: to the nearest place, by path length, where two hypotheses would be told apart",
+               "Mudgal, Tovey and Koenig 2004", {"local_search.", "exploration.max_collision_risk"},
+               [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
+                 return std::make_unique<NearestInformativePlanner>(GreedyOf(c));
+               }});
+  v.push_back({"entropy_greedy",
+               "active Markov localization: the local motion minimising the expected entropy after it plus a travel "
+               "cost",
+               "Burgard, Fox and Thrun 1997", {"local_search.", "entropy_greedy.", "exploration.max_collision_risk"},
+               [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
+                 return std::make_unique<EntropyGreedyPlanner>(GreedyOf(c), c.entropy_greedy);
                }});
   return v;
 }
