@@ -3,39 +3,43 @@
 
     study_report.py RESULTS.db --out DIR
 
-writes DIR/index.html (self-contained: figures embedded) and DIR/report.md (figures beside it in
-DIR/*.png). Everything comes from the database (schema in profiles/STUDIES.md), so a report can be
-rebuilt from a database years later:
+writes DIR/index.html (self-contained: figures embedded), DIR/report.md (figures beside it in
+DIR/*.png) and DIR/comparisons.csv (every paired comparison, machine-readable). Everything comes
+from the database (schema in profiles/STUDIES.md), so a report can be rebuilt from a database years
+later:
 
+  - a summary: per setting (scenario, mission, kidnap, threads) and metric (success, distance to
+    localize), which planners are best, worse, or cannot be told apart, on Holm-corrected evidence;
+  - how the statistics are made (profiles/STUDIES.md, "The report", says the same);
   - provenance: commit(s) and dirty flag, host, CPU, cores, compiler, build type, how trials ran
-    (jobs, trials sharing the machine: a warning when compute figures come from such trials);
-  - per scenario / mission / kidnap setting and planner: success rate with 95% Wilson intervals,
-    wrong localizations, collisions, failed trials, steps and distance to localize (median with
-    bootstrap 95% intervals, ECDF plots), planning compute per phase (box plots), mode count over
-    time (median and quartile bands), peak memory;
-  - paired comparisons of planners on the same seeds: the difference in steps with a Wilcoxon
-    signed-rank test, and success with an exact McNemar (sign) test, stated in words;
+    (a warning when compute figures come from trials that shared the machine), and the seeds;
+  - per setting and planner: success rate with 95% Wilson intervals, wrong localizations,
+    collisions, failed trials, steps and distance to localize and compute (median with a
+    distribution-free 95% interval, or "too few trials"), ECDFs, compute per phase, mode count over
+    time, peak memory; and every pair of planners in one table: the success difference with
+    Newcombe's interval and the exact McNemar test, the Hodges-Lehmann shift in distance with its
+    interval and Wilcoxon's signed-rank test (exact with ties and zeros), corrected p-values;
   - when the study has the particle filter (schema version 2): "Gaussian mixture vs particle
-    filter", the two representations as beliefs on the same data (the shadow filter beside the
-    mixture, paired on the same trials) and as planner beliefs (paired on the same seeds), at each
-    particle budget, with the particle count over time;
+    filter": the shadow filter beside the mixture on the same episodes (censored: only who
+    localized first is compared) and the planners on the particle belief on the same seeds;
   - a representative episode picture per planner and the failed trials with the command that
     replays each.
 
-Needs Debian's python3-matplotlib, python3-numpy and python3-scipy. Deterministic: the bootstrap
-uses a fixed seed.
+A damaged or foreign database gives one line naming the file and what is wrong, and exit code 2
+(reports/study_data.py); nothing is written then. Needs Debian's python3-matplotlib and
+python3-numpy. Deterministic: no resampling anywhere.
 """
 
 import argparse
 import base64
+import csv
 import html
 import io
 import json
 import math
 import os
-import sqlite3
 import sys
-from collections import OrderedDict, defaultdict
+from collections import OrderedDict
 from datetime import datetime, timezone
 
 import matplotlib
@@ -43,88 +47,89 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
-from scipy import stats  # noqa: E402
 
-SCHEMA_VERSIONS = ("1", "2")  # version 1: no particle-filter columns (the comparison section is left out)
-BOOTSTRAP_RESAMPLES = 2000
-BOOTSTRAP_SEED = 20261215
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import study_compare as cmp  # noqa: E402
+from study_data import BadDatabase, load  # noqa: E402
+from study_stats import ALPHA, EXACT_MAX_NONZERO, MIN_N_FOR_INTERVAL, median_interval, wilson  # noqa: E402
+
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
           "#17becf"]
 
 
-# ---------------------------------------------------------------- statistics
-
-def wilson(successes, n, z=1.959963984540054):
-    """95% Wilson score interval of a proportion."""
-    if n == 0:
-        return (float("nan"), float("nan"))
-    p = successes / n
-    denom = 1 + z * z / n
-    centre = (p + z * z / (2 * n)) / denom
-    half = z * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / denom
-    return (max(0.0, centre - half), min(1.0, centre + half))
-
-
-def median_ci(values, rng):
-    """Median and its bootstrap 95% percentile interval."""
-    v = np.asarray(values, dtype=float)
-    if v.size == 0:
-        return (float("nan"), float("nan"), float("nan"))
-    med = float(np.median(v))
-    if v.size == 1:
-        return (med, med, med)
-    idx = rng.integers(0, v.size, size=(BOOTSTRAP_RESAMPLES, v.size))
-    meds = np.median(v[idx], axis=1)
-    return (med, float(np.percentile(meds, 2.5)), float(np.percentile(meds, 97.5)))
-
-
-def wilcoxon_p(diffs):
-    d = [x for x in diffs if x != 0]
-    if len(d) == 0:
-        return 1.0
-    try:
-        return float(stats.wilcoxon(d).pvalue)
-    except ValueError:
-        return float("nan")
-
-
-def mcnemar_p(b, c):
-    """Exact McNemar test: the discordant pairs b, c under Binomial(b + c, 1/2)."""
-    if b + c == 0:
-        return 1.0
-    return float(stats.binomtest(b, b + c, 0.5).pvalue)
-
-
 # ---------------------------------------------------------------- formatting
 
-def fmt_num(x, digits=0):
+def fmt_num(x, digits=0, sign=False):
     if x is None or (isinstance(x, float) and math.isnan(x)):
         return "n/a"
-    return f"{x:,.{digits}f}"
+    text = f"{x:+,.{digits}f}" if sign else f"{x:,.{digits}f}"
+    return text.replace("-", "\u2212")
 
 
-def fmt_ci(t, digits=0):
-    med, lo, hi = t
-    if math.isnan(med):
-        return "n/a"
-    if lo == hi:
-        return fmt_num(med, digits)
-    return f"{fmt_num(med, digits)} [{fmt_num(lo, digits)}, {fmt_num(hi, digits)}]"
+def too_few(n):
+    return "none" if n == 0 else f"too few trials (n = {n})"
 
 
-def fmt_seconds(t):
-    med, lo, hi = t
-    if math.isnan(med):
-        return "n/a"
-    def s(x):
-        return f"{x * 1e3:.0f} ms" if x < 1 else f"{x:.2f} s"
-    return s(med) if lo == hi else f"{s(med)} [{s(lo)}, {s(hi)}]"
+def fmt_median(values, fmt):
+    """Median [95% interval] of the values with fmt(x) for each number, "too few trials (n = k)" below
+    MIN_N_FOR_INTERVAL values, "none" with none."""
+    vals = [v for v in values if v is not None]
+    m = median_interval(vals)
+    if m is None:
+        return too_few(len(vals))
+    med, lo, hi, _ = m
+    return fmt(med) if lo == hi else f"{fmt(med)} [{fmt(lo)}, {fmt(hi)}]"
+
+
+def seconds(x):
+    return f"{x * 1e3:.0f} ms" if x < 1 else f"{x:.2f} s"
+
+
+def micros(x):
+    return f"{x * 1e6:.0f} us" if x < 1e-3 else f"{x * 1e3:.2f} ms"
 
 
 def fmt_p(p):
     if p is None or math.isnan(p):
         return "n/a"
-    return f"{p:.2g}" if p >= 0.001 else "< 0.001"
+    return f"{p:.2g}" if p >= 0.0001 else "< 0.0001"
+
+
+def fmt_corrected(c):
+    """The corrected p-value of a comparison as a table shows it: "0.012 *" when significant, "-"
+    outside the family."""
+    if c is None or c.corrected_p is None:
+        return "\u2013"
+    return fmt_p(c.corrected_p) + (" *" if c.corrected_p < ALPHA else "")
+
+
+def fmt_interval(c, scale=1.0, digits=0, unit=""):
+    if c.effect is None:
+        return too_few(c.n_pairs)
+    e = fmt_num(c.effect * scale, digits, sign=True)
+    if c.lo is None:
+        return e + unit
+    return f"{e}{unit} [{fmt_num(c.lo * scale, digits, sign=True)}, {fmt_num(c.hi * scale, digits, sign=True)}]"
+
+
+def rate_cell(k, n):
+    if n == 0:
+        return "n/a"
+    lo, hi = wilson(k, n)
+    return f"{k}/{n} = {100 * k / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
+
+
+def seed_ranges(seeds):
+    """"1-6, 9, 20-29" for the sorted distinct seeds."""
+    s = sorted(set(seeds))
+    parts, i = [], 0
+    while i < len(s):
+        j = i
+        while j + 1 < len(s) and s[j + 1] == s[j] + 1:
+            j += 1
+        parts.append(str(s[i]) if i == j else f"{s[i]}-{s[j]}")
+        i = j + 1
+    return ", ".join(parts) if parts else "none"
 
 
 class Doc:
@@ -216,36 +221,6 @@ def inline_html(text):
     return "".join(f"<code>{p}</code>" if i % 2 else p for i, p in enumerate(parts))
 
 
-# ---------------------------------------------------------------- data
-
-def load(db_path):
-    con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
-    con.row_factory = sqlite3.Row
-    version = con.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
-    if version is None or version[0] not in SCHEMA_VERSIONS:
-        raise SystemExit(f"{db_path}: not an m3p results database of schema version "
-                         f"{' or '.join(SCHEMA_VERSIONS)}")
-    studies = [dict(r) for r in con.execute("SELECT * FROM studies ORDER BY id")]
-    trials = [dict(r) for r in con.execute(
-        "SELECT t.*, c.preset AS preset, c.overrides AS overrides FROM trials t "
-        "LEFT JOIN configurations c ON c.id = t.configuration_id ORDER BY t.trial_index, t.id")]
-    modes = defaultdict(list)
-    for r in con.execute("SELECT trial_id, step, modes FROM mode_counts ORDER BY trial_id, step"):
-        modes[r[0]].append((r[1], r[2]))
-    pictures = [dict(r) for r in con.execute("SELECT * FROM pictures ORDER BY id")]
-    configs = [dict(r) for r in con.execute("SELECT * FROM configurations ORDER BY id")]
-    # The parameters the particle-filter comparison groups by, per configuration.
-    params = defaultdict(dict)
-    for r in con.execute("SELECT configuration_id, name, value FROM config_params WHERE name IN "
-                         "('planner', 'belief', 'pf.particles_min', 'pf.particles_max', 'shadow_pf.enabled')"):
-        params[r[0]][r[1]] = r[2]
-    for c in configs:
-        c["params"] = params.get(c["id"], {})
-    return studies, trials, modes, pictures, configs, version[0]
-
-
-def group_key(t):
-    return (t["scenario"], t["mission"], t["kidnap"], t["threads"])
 
 
 def replay_command(t):
@@ -256,7 +231,7 @@ def replay_command(t):
         else:
             cmd.append(f"--kidnap {t['kidnap']}")
     cmd.append(f"--planner {t['preset'] or t['planner']}")
-    for name, value in json.loads(t["overrides"] or "[]"):
+    for name, value in t["overrides_list"]:
         cmd.append(f"--set {name}={value}")
     cmd.append(f"--seed {t['seed']} --threads {t['threads']}")
     return " ".join(cmd)
@@ -346,33 +321,6 @@ def modes_figure(groups, planners, modes, title):
     return fig
 
 
-# ---------------------------------------------------------------- Gaussian mixture vs particle filter
-
-def budget_of(config):
-    """The particle budget of a configuration: KLD-sampling's lower clamp pf.particles_min (the
-    particles that survive once the hypotheses are tight; profiles/ALGORITHMS.md)."""
-    v = config.get("params", {}).get("pf.particles_min") if config else None
-    return int(float(v)) if v is not None else None
-
-
-def fmt_budget(b):
-    return f"{b:,} particles" if b is not None else "?"
-
-
-def rate_cell(k, n):
-    if n == 0:
-        return "n/a"
-    lo, hi = wilson(k, n)
-    return f"{k}/{n} = {100 * k / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
-
-
-def fmt_us(t):
-    med, lo, hi = t
-    if math.isnan(med):
-        return "n/a"
-    def s(x):
-        return f"{x * 1e6:.0f} us" if x < 1e-3 else f"{x * 1e3:.2f} ms"
-    return s(med) if lo == hi else f"{s(med)} [{s(lo)}, {s(hi)}]"
 
 
 def history_series(t, shadow):
@@ -415,216 +363,184 @@ def particles_figure(curves, title):
     return fig
 
 
-def p_text(p):
-    """"p = 0.12" or "p < 0.001"."""
-    text = fmt_p(p)
-    return text.replace("< ", "p < ") if text.startswith("<") else f"p = {text}"
 
 
-def paired_sentence(label_a, label_b, pairs):
-    """pairs: (success_a, steps_a, success_b, steps_b) per paired trial, steps None unless success."""
-    only_a = sum(1 for sa, _, sb, _ in pairs if sa and not sb)
-    only_b = sum(1 for sa, _, sb, _ in pairs if sb and not sa)
-    both = [(xa, xb) for sa, xa, sb, xb in pairs if sa and sb]
-    diffs = [xa - xb for xa, xb in both]
-    text = f"{label_a} vs {label_b} ({len(pairs)} paired trials): "
-    if both:
-        fewer = sum(1 for d in diffs if d < 0)
-        more = sum(1 for d in diffs if d > 0)
-        text += (f"{label_a} needs fewer steps than {label_b} on {fewer} of the {len(both)} trials where both "
-                 f"succeeded (more on {more}, equal on {len(both) - fewer - more}), median difference "
-                 f"{float(np.median(diffs)):+.0f} steps, Wilcoxon signed-rank {p_text(wilcoxon_p(diffs))}. ")
+# ---------------------------------------------------------------- data
+
+def by_setting(trials):
+    """OrderedDict setting -> OrderedDict planner -> [trials], in the study's order."""
+    groups = OrderedDict()
+    for t in trials:
+        groups.setdefault(cmp.setting_key(t), OrderedDict()).setdefault(t["planner"], []).append(t)
+    return groups
+
+
+def budget_of(config):
+    """The particle budget of a configuration: KLD-sampling's lower clamp pf.particles_min (the
+    particles that survive once the hypotheses are tight; profiles/ALGORITHMS.md)."""
+    return config.get("particles_min") if config else None
+
+
+def fmt_budget(b):
+    return f"{b:,} particles" if b is not None else "?"
+
+
+def shadow_groups(trials, by_config):
+    """setting -> OrderedDict planner -> [rows] of the trials with the shadow particle filter, the
+    planners in the order of their budgets."""
+    out = OrderedDict()
+    rows = [t for t in trials if t["status"] == "ok" and t.get("shadow_pf")]
+    rows.sort(key=lambda t: (budget_of(by_config.get(t["configuration_id"])) or 0))
+    for t in rows:
+        out.setdefault(cmp.setting_key(t), OrderedDict()).setdefault(t["planner"], []).append(t)
+    for g in out.values():
+        for rs in g.values():
+            rs.sort(key=lambda t: t["seed"])
+    return out
+
+
+# ---------------------------------------------------------------- the comparisons of the report
+
+class Family:
+    """Every comparison of the report, corrected together (study_compare.correct_family)."""
+
+    def __init__(self, groups, shadows, by_config):
+        self.main = OrderedDict()
+        for key, by_planner in groups.items():
+            self.main[key] = cmp.setting_comparisons(key, by_planner)
+        self.shadow = OrderedDict()
+        for key, by_planner in shadows.items():
+            self.shadow[key] = []
+            for pl, rows in by_planner.items():
+                budget = budget_of(by_config.get(rows[0]["configuration_id"]))
+                c = cmp.shadow_comparison(key, f"{pl}: particle filter ({fmt_budget(budget)})", rows)
+                c.b = f"{pl}: Gaussian mixture"
+                c.shadow_planner, c.budget = pl, budget
+                self.shadow[key].append(c)
+        self.all = [c for cs in self.main.values() for c in cs] + [c for cs in self.shadow.values() for c in cs]
+        self.m = cmp.correct_family(self.all)
+
+    def find(self, key, a, b, metric):
+        for c in self.main.get(key, []):
+            if c.metric == metric and {c.a, c.b} == {a, b}:
+                return c
+        return None
+
+    def write_csv(self, path):
+        tmp = path + ".tmp"
+        with open(tmp, "w", newline="", encoding="utf-8") as f:
+            w = csv.writer(f)
+            w.writerow(cmp.CSV_COLUMNS)
+            for c in self.all:
+                w.writerow(c.csv_row())
+        os.replace(tmp, path)
+
+
+# ---------------------------------------------------------------- sections
+
+METRIC_NAMES = {"success": "success", "distance_m": "distance to localize"}
+
+
+def effect_text(c, for_winner):
+    """The effect of c as the winner's (for_winner) or the loser's advantage, with its interval."""
+    flip = (c.winner() == c.b) == for_winner  # effect is a - b; turn it to winner - loser
+    sign = -1.0 if flip else 1.0
+    if c.effect is None:
+        return ""
+    lo, hi = sorted((sign * c.lo, sign * c.hi)) if c.lo is not None else (None, None)
+    if c.metric == "success":
+        e = f"{fmt_num(100 * sign * c.effect, 0, True)} pp"
+        iv = f" [{fmt_num(100 * lo, 0, True)}, {fmt_num(100 * hi, 0, True)}]" if lo is not None else ""
     else:
-        text += "no trial on which both succeeded. "
-    text += (f"Success: {label_a} alone succeeded on {only_a}, {label_b} alone on {only_b} "
-             f"(exact McNemar {p_text(mcnemar_p(only_a, only_b))}).")
-    return text
+        e = f"{fmt_num(sign * c.effect, 1, True)} m"
+        iv = f" [{fmt_num(lo, 1, True)}, {fmt_num(hi, 1, True)}]" if lo is not None else ""
+    return f"{e}{iv}, "
 
 
-def particle_filter_section(doc, trials, configs, rng, version):
-    """The paper's claim about particles (issue 7), from the shadow rows and the particle-belief
-    planners; nothing when the study has neither."""
-    by_config = {c["id"]: c for c in configs}
-    if version == "1":
-        if any(c["params"].get("belief") == "particles" or c["params"].get("shadow_pf.enabled") == "true"
-               for c in configs):
-            doc.h(2, "Gaussian mixture vs particle filter")
-            doc.p("This database has schema version 1, without the particle-filter columns: `m3p merge NEW.db "
-                  "THIS.db` copies it into a version-2 database with them filled from the records.", "warn")
-        return
-    ok = [t for t in trials if t["status"] == "ok"]
-    shadow_rows = [t for t in ok if t.get("shadow_pf")]
-    pf_planner_rows = [t for t in trials if (by_config.get(t["configuration_id"], {}).get("params", {})
-                                              .get("belief") == "particles")]
-    if not shadow_rows and not pf_planner_rows:
-        return
-    doc.h(2, "Gaussian mixture vs particle filter")
-    doc.p("The paper's claim (section III-A): \"the particle filter alternative ... is slower in convergence and less "
-          "robust compared to the approach presented here. Our method also incurs less computational cost.\" "
-          "The particle filter is m3p's AMCL-grade MCL (profiles/ALGORITHMS.md, \"The particle-filter baseline\") "
-          "on the mixture's models and measurement rules; its budget is KLD-sampling's lower clamp "
-          "`pf.particles_min`. Intervals: 95% Wilson for rates, 95% bootstrap percentile intervals for medians; "
-          "paired tests on the same trials or seeds (Wilcoxon signed-rank for steps, exact McNemar for success).")
-
-    # (a) As beliefs on identical data: each shadow row holds both representations.
-    if shadow_rows:
-        doc.h(3, "As beliefs on the same data (the shadow filter)")
-        doc.p("Each trial below is one NBM3P episode on the mixture; the shadow particle filter ran beside it on "
-              "exactly its controls and observations from the same moment, so the two representations are "
-              "compared on identical data, apart from the policy. Mixture: localized = one mode left (its "
-              "steps are the episode's); particle filter: localized = converged (every hypothesis particle "
-              "within `pf.converged_radius_m` of the mean), at its first convergence. Correct = within the "
-              "record's 0.5 m / 0.3 rad of the true pose; wrong = converged elsewhere. The filter sees data only "
-              "while the episode lasts: one not converged when the mixture localized (or when the episode "
-              "ended) counts as not localized. Compute per step: the belief's motion + measurement update "
-              "of one executed step (particle filter: with the clustering its convergence test needs); the "
-              "mixture's row comes from the trials beside the smallest shadow, which disturbs its timing least.")
-        groups = OrderedDict()
-        for t in shadow_rows:
-            groups.setdefault(group_key(t), []).append(t)
-        for gkey, rows_g in groups.items():
-            scenario, mission, kidnap, threads = gkey
-            label = f"{scenario}, mission {mission}, kidnap {kidnap}" + (f", {threads} threads" if threads != 1 else "")
-            doc.h(4, label)
-            by_budget = OrderedDict()
-            for t in sorted(rows_g, key=lambda t: budget_of(by_config.get(t["configuration_id"])) or 0):
-                by_budget.setdefault(budget_of(by_config.get(t["configuration_id"])), []).append(t)
-            # The mixture's side: one row per distinct episode (the shadow budgets share the episodes),
-            # the one beside the smallest shadow: a large shadow evicts the mixture's data from the
-            # caches and slows its measured update (its outcome is the same).
-            gmm_by_seed = {}
-            for t in sorted(rows_g, key=lambda t: budget_of(by_config.get(t["configuration_id"])) or 0):
-                gmm_by_seed.setdefault(t["seed"], t)
-            gmm = list(gmm_by_seed.values())
-            table = []
-            def gmm_row(ts, name):
-                n = len(ts)
-                succ = [t for t in ts if t["correct"]]
-                wrong = sum(1 for t in ts if t["wrong_localization"])
-                return [name, n, rate_cell(len(succ), n), rate_cell(wrong, n),
-                        fmt_ci(median_ci([t["recovery_steps"] for t in succ], rng)),
-                        fmt_us(median_ci([t["belief_update_per_step_s"] for t in ts
-                                          if t["belief_update_per_step_s"] is not None and t["recovery_steps"]],
-                                         rng)),
-                        fmt_seconds(median_ci([t["belief_generation_s"] for t in ts
-                                               if t["belief_generation_s"] is not None], rng)), "-"]
-            table.append(gmm_row(gmm, "Gaussian mixture"))
-            for b, ts in by_budget.items():
-                n = len(ts)
-                succ = [t for t in ts if t["shadow_correct"]]
-                wrong = sum(1 for t in ts if t["shadow_wrong"])
-                table.append([f"particle filter, {fmt_budget(b)}", n, rate_cell(len(succ), n), rate_cell(wrong, n),
-                              fmt_ci(median_ci([t["shadow_localized_step"] for t in succ], rng)),
-                              fmt_us(median_ci([t["shadow_step_compute_per_step_s"] for t in ts
-                                                if t["shadow_step_compute_per_step_s"] and t["recovery_steps"]],
-                                               rng)),
-                              fmt_seconds(median_ci([t["shadow_initial_compute_s"] for t in ts
-                                                     if t["shadow_initial_compute_s"] is not None], rng)),
-                              fmt_ci(median_ci([t["shadow_particles_mean"] for t in ts
-                                                if t["shadow_particles_mean"] is not None], rng))])
-            doc.table(["belief", "trials", "localized correctly [95% CI]", "wrong convergences [95% CI]",
-                       "steps to localize (median [CI])", "compute per step (median [CI])",
-                       "initial belief compute (median [CI])", "particles, mean over the episode (median [CI])"],
-                      table)
-            for b, ts in by_budget.items():
-                pairs = [(bool(t["shadow_correct"]), t["shadow_localized_step"], bool(t["correct"]),
-                          t["recovery_steps"]) for t in ts]
-                text = paired_sentence(f"particle filter ({fmt_budget(b)})", "the mixture", pairs)
-                ratios = [t["shadow_step_compute_per_step_s"] / t["belief_update_per_step_s"] for t in ts
-                          if t["recovery_steps"] and t["shadow_step_compute_per_step_s"] and
-                          t["belief_update_per_step_s"]]
-                if ratios:
-                    med, lo, hi = median_ci(ratios, rng)
-                    text += (f" Compute per step: the filter costs {med:,.0f}x the mixture's [{lo:,.0f}, {hi:,.0f}] "
-                             f"(median of the per-trial ratios).")
-                doc.p(text)
-            fig = particles_figure([(f"shadow, {fmt_budget(b)}", [x for x in (history_series(t, True) for t in ts)
-                                                                   if x]) for b, ts in by_budget.items()], label)
-            if fig is not None:
-                doc.figure(fig, f"Particles of the shadow filter over its measurement updates (Algorithm 1's "
-                                f"standing updates first, then one per executed step): {label}.")
-
-    # (b) As planner beliefs: the particle-belief planners vs the mixture's on the same seeds.
-    if pf_planner_rows:
-        doc.h(3, "As planner beliefs")
-        doc.p("Planners whose belief is the particle set (its clusters are the modes that NBM3P's targets, "
-              "candidates and rollouts act on; localized = converged) against the planners on the mixture, on "
-              "the same seeds, at each particle budget of the study. Success and steps as in Results; compute "
-              "per step is the belief's own update, planning compute the whole recovery's.")
-        groups = OrderedDict()
-        for t in trials:
-            groups.setdefault(group_key(t), OrderedDict()).setdefault(t["planner"], []).append(t)
-        for gkey, by_planner in groups.items():
-            def params_of(pl):
-                return by_config.get(by_planner[pl][0]["configuration_id"], {}).get("params", {})
-            pf_planners = [pl for pl in by_planner if params_of(pl).get("belief") == "particles"]
-            if not pf_planners:
-                continue
-            gmm_planners = [pl for pl in by_planner if params_of(pl).get("belief", "gmm") == "gmm"]
-            scenario, mission, kidnap, threads = gkey
-            label = f"{scenario}, mission {mission}, kidnap {kidnap}" + (f", {threads} threads" if threads != 1 else "")
-            doc.h(4, label)
-            table = []
-            for pl in gmm_planners + sorted(pf_planners, key=lambda p: (params_of(p).get("planner", ""),
-                                                                         budget_of(by_config.get(by_planner[p][0][
-                                                                             "configuration_id"])) or 0)):
-                ts = by_planner[pl]
-                n = len(ts)
-                okp = [t for t in ts if t["status"] == "ok"]
-                succ = [t for t in okp if t["success"]]
-                particles = params_of(pl).get("belief") == "particles"
-                budget = budget_of(by_config.get(ts[0]["configuration_id"])) if particles else None
-                table.append([pl, params_of(pl).get("planner", "?"), "particles" if particles else "mixture",
-                              fmt_budget(budget) if particles else "-", n, rate_cell(len(succ), n),
-                              rate_cell(sum(1 for t in okp if t["wrong_localization"]), n),
-                              fmt_ci(median_ci([t["recovery_steps"] for t in succ], rng)),
-                              fmt_us(median_ci([t["belief_update_per_step_s"] for t in okp
-                                                if t["belief_update_per_step_s"] and t["recovery_steps"]], rng)),
-                              fmt_seconds(median_ci([t["planning_compute_s"] for t in okp
-                                                     if t["planning_compute_s"] is not None], rng)),
-                              fmt_ci(median_ci([t["particles_mean"] for t in okp if t["particles_mean"] is not None],
-                                               rng)) if particles else "-"])
-            doc.table(["planner", "policy", "belief", "budget", "trials", "success [95% CI]",
-                       "wrong localizations [95% CI]", "steps to localize (median [CI])",
-                       "belief compute per step (median [CI])", "planning compute (median [CI])",
-                       "particles, mean over the episode (median [CI])"], table)
-            for pl in pf_planners:
-                policy = params_of(pl).get("planner")
-                same_policy = [g for g in gmm_planners if params_of(g).get("planner") == policy]
-                if not same_policy:
-                    continue
-                g = same_policy[0]
-                sa = {t["seed"]: t for t in by_planner[pl]}
-                sb = {t["seed"]: t for t in by_planner[g]}
-                pairs = []
-                for seed in sorted(set(sa) & set(sb)):
-                    a, b = sa[seed], sb[seed]
-                    ga = bool(a["status"] == "ok" and a["success"])
-                    gb = bool(b["status"] == "ok" and b["success"])
-                    pairs.append((ga, a["recovery_steps"] if ga else None, gb, b["recovery_steps"] if gb else None))
-                if pairs:
-                    doc.p(paired_sentence(pl, g, pairs))
-            fig = particles_figure([(pl, [x for x in (history_series(t, False) for t in by_planner[pl]
-                                                      if t["status"] == "ok") if x]) for pl in pf_planners], label)
-            if fig is not None:
-                doc.figure(fig, f"Particles of the particle-belief planners over the recovery (index 0: after "
-                                f"Algorithm 1's standing updates, then one per executed step): {label}.")
+def summary_section(doc, groups, family):
+    doc.h(2, "Summary")
+    doc.p(f"Per setting and metric, which planners are best, worse, or cannot be told apart, on the evidence of "
+          f"the paired comparisons below after Holm's correction over the whole report ({family.m} tests). "
+          "Best: no planner did significantly better, and it did significantly better than at least one. "
+          "Worse: at least one planner did significantly better. Cannot tell: neither (the data do not "
+          "separate it from the others). Significantly: Holm-corrected p < 0.05. Success: the higher success "
+          "rate on the same seeds (the difference in percentage points, pp, with its 95% interval); distance: "
+          "the shorter distance travelled to localize on the seeds where both succeeded (the Hodges-Lehmann "
+          "shift in metres). Identical: every paired trial had the same outcome.")
+    rows = []
+    for key, by_planner in groups.items():
+        planners = list(by_planner)
+        seeds = seed_ranges(t["seed"] for ts in by_planner.values() for t in ts)
+        comps = family.main.get(key, [])
+        for metric in cmp.METRICS:
+            v = cmp.verdicts(planners, comps, metric)
+            mine = [c for c in comps if c.metric == metric]
+            def tied(p):
+                # Only the first earlier planner it is identical to: identity is transitive.
+                earlier = [(q, c) for q, c in v[p].tied_with if planners.index(q) < planners.index(p)]
+                return f" (identical to {earlier[0][0]})" if earlier else ""
+            def name(p):
+                if metric == "success":
+                    ts = by_planner[p]
+                    return f"{p} {sum(1 for t in ts if cmp.succeeded(t))}/{len(ts)}"
+                if not any(cmp.succeeded(t) for t in by_planner[p]):
+                    return f"{p} (no successful trial)"
+                return p
+            best = [f"{name(p)}: better than " + ", ".join(f"{q} ({effect_text(c, True)}p = {fmt_p(c.corrected_p)})"
+                                                           for q, c in v[p].beats) + tied(p)
+                    for p in planners if v[p].verdict == "best"]
+            worse = [f"{name(p)}: worse than " + ", ".join(f"{q} ({effect_text(c, False)}p = {fmt_p(c.corrected_p)})"
+                                                           for q, c in v[p].beaten_by) + tied(p)
+                     for p in planners if v[p].verdict == "worse"]
+            unsure = [name(p) + tied(p) for p in planners if v[p].verdict == "cannot tell"]
+            if len(planners) < 2:
+                unsure = [f"{planners[0]}: nothing to compare with"]
+            elif not best and not worse:
+                tested = [c.corrected_p for c in mine if c.corrected_p is not None]
+                if mine and all(c.identical and c.n_pairs > 0 for c in mine):
+                    why = "identical on every paired seed"
+                elif tested:
+                    raw = min(c.raw_p for c in mine if c.corrected_p is not None)
+                    why = f"smallest corrected p = {fmt_p(min(tested))}, its raw p = {fmt_p(raw)}"
+                else:
+                    why = f"no comparison had {cmp.MIN_INFORMATIVE} informative pairs"
+                unsure = [f"all {len(planners)} ({why}): " + "; ".join(unsure)]
+            rows.append([f"{cmp.setting_label(key)} (seeds {seeds})", METRIC_NAMES[metric],
+                         "; ".join(best) or "\u2013", "; ".join(worse) or "\u2013", "; ".join(unsure) or "\u2013"])
+    doc.table(["setting (seeds)", "metric", "best", "worse", "cannot tell"], rows)
+    doc.p("Every comparison, with its effect, interval, raw and corrected p-value, is in `comparisons.csv` beside "
+          "this report (one row per comparison; `in_family` = 1 for the tests Holm's correction counts).")
 
 
-# ---------------------------------------------------------------- the report
+def methods_section(doc, family):
+    doc.h(2, "How the comparisons are made")
+    doc.p("Planners are compared in pairs on the seeds both ran (paired trials: every planner of a study meets the "
+          "same seeds, and for random kidnaps the same kidnap pose on each). Success: the difference of the two "
+          "success rates with Newcombe's 95% interval for paired proportions (1998, his method 10), tested with the "
+          "exact McNemar test (the two-sided binomial test of the seeds where exactly one planner succeeded). "
+          "Distance: on the seeds where both succeeded, the paired difference of the distance travelled to "
+          "localize; the Hodges-Lehmann estimate (the median of the Walsh averages) with its distribution-free "
+          "95% interval, tested with Wilcoxon's signed-rank test: zero differences are dropped (Wilcoxon's "
+          "method, the test is conditional on them), tied differences get midranks, and the p-value is exact over "
+          f"the 2^n sign flips of those very midranks up to {EXACT_MAX_NONZERO} nonzero differences (the normal "
+          "approximation with tie and continuity corrections above).")
+    doc.p(f"Multiplicity: the report's family is every comparison it tests ({family.m}: all pairs of planners in "
+          "every setting, on success and on distance, and the shadow filter's comparisons). Holm's correction: "
+          "sort the family's p-values from the smallest; multiply the i-th smallest by (the family's size - i + 1), "
+          "keep the running maximum, cap at 1. A difference is called significant when its corrected p < 0.05, "
+          "which keeps the chance that any \"better\" or \"worse\" in this report is false below 5%. A comparison "
+          f"with fewer than {cmp.MIN_INFORMATIVE} informative pairs (discordant pairs for success, nonzero "
+          f"differences for distance) is not tested: no outcome of so few pairs can give p < 0.05 (the smallest "
+          "possible two-sided p is 2/2^n = 0.0625 at n = 5), so it could only weaken the others' correction.")
+    doc.p(f"Medians and their intervals: a median is given with its distribution-free 95% interval from order "
+          f"statistics (coverage at least 95%) only where there are at least {MIN_N_FOR_INTERVAL} values; with "
+          f"fewer, no 95% interval exists whatever the data (the widest, from the smallest to the largest value, "
+          f"misses the median with probability 2/2^n, 6.25% at n = 5), and the report says \"too few trials\". "
+          f"The same holds for the Hodges-Lehmann interval. Rates: 95% Wilson intervals.")
 
-def build(db_path, out_dir):
-    studies, trials, modes, pictures, configs, version = load(db_path)
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
-    doc = Doc(out_dir)
-    names = sorted({s["name"] for s in studies})
-    title = "m3p study report: " + ", ".join(names)
-    doc.h(1, title)
-    doc.p(f"From `{os.path.basename(db_path)}`: {len(trials)} trials in {len(studies)} run(s) of the study. "
-          f"Generated {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} by `reports/study_report.py`; "
-          "every number below is computed from the database alone.")
 
-    # --- provenance
+def provenance_section(doc, contents, groups):
+    studies, trials = contents.studies, contents.trials
     doc.h(2, "Provenance")
     rows = []
     for s in studies:
@@ -639,6 +555,10 @@ def build(db_path, out_dir):
         doc.p(f"Warning: the trials come from {len(commits)} different commits.", "warn")
     if any(s["git_dirty"] for s in studies):
         doc.p("Warning: some runs were built from a working tree with uncommitted changes (dirty).", "warn")
+    if contents.repeated:
+        doc.p(f"Warning: {len(contents.repeated)} trial(s) repeat a planner and seed of the same setting from another "
+              "run (a database merged across commits); the report uses the latest run's and leaves those out.",
+              "warn")
     cores = {s["host"]: s["cores"] for s in studies}
     shared = [t for t in trials if (t["concurrent_max"] or 1) > 1 or
               (t["concurrent_max"] or 1) * t["threads"] > (cores.get(t["host"]) or 1)]
@@ -650,87 +570,88 @@ def build(db_path, out_dir):
     else:
         doc.p("Every trial ran alone on its machine (one trial at a time, threads <= cores): compute figures are "
               "comparable.")
-
-    # --- configurations
-    doc.h(2, "Planner configurations")
+    # The seeds, so that a reader can tell evaluation seeds from the seeds the defaults were tuned on.
     rows = []
-    for c in configs:
-        ov = json.loads(c["overrides"] or "[]")
-        rows.append([c["name"], c["preset"], ", ".join(f"`{k}={v}`" for k, v in ov) or "(defaults)",
-                     c["fingerprint"]])
-    doc.table(["planner", "preset", "overrides", "fingerprint"], rows)
-    doc.p("Every parameter value of each configuration is in the database (`config_params`); `m3p params` "
-          "lists the defaults.")
+    for key, by_planner in groups.items():
+        all_seeds = sorted({t["seed"] for ts in by_planner.values() for t in ts})
+        partial = [f"{pl}: {seed_ranges(t['seed'] for t in ts)}" for pl, ts in by_planner.items()
+                   if {t["seed"] for t in ts} != set(all_seeds)]
+        rows.append([cmp.setting_label(key), seed_ranges(all_seeds), len(all_seeds),
+                     "; ".join(partial) if partial else "every planner on every seed"])
+    doc.h(3, "Seeds")
+    doc.p("The seeds each setting was evaluated on. The planners' defaults were tuned on the seeds that "
+          "profiles/ALGORITHMS.md records for each; a result is an evaluation only on seeds disjoint from those.")
+    doc.table(["setting", "seeds", "count", "planners"], rows)
+    return shared
 
-    # --- per group
-    groups = OrderedDict()
-    for t in trials:
-        groups.setdefault(group_key(t), OrderedDict()).setdefault(t["planner"], []).append(t)
+
+def planner_table(doc, by_planner):
+    rows = []
+    for pl, ts in by_planner.items():
+        n = len(ts)
+        ok = [t for t in ts if t["status"] == "ok"]
+        succ = [t for t in ok if t["success"]]
+        mem = [t["peak_rss_kb"] / 1024 for t in ts if t["peak_rss_kb"]]
+        refined = sum(t["refinements"] or 0 for t in ok)
+        rejected = sum(t["refinements_rejected"] or 0 for t in ok)
+        rows.append([pl, n, rate_cell(len(succ), n),
+                     sum(1 for t in ok if t["wrong_localization"]), sum(1 for t in ok if t["collided"]),
+                     n - len(ok), fmt_median([t["recovery_steps"] for t in succ], lambda x: fmt_num(x)),
+                     fmt_median([t["recovery_distance_m"] for t in succ], lambda x: fmt_num(x, 1)),
+                     fmt_median([t["planning_compute_s"] for t in ok], seconds),
+                     fmt_num(float(np.median(mem)), 1) if mem else "n/a",
+                     f"{refined} ({rejected})" if refined else "-"])
+    doc.table(["planner", "trials", "success [95% CI]", "wrong", "collisions", "failed runs",
+               "steps to localize (median [95% CI])", "distance m (median [95% CI])",
+               "planning compute (median [95% CI])", "peak MB (median)", "Ceres refinements (rejected)"], rows)
+
+
+def pair_table(doc, comparisons):
+    """One row per pair of planners: the success, distance and steps comparisons side by side."""
+    rows = []
+    pairs = OrderedDict()
+    for c in comparisons:
+        pairs.setdefault((c.a, c.b), {})[c.metric] = c
+    def shift(c, digits, unit):
+        if c is None or c.n_pairs == 0:
+            return "\u2013"
+        return f"identical on all {c.n_pairs}" if c.identical else fmt_interval(c, 1, digits, unit)
+    for (a, b), m in pairs.items():
+        s, d, st = m.get("success"), m.get("distance_m"), m.get("steps")
+        k = s.counts
+        both = "0" if d is None else (f"{d.n_pairs}" + (f" ({d.counts['n_zero']} equal)" if d.counts.get("n_zero")
+                                                        else ""))
+        rows.append([f"{a} vs {b}", s.n_pairs,
+                     fmt_interval(s, 100, 0, " pp") + f" ({a} alone {k['only_a']}, {b} alone {k['only_b']})",
+                     fmt_corrected(s), both, shift(d, 2, " m"), fmt_corrected(d), shift(st, 0, ""),
+                     fmt_corrected(st)])
+    doc.table(["a vs b", "paired seeds", "success a \u2212 b [95% CI]", "p (Holm)", "both succeeded (equal distance)",
+               "distance a \u2212 b (Hodges-Lehmann [95% CI])", "p (Holm)", "steps a \u2212 b (Hodges-Lehmann [95% CI])",
+               "p (Holm)"], rows)
+
+
+def results_section(doc, groups, family, modes, shared):
     doc.h(2, "Results")
     doc.p("Success: for `recover`, the belief localized to a single mode within 0.5 m and 0.3 rad of the true "
           "pose without a collision; for `full`, in addition the robot reached the goal. A wrong localization "
           "(one mode left, far from the truth) counts as a failure. Steps and distance are those of the recovery "
           "(from the kidnapping's detection to localization), over successful trials. Intervals: 95% Wilson "
-          "for rates, 95% bootstrap percentile intervals for medians.")
-    for gkey, by_planner in groups.items():
-        scenario, mission, kidnap, threads = gkey
-        planners = list(by_planner.keys())
-        label = f"{scenario}, mission {mission}, kidnap {kidnap}" + (f", {threads} threads" if threads != 1 else "")
+          "for rates, distribution-free 95% intervals for medians (\"too few trials\" below "
+          f"{MIN_N_FOR_INTERVAL}).")
+    for key, by_planner in groups.items():
+        planners = list(by_planner)
+        label = cmp.setting_label(key)
         doc.h(3, label)
-        rows = []
-        for pl in planners:
-            ts = by_planner[pl]
-            n = len(ts)
-            ok = [t for t in ts if t["status"] == "ok"]
-            succ = [t for t in ok if t["success"]]
-            lo, hi = wilson(len(succ), n)
-            steps = median_ci([t["recovery_steps"] for t in succ], rng)
-            dist = median_ci([t["recovery_distance_m"] for t in succ], rng)
-            comp = median_ci([t["planning_compute_s"] for t in ok if t["planning_compute_s"] is not None], rng)
-            mem = [t["peak_rss_kb"] / 1024 for t in ts if t["peak_rss_kb"]]
-            refined = sum(t["refinements"] or 0 for t in ok)
-            rejected = sum(t["refinements_rejected"] or 0 for t in ok)
-            rows.append([pl, n, f"{100 * len(succ) / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]",
-                         sum(1 for t in ok if t["wrong_localization"]), sum(1 for t in ok if t["collided"]),
-                         n - len(ok), fmt_ci(steps), fmt_ci(dist, 1), fmt_seconds(comp),
-                         fmt_num(float(np.median(mem)), 1) if mem else "n/a",
-                         f"{refined} ({rejected})" if refined else "-"])
-        doc.table(["planner", "trials", "success [95% CI]", "wrong", "collisions", "failed runs",
-                   "steps to localize (median [CI])", "distance m (median [CI])", "planning compute (median [CI])",
-                   "peak MB (median)", "Ceres refinements (rejected)"], rows)
-        # Paired comparisons on the same seeds.
+        seeds = sorted({t["seed"] for ts in by_planner.values() for t in ts})
+        doc.p(f"Seeds {seed_ranges(seeds)} ({len(seeds)}).")
+        planner_table(doc, by_planner)
         if len(planners) > 1:
-            sentences = []
-            for i in range(len(planners)):
-                for j in range(i + 1, len(planners)):
-                    a, b = planners[i], planners[j]
-                    sa = {t["seed"]: t for t in by_planner[a]}
-                    sb = {t["seed"]: t for t in by_planner[b]}
-                    seeds = sorted(set(sa) & set(sb))
-                    if not seeds:
-                        continue
-                    succ_a = [bool(sa[s]["status"] == "ok" and sa[s]["success"]) for s in seeds]
-                    succ_b = [bool(sb[s]["status"] == "ok" and sb[s]["success"]) for s in seeds]
-                    only_a = sum(1 for x, y in zip(succ_a, succ_b) if x and not y)
-                    only_b = sum(1 for x, y in zip(succ_a, succ_b) if y and not x)
-                    both = [s for s, x, y in zip(seeds, succ_a, succ_b) if x and y]
-                    diffs = [sa[s]["recovery_steps"] - sb[s]["recovery_steps"] for s in both]
-                    fewer = sum(1 for d in diffs if d < 0)
-                    more = sum(1 for d in diffs if d > 0)
-                    text = f"**{a} vs {b}** ({len(seeds)} paired seeds): "
-                    if both:
-                        text += (f"{a} needs fewer steps than {b} on {fewer} of the {len(both)} seeds where both "
-                                 f"succeeded (more on {more}, equal on {len(both) - fewer - more}), median difference "
-                                 f"{float(np.median(diffs)):+.0f} steps, Wilcoxon signed-rank p = "
-                                 f"{fmt_p(wilcoxon_p(diffs))}. ")
-                    else:
-                        text += "no seed on which both succeeded. "
-                    text += (f"Success: {a} alone succeeded on {only_a} seeds, {b} alone on {only_b} "
-                             f"(exact McNemar p = {fmt_p(mcnemar_p(only_a, only_b))}).")
-                    sentences.append(text)
             doc.h(4, "Paired comparisons (same seeds)")
-            for s in sentences:
-                doc.p(s.replace("**", ""))
+            pair_table(doc, family.main.get(key, []))
+            doc.p("a \u2212 b: success in percentage points (positive: a succeeded more often), distance in metres "
+                  "and steps to localize (negative: a needed less), on the seeds where both succeeded. p (Holm): corrected over the report's family; * below 0.05; "
+                  f"\u2013: not tested (fewer than {cmp.MIN_INFORMATIVE} informative pairs) or nothing to test. "
+                  "Raw p-values and every number: `comparisons.csv`.")
         doc.figure(ecdf_figure(by_planner, planners, label),
                    f"ECDFs of the steps and the distance to localize: {label}. A curve ends at the planner's "
                    "success rate.")
@@ -741,18 +662,208 @@ def build(db_path, out_dir):
         if mf is not None:
             doc.figure(mf, f"Mode count over the recovery: {label}.")
 
-    particle_filter_section(doc, trials, configs, rng, version)
 
-    # --- pictures
-    if pictures:
+def particle_filter_section(doc, contents, shadows, family):
+    """The paper's claim about particles (issue 7), from the shadow rows and the particle-belief
+    planners; nothing when the study has neither."""
+    trials, configs, version = contents.trials, contents.configs, contents.version
+    by_config = {c["id"]: c for c in configs}
+    if version == "1":
+        if any(c["params"].get("belief") == "particles" or c["params"].get("shadow_pf.enabled") == "true"
+               for c in configs):
+            doc.h(2, "Gaussian mixture vs particle filter")
+            doc.p("This database has schema version 1, without the particle-filter columns: `m3p merge NEW.db "
+                  "THIS.db` copies it into a version-2 database with them filled from the records.", "warn")
+        return
+    def params_of(t):
+        return by_config.get(t["configuration_id"], {}).get("params", {})
+    pf_planner_rows = [t for t in trials if params_of(t).get("belief") == "particles"]
+    if not shadows and not pf_planner_rows:
+        return
+    doc.h(2, "Gaussian mixture vs particle filter")
+    doc.p("The paper's claim (section III-A): \"the particle filter alternative ... is slower in convergence and less "
+          "robust compared to the approach presented here. Our method also incurs less computational cost.\" "
+          "The particle filter is m3p's AMCL-grade MCL (profiles/ALGORITHMS.md, \"The particle-filter baseline\") "
+          "on the mixture's models and measurement rules; its budget is KLD-sampling's lower clamp "
+          "`pf.particles_min`. Intervals: 95% Wilson for rates, distribution-free 95% intervals for medians "
+          "(\"too few trials\" below 6 values); tests as in \"How the comparisons are made\", corrected in the same "
+          "family.")
+
+    # (a) As beliefs on identical data: each shadow row holds both representations.
+    if shadows:
+        doc.h(3, "As beliefs on the same data (the shadow filter)")
+        doc.p("Each trial below is one NBM3P episode on the mixture; the shadow particle filter ran beside it on "
+              "exactly its controls and observations from the same moment, so the two representations are "
+              "compared on identical data, apart from the policy. Mixture: localized = one mode left; particle "
+              "filter: localized = converged (every hypothesis particle within `pf.converged_radius_m` of the "
+              "mean), at its first convergence. Correct = within the record's 0.5 m / 0.3 rad of the true pose; "
+              "wrong = converged elsewhere. Compute per step: the belief's motion + measurement update of one "
+              "executed step (particle filter: with the clustering its convergence test needs); the mixture's row "
+              "comes from the trials beside the smallest shadow, which disturbs its timing least.")
+        doc.p("Censored data: the filter sees data only while the episode lasts, and the episode ends when the "
+              "mixture localizes, so the filter can never be seen taking longer than the mixture. Its rate of "
+              "correct localization is therefore a lower bound, its steps are known only where it was no slower, "
+              "and no difference in steps (nor a median) is estimated. What the data do say is who localized "
+              "correctly first on each episode: the filter (strictly earlier, or correctly while the mixture did "
+              "not), both at the same step, the mixture (the filter had not localized correctly when the episode "
+              "ended: it would have needed more steps, by an unknown amount, or never would), or neither. The "
+              "comparison is the fraction where the filter was first against the fraction where the mixture was "
+              "(Newcombe's paired interval of the difference), tested with the exact sign test of the two counts.",
+              "warn")
+        for key, by_planner in shadows.items():
+            label = cmp.setting_label(key)
+            doc.h(4, label)
+            gmm_by_seed = {}
+            for rows_p in by_planner.values():
+                for t in rows_p:
+                    gmm_by_seed.setdefault(t["seed"], t)
+            gmm = list(gmm_by_seed.values())
+            table = []
+            def row(name, n, correct, wrong, per_step, initial, particles):
+                return [name, n, rate_cell(correct, n), rate_cell(wrong, n), fmt_median(per_step, micros),
+                        fmt_median(initial, seconds), particles]
+            table.append(row("Gaussian mixture", len(gmm), sum(1 for t in gmm if t["correct"]),
+                             sum(1 for t in gmm if t["wrong_localization"]),
+                             [t["belief_update_per_step_s"] for t in gmm if t["recovery_steps"]],
+                             [t["belief_generation_s"] for t in gmm], "-"))
+            for pl, ts in by_planner.items():
+                b = budget_of(by_config.get(ts[0]["configuration_id"]))
+                table.append(row(f"particle filter, {fmt_budget(b)} ({pl})", len(ts),
+                                 sum(1 for t in ts if t["shadow_correct"]), sum(1 for t in ts if t["shadow_wrong"]),
+                                 [t["shadow_step_compute_per_step_s"] for t in ts if t["recovery_steps"]],
+                                 [t["shadow_initial_compute_s"] for t in ts],
+                                 fmt_median([t["shadow_particles_mean"] for t in ts], lambda x: fmt_num(x))))
+            doc.table(["belief", "episodes", "localized correctly [95% CI] (filter: a lower bound)",
+                       "wrong convergences [95% CI]", "compute per step (median [95% CI])",
+                       "initial belief compute (median [95% CI])", "particles, mean over the episode (median [95% CI])"],
+                      table)
+            rows = []
+            for c in family.shadow.get(key, []):
+                k = c.counts
+                n = c.n_pairs
+                ratios = [t["shadow_step_compute_per_step_s"] / t["belief_update_per_step_s"]
+                          for t in by_planner[c.shadow_planner] if t["recovery_steps"] and
+                          t["shadow_step_compute_per_step_s"] and t["belief_update_per_step_s"]]
+                rows.append([f"particle filter, {fmt_budget(c.budget)} ({c.shadow_planner})", n, k["first_pf"],
+                             k["same"], k["first_mix"], k["neither"], rate_cell(k["first_pf"], n),
+                             rate_cell(k["first_mix"], n), fmt_interval(c, 100, 0, " pp"), fmt_corrected(c),
+                             fmt_median(ratios, lambda x: f"{x:,.0f}x")])
+            doc.table(["filter", "episodes", "filter first", "same step", "mixture first", "neither",
+                       "filter first [95% CI]", "mixture first [95% CI] (filter slower: at least this often)",
+                       "difference filter \u2212 mixture [95% CI]", "sign test p (Holm)",
+                       "filter's compute per step / mixture's (median [95% CI])"], rows)
+            for c in family.shadow.get(key, []):
+                k = c.counts
+                n = c.n_pairs
+                lo, hi = k["first_mix_ci"]
+                doc.p(f"Particle filter, {fmt_budget(c.budget)}: the filter needed more steps than the mixture to "
+                      f"localize correctly on at least {k['first_mix']} of {n} episodes ({100 * k['first_mix'] / n:.0f}% "
+                      f"[{100 * lo:.0f}, {100 * hi:.0f}]); it was first on {k['first_pf']}, at the same step on "
+                      f"{k['same']}; on {k['neither']} neither localized correctly within the episode. By how many "
+                      "steps it was slower the data cannot say (censored).")
+            curves = [(f"shadow, {fmt_budget(budget_of(by_config.get(ts[0]['configuration_id'])))}",
+                       [x for x in (history_series(t, True) for t in ts) if x]) for ts in by_planner.values()]
+            fig = particles_figure(curves, label)
+            if fig is not None:
+                doc.figure(fig, f"Particles of the shadow filter over its measurement updates (Algorithm 1's "
+                                f"standing updates first, then one per executed step): {label}.")
+
+    # (b) As planner beliefs: the particle-belief planners vs the mixture's on the same seeds.
+    if pf_planner_rows:
+        doc.h(3, "As planner beliefs")
+        doc.p("Planners whose belief is the particle set (its clusters are the modes that NBM3P's targets, "
+              "candidates and rollouts act on; localized = converged) against the planners on the mixture, on "
+              "the same seeds, at each particle budget of the study. Success and steps as in Results; compute "
+              "per step is the belief's own update, planning compute the whole recovery's. Each particle planner "
+              "is compared with the first mixture planner of the same policy; these are the comparisons of "
+              "Results (the same tests, counted once in the family).")
+        for key, by_planner in by_setting(trials).items():
+            def pparams(pl):
+                return params_of(by_planner[pl][0])
+            pf_planners = [pl for pl in by_planner if pparams(pl).get("belief") == "particles"]
+            if not pf_planners:
+                continue
+            gmm_planners = [pl for pl in by_planner if pparams(pl).get("belief", "gmm") == "gmm"]
+            label = cmp.setting_label(key)
+            doc.h(4, label)
+            table = []
+            def budget(pl):
+                return budget_of(by_config.get(by_planner[pl][0]["configuration_id"]))
+            for pl in gmm_planners + sorted(pf_planners, key=lambda p: (pparams(p).get("planner", ""), budget(p) or 0)):
+                ts = by_planner[pl]
+                n = len(ts)
+                okp = [t for t in ts if t["status"] == "ok"]
+                succ = [t for t in okp if t["success"]]
+                particles = pparams(pl).get("belief") == "particles"
+                table.append([pl, pparams(pl).get("planner", "?"), "particles" if particles else "mixture",
+                              fmt_budget(budget(pl)) if particles else "-", n, rate_cell(len(succ), n),
+                              rate_cell(sum(1 for t in okp if t["wrong_localization"]), n),
+                              fmt_median([t["recovery_steps"] for t in succ], lambda x: fmt_num(x)),
+                              fmt_median([t["belief_update_per_step_s"] for t in okp if t["recovery_steps"]], micros),
+                              fmt_median([t["planning_compute_s"] for t in okp], seconds),
+                              fmt_median([t["particles_mean"] for t in okp], lambda x: fmt_num(x))
+                              if particles else "-"])
+            doc.table(["planner", "policy", "belief", "budget", "trials", "success [95% CI]",
+                       "wrong localizations [95% CI]", "steps to localize (median [95% CI])",
+                       "belief compute per step (median [95% CI])", "planning compute (median [95% CI])",
+                       "particles, mean over the episode (median [95% CI])"], table)
+            chosen = []
+            for pl in pf_planners:
+                same_policy = [g for g in gmm_planners if pparams(g).get("planner") == pparams(pl).get("planner")]
+                if same_policy:
+                    chosen += [c for c in family.main.get(key, []) if {c.a, c.b} == {pl, same_policy[0]}]
+            if chosen:
+                pair_table(doc, chosen)
+            curves = [(pl, [x for x in (history_series(t, False) for t in by_planner[pl] if t["status"] == "ok") if x])
+                      for pl in pf_planners]
+            fig = particles_figure(curves, label)
+            if fig is not None:
+                doc.figure(fig, f"Particles of the particle-belief planners over the recovery (index 0: after "
+                                f"Algorithm 1's standing updates, then one per executed step): {label}.")
+
+
+# ---------------------------------------------------------------- the report
+
+def build(contents, db_path, out_dir):
+    """The report of the checked contents of db_path (study_data.load): writes its figures into
+    out_dir and returns (title, doc, family)."""
+    trials = contents.trials
+    by_config = {c["id"]: c for c in contents.configs}
+    groups = by_setting(trials)
+    shadows = shadow_groups(trials, by_config) if contents.version != "1" else OrderedDict()
+    family = Family(groups, shadows, by_config)
+
+    doc = Doc(out_dir)
+    names = sorted({s["name"] for s in contents.studies})
+    title = "m3p study report: " + (", ".join(names) or "(no study)")
+    doc.h(1, title)
+    doc.p(f"From `{os.path.basename(db_path)}`: {len(trials)} trials in {len(contents.studies)} run(s) of the study. "
+          f"Generated {datetime.now(timezone.utc).strftime('%Y-%m-%d %H:%M UTC')} by `reports/study_report.py`; "
+          "every number below is computed from the database alone.")
+    summary_section(doc, groups, family)
+    methods_section(doc, family)
+    shared = provenance_section(doc, contents, groups)
+
+    doc.h(2, "Planner configurations")
+    rows = []
+    for c in contents.configs:
+        rows.append([c["name"], c["preset"], ", ".join(f"`{k}={v}`" for k, v in c["overrides_list"]) or "(defaults)",
+                     c["fingerprint"]])
+    doc.table(["planner", "preset", "overrides", "fingerprint"], rows)
+    doc.p("Every parameter value of each configuration is in the database (`config_params`); `m3p params` "
+          "lists the defaults.")
+
+    results_section(doc, groups, family, contents.modes, shared)
+    particle_filter_section(doc, contents, shadows, family)
+
+    if contents.pictures:
         doc.h(2, "Representative episodes")
         doc.p("One episode per scenario and planner, replayed from its seed when the study ran (the trial with the "
               "median steps among the successful ones of its setting).")
-        for k, pic in enumerate(pictures):
+        for k, pic in enumerate(contents.pictures):
             doc.image(pic["png"], pic["caption"], f"episode_{k:02d}.png")
 
-    # --- failures
-    failures = [t for t in trials if not (t["status"] == "ok" and t["success"])]
+    failures = [t for t in trials if not cmp.succeeded(t)]
     doc.h(2, f"Failed trials ({len(failures)})")
     if failures:
         doc.p("Every trial that did not succeed, with the command that replays it (a trial is a function of its "
@@ -769,7 +880,7 @@ def build(db_path, out_dir):
         doc.table(["scenario", "mission", "kidnap", "planner", "seed", "reason", "replay"], rows)
     else:
         doc.p("None.")
-    return title, doc
+    return title, doc, family
 
 
 def main():
@@ -778,16 +889,23 @@ def main():
     ap.add_argument("--out", required=True)
     ap.add_argument("--quiet", action="store_true")
     args = ap.parse_args()
-    if not os.path.isfile(args.db):
-        print(f"study_report.py: {args.db}: no such results database", file=sys.stderr)
+    try:
+        # Everything is read and checked before anything is written.
+        contents = load(args.db)
+        os.makedirs(args.out, exist_ok=True)
+        title, doc, family = build(contents, args.db, args.out)
+    except BadDatabase as e:
+        print(str(e), file=sys.stderr)
         return 2
-    os.makedirs(args.out, exist_ok=True)
-    title, doc = build(args.db, args.out)
+    except OSError as e:
+        print(f"{args.out}: cannot write the report: {e.strerror}", file=sys.stderr)
+        return 2
     for name, text in (("index.html", doc.html(title)), ("report.md", doc.markdown())):
         tmp = os.path.join(args.out, name + ".tmp")
         with open(tmp, "w", encoding="utf-8") as f:
             f.write(text)
         os.replace(tmp, os.path.join(args.out, name))
+    family.write_csv(os.path.join(args.out, "comparisons.csv"))
     return 0
 
 
