@@ -15,7 +15,7 @@ packages=(
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libcairo2-dev pkg-config fonts-dejavu-core
   libsqlite3-dev sqlite3
-  python3 python3-matplotlib python3-numpy python3-scipy
+  python3 python3-matplotlib python3-numpy python3-scipy python3-pytest
   ompl-demos chromium
   slurmctld slurmd slurm-client munge
   clang-14 libclang-rt-14-dev libfuzzer-14-dev llvm-14

@@ -90,6 +90,11 @@ def _rows(con, db, sql, table):
     try:
         return [dict(r) for r in con.execute(sql)]
     except sqlite3.Error as e:
+        text = str(e)
+        if text.startswith("Could not decode to UTF-8"):
+            column = text.split("column ", 1)[1].split(" with", 1)[0] if "column " in text else "?"
+            raise BadDatabase(f"{db}: damaged database: table {table}: column {column}: a text value is not "
+                              "UTF-8") from None
         raise BadDatabase(f"{db}: table {table}: {e} (expected m3p's schema, profiles/STUDIES.md)") from None
 
 
@@ -129,6 +134,9 @@ def load(db_path):
         return _load(con, db_path)
     except sqlite3.Error as e:
         raise BadDatabase(f"{db_path}: damaged database: {e}") from None
+    except UnicodeDecodeError as e:
+        raise BadDatabase(f"{db_path}: damaged database: a text value is not UTF-8 ({e.reason} at byte "
+                          f"{e.start})") from None
     finally:
         con.close()
 

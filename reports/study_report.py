@@ -42,16 +42,23 @@ import sys
 from collections import OrderedDict
 from datetime import datetime, timezone
 
-import matplotlib
-
-matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study_compare as cmp  # noqa: E402
 from study_data import BadDatabase, load  # noqa: E402
 from study_stats import ALPHA, EXACT_MAX_NONZERO, MIN_N_FOR_INTERVAL, median_interval, wilson  # noqa: E402
+
+plt = None  # matplotlib.pyplot, imported once the database has been read (a refusal stays quick)
+
+
+def import_pyplot():
+    global plt
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot
+    plt = matplotlib.pyplot
+
 
 COLORS = ["#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22",
           "#17becf"]
@@ -883,23 +890,12 @@ def build(contents, db_path, out_dir):
     return title, doc, family
 
 
-def main():
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("db")
-    ap.add_argument("--out", required=True)
-    ap.add_argument("--quiet", action="store_true")
-    args = ap.parse_args()
-    try:
-        # Everything is read and checked before anything is written.
-        contents = load(args.db)
-        os.makedirs(args.out, exist_ok=True)
-        title, doc, family = build(contents, args.db, args.out)
-    except BadDatabase as e:
-        print(str(e), file=sys.stderr)
-        return 2
-    except OSError as e:
-        print(f"{args.out}: cannot write the report: {e.strerror}", file=sys.stderr)
-        return 2
+def write_report(args):
+    # Everything is read and checked before anything is written.
+    contents = load(args.db)
+    import_pyplot()
+    os.makedirs(args.out, exist_ok=True)
+    title, doc, family = build(contents, args.db, args.out)
     for name, text in (("index.html", doc.html(title)), ("report.md", doc.markdown())):
         tmp = os.path.join(args.out, name + ".tmp")
         with open(tmp, "w", encoding="utf-8") as f:
@@ -907,6 +903,28 @@ def main():
         os.replace(tmp, os.path.join(args.out, name))
     family.write_csv(os.path.join(args.out, "comparisons.csv"))
     return 0
+
+
+def main():
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("db")
+    ap.add_argument("--out", required=True)
+    ap.add_argument("--quiet", action="store_true")
+    args = ap.parse_args()
+    try:
+        return write_report(args)
+    except BadDatabase as e:
+        print(str(e), file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"{e.filename or args.out}: cannot write the report: {e.strerror}", file=sys.stderr)
+        return 2
+    except Exception as e:  # noqa: BLE001 - a bug of the report itself: one line, exit 1
+        if os.environ.get("M3P_REPORT_TRACEBACK"):
+            raise
+        print(f"study_report.py: internal error while reporting {args.db}: {type(e).__name__}: {e} (a bug of the "
+              "report; M3P_REPORT_TRACEBACK=1 shows where)", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

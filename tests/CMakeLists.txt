@@ -70,3 +70,19 @@ set_tests_properties(slurm_scripts_test PROPERTIES TIMEOUT 300 ENVIRONMENT "${M3
 set_tests_properties(slurm_cluster_test PROPERTIES TIMEOUT 900 SKIP_REGULAR_EXPRESSION "\\[  SKIPPED \\]"
                                                    ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
 m3p_add_test(robust_recovery_test robust_recovery_test.cpp)
+
+# The study report's statistics against known answers, and the report of a results database of known
+# contents (damaged copies included): pytest under the interpreter `m3p report` uses (M3P_PYTHON, else
+# Debian's /usr/bin/python3: bench/cli/db_commands.cpp), which has python3-pytest (.ci/setup-debian.sh).
+if(DEFINED ENV{M3P_PYTHON})
+  set(M3P_REPORT_PYTHON "$ENV{M3P_PYTHON}")
+elseif(EXISTS /usr/bin/python3)
+  set(M3P_REPORT_PYTHON /usr/bin/python3)
+else()
+  find_program(M3P_REPORT_PYTHON python3 REQUIRED)
+endif()
+foreach(name study_stats_test study_report_test)
+  add_test(NAME ${name} COMMAND ${M3P_REPORT_PYTHON} -B -m pytest -q -p no:cacheprovider
+                                ${CMAKE_CURRENT_SOURCE_DIR}/${name}.py)
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
+endforeach()
