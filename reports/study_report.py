@@ -153,8 +153,9 @@ class Doc:
     def p(self, text, cls=None):
         self.blocks.append(("p", text, cls))
 
-    def table(self, header, rows):
-        self.blocks.append(("table", header, rows))
+    def table(self, header, rows, text=False):
+        """text: a table of sentences (left-aligned cells) rather than of numbers."""
+        self.blocks.append(("table", header, rows, text))
 
     def figure(self, fig, caption, name=None):
         self.figures += 1
@@ -176,7 +177,8 @@ class Doc:
             "<style>body{font-family:DejaVu Sans,Helvetica,Arial,sans-serif;max-width:1200px;margin:2em auto;"
             "padding:0 1em;color:#222}table{border-collapse:collapse;margin:1em 0;font-size:0.9em}"
             "th,td{border:1px solid #ccc;padding:3px 7px;text-align:right}th{background:#f0f0f0}"
-            "td:first-child,th:first-child{text-align:left}td:nth-last-child(-n+2){text-align:left}img{max-width:100%;border:1px solid #ddd}"
+            "td:first-child,th:first-child{text-align:left}td:nth-last-child(-n+2){text-align:left}"
+            "table.text td{text-align:left;vertical-align:top}img{max-width:100%;border:1px solid #ddd}"
             "figure{margin:1.5em 0}figcaption{font-size:0.9em;color:#555}.warn{background:#fff3cd;"
             "border:1px solid #e0c36a;padding:0.6em}code{background:#f5f5f5;padding:0 3px}</style></head><body>"]
         for b in self.blocks:
@@ -186,7 +188,8 @@ class Doc:
                 cls = f" class='{b[2]}'" if b[2] else ""
                 parts.append(f"<p{cls}>{inline_html(b[1])}</p>")
             elif b[0] == "table":
-                parts.append("<table><tr>" + "".join(f"<th>{html.escape(c)}</th>" for c in b[1]) + "</tr>")
+                parts.append(("<table class='text'>" if b[3] else "<table>") + "<tr>" +
+                             "".join(f"<th>{html.escape(c)}</th>" for c in b[1]) + "</tr>")
                 for row in b[2]:
                     parts.append("<tr>" + "".join(f"<td>{inline_html(str(c))}</td>" for c in row) + "</tr>")
                 parts.append("</table>")
@@ -514,7 +517,7 @@ def summary_section(doc, groups, family):
                 unsure = [f"all {len(planners)} ({why}): " + "; ".join(unsure)]
             rows.append([f"{cmp.setting_label(key)} (seeds {seeds})", METRIC_NAMES[metric],
                          "; ".join(best) or "\u2013", "; ".join(worse) or "\u2013", "; ".join(unsure) or "\u2013"])
-    doc.table(["setting (seeds)", "metric", "best", "worse", "cannot tell"], rows)
+    doc.table(["setting (seeds)", "metric", "best", "worse", "cannot tell"], rows, text=True)
     doc.p("Every comparison, with its effect, interval, raw and corrected p-value, is in `comparisons.csv` beside "
           "this report (one row per comparison; `in_family` = 1 for the tests Holm's correction counts).")
 
@@ -622,19 +625,19 @@ def pair_table(doc, comparisons):
     def shift(c, digits, unit):
         if c is None or c.n_pairs == 0:
             return "\u2013"
-        return f"identical on all {c.n_pairs}" if c.identical else fmt_interval(c, 1, digits, unit)
+        if c.identical:
+            return f"identical on all {c.n_pairs}"
+        zeros = c.counts.get("n_zero", 0)
+        return fmt_interval(c, 1, digits, unit) + (f" ({zeros} equal)" if zeros else "")
     for (a, b), m in pairs.items():
         s, d, st = m.get("success"), m.get("distance_m"), m.get("steps")
         k = s.counts
-        both = "0" if d is None else (f"{d.n_pairs}" + (f" ({d.counts['n_zero']} equal)" if d.counts.get("n_zero")
-                                                        else ""))
-        rows.append([f"{a} vs {b}", s.n_pairs,
-                     fmt_interval(s, 100, 0, " pp") + f" ({a} alone {k['only_a']}, {b} alone {k['only_b']})",
-                     fmt_corrected(s), both, shift(d, 2, " m"), fmt_corrected(d), shift(st, 0, ""),
-                     fmt_corrected(st)])
-    doc.table(["a vs b", "paired seeds", "success a \u2212 b [95% CI]", "p (Holm)", "both succeeded (equal distance)",
-               "distance a \u2212 b (Hodges-Lehmann [95% CI])", "p (Holm)", "steps a \u2212 b (Hodges-Lehmann [95% CI])",
-               "p (Holm)"], rows)
+        rows.append([f"{a} vs {b}", s.n_pairs, f"{k['only_a']} / {k['only_b']}", fmt_interval(s, 100, 0, " pp"),
+                     fmt_corrected(s), 0 if d is None else d.n_pairs, shift(d, 2, " m"), fmt_corrected(d),
+                     shift(st, 0, ""), fmt_corrected(st)])
+    doc.table(["a vs b", "paired seeds", "succeeded alone: a / b", "success a \u2212 b [95% CI]", "p (Holm)",
+               "both succeeded", "distance a \u2212 b (Hodges-Lehmann [95% CI])", "p (Holm)",
+               "steps a \u2212 b (Hodges-Lehmann [95% CI])", "p (Holm)"], rows)
 
 
 def results_section(doc, groups, family, modes, shared):
@@ -656,7 +659,8 @@ def results_section(doc, groups, family, modes, shared):
             doc.h(4, "Paired comparisons (same seeds)")
             pair_table(doc, family.main.get(key, []))
             doc.p("a \u2212 b: success in percentage points (positive: a succeeded more often), distance in metres "
-                  "and steps to localize (negative: a needed less), on the seeds where both succeeded. p (Holm): corrected over the report's family; * below 0.05; "
+                  "and steps to localize (negative: a needed less), on the seeds where both succeeded. "
+                  "p (Holm): corrected over the report's family; * below 0.05; "
                   f"\u2013: not tested (fewer than {cmp.MIN_INFORMATIVE} informative pairs) or nothing to test. "
                   "Raw p-values and every number: `comparisons.csv`.")
         doc.figure(ecdf_figure(by_planner, planners, label),
@@ -742,7 +746,8 @@ def particle_filter_section(doc, contents, shadows, family):
                                  fmt_median([t["shadow_particles_mean"] for t in ts], lambda x: fmt_num(x))))
             doc.table(["belief", "episodes", "localized correctly [95% CI] (filter: a lower bound)",
                        "wrong convergences [95% CI]", "compute per step (median [95% CI])",
-                       "initial belief compute (median [95% CI])", "particles, mean over the episode (median [95% CI])"],
+                       "initial belief compute (median [95% CI])",
+                       "particles, mean over the episode (median [95% CI])"],
                       table)
             rows = []
             for c in family.shadow.get(key, []):
@@ -763,9 +768,10 @@ def particle_filter_section(doc, contents, shadows, family):
                 k = c.counts
                 n = c.n_pairs
                 lo, hi = k["first_mix_ci"]
+                share = f"{100 * k['first_mix'] / n:.0f}% [{100 * lo:.0f}, {100 * hi:.0f}]"
                 doc.p(f"Particle filter, {fmt_budget(c.budget)}: the filter needed more steps than the mixture to "
-                      f"localize correctly on at least {k['first_mix']} of {n} episodes ({100 * k['first_mix'] / n:.0f}% "
-                      f"[{100 * lo:.0f}, {100 * hi:.0f}]); it was first on {k['first_pf']}, at the same step on "
+                      f"localize correctly on at least {k['first_mix']} of {n} episodes ({share}); it was first on "
+                      f"{k['first_pf']}, at the same step on "
                       f"{k['same']}; on {k['neither']} neither localized correctly within the episode. By how many "
                       "steps it was slower the data cannot say (censored).")
             curves = [(f"shadow, {fmt_budget(budget_of(by_config.get(ts[0]['configuration_id'])))}",

@@ -1,7 +1,7 @@
 """The statistics of the study report (reports/study_report.py), as small pure functions.
 
 Every test and interval here is distribution-free or exact where the sample is small, and each
-function states its method, so that a reader (and tests/report_stats_test.py, which checks every one
+function states its method, so that a reader (and tests/study_stats_test.py, which checks every one
 against values computed independently) can redo it by hand:
 
   - wilson(k, n): 95% Wilson score interval of a proportion.
@@ -30,6 +30,7 @@ fewer than 6 informative pairs (nonzero differences, discordant pairs) can give 
 smallest possible p-value is 2 / 2^n >= 0.0625.
 """
 
+import functools
 import math
 from statistics import NormalDist
 
@@ -39,9 +40,10 @@ Z95 = NormalDist().inv_cdf(0.975)  # 1.959963984540054
 ALPHA = 0.05
 MIN_N_FOR_INTERVAL = 6
 # Exact signed-rank distributions up to this many nonzero differences (every built-in study has at
-# most 200 seeds per setting; the exact distribution of 500 takes about 10 ms). Above it the normal
-# approximation with tie and continuity corrections is within 2e-4 of the exact p-value (measured
-# against the exact distribution at 500 nonzero differences; tests/report_stats_test.py).
+# most 200 seeds per setting; the exact distribution of 500 takes 0.1-0.3 s on this project's 2-core
+# machine). Above it the normal approximation with tie and continuity corrections is used: at 500
+# tied nonzero differences it was within 2.6e-4 of the exact p-value (3.4% relative where p > 1e-4)
+# over 30 random tied samples (profiles/STUDIES.md; tests/study_stats_test.py checks 3e-4).
 EXACT_MAX_NONZERO = 500
 
 
@@ -225,6 +227,7 @@ def signed_rank_test(diffs, exact_max_nonzero=EXACT_MAX_NONZERO):
     return SignedRank(int(d.size), n_zero, t_plus, min(1.0, p), "normal")
 
 
+@functools.lru_cache(maxsize=None)  # a report asks for the same few n again and again
 def signed_rank_critical(n, alpha=ALPHA, exact_max=EXACT_MAX_NONZERO):
     """The 1-based rank k of the lower end of the distribution-free (1 - alpha) interval of a shift
     from the n(n+1)/2 Walsh averages, [W(k), W(M + 1 - k)]: the largest k with P(T+ <= k - 1) <=
