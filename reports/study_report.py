@@ -480,7 +480,8 @@ def summary_section(doc, groups, family):
     rows = []
     for key, by_planner in groups.items():
         planners = list(by_planner)
-        seeds = seed_ranges(t["seed"] for ts in by_planner.values() for t in ts)
+        seed_set = {t["seed"] for ts in by_planner.values() for t in ts}
+        seeds = ("seeds " if len(seed_set) > 1 else "seed ") + seed_ranges(seed_set)
         comps = family.main.get(key, [])
         for metric in cmp.METRICS:
             v = cmp.verdicts(planners, comps, metric)
@@ -515,8 +516,11 @@ def summary_section(doc, groups, family):
                 else:
                     why = f"no comparison had {cmp.MIN_INFORMATIVE} informative pairs"
                 unsure = [f"all {len(planners)} ({why}): " + "; ".join(unsure)]
-            rows.append([f"{cmp.setting_label(key)} (seeds {seeds})", METRIC_NAMES[metric],
+            rows.append([f"{cmp.setting_label(key)} ({seeds})", METRIC_NAMES[metric],
                          "; ".join(best) or "\u2013", "; ".join(worse) or "\u2013", "; ".join(unsure) or "\u2013"])
+    if not rows:
+        doc.p("No trials in this database.")
+        return
     doc.table(["setting (seeds)", "metric", "best", "worse", "cannot tell"], rows, text=True)
     doc.p("Every comparison, with its effect, interval, raw and corrected p-value, is in `comparisons.csv` beside "
           "this report (one row per comparison; `in_family` = 1 for the tests Holm's correction counts).")

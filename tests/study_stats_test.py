@@ -334,3 +334,20 @@ def test_holm_skips_comparisons_outside_the_family_and_caps_at_one():
     assert st.holm([]) == []
     assert st.holm([0.03]) == [0.03]       # a family of one
     assert st.holm([0.01, 0.01, 0.01]) == pytest.approx([0.03, 0.03, 0.03])  # ties share the largest factor's
+
+
+def test_intervals_cover_at_least_their_level_with_tied_data():
+    # The closed intervals are conservative for discrete data (step counts tie): simulated coverage of
+    # the true centre 0 of symmetric integer differences, 1000 samples each (Monte Carlo error about
+    # 0.007), against the stated level (measured 0.97-0.999 for levels 0.95-0.97).
+    rng = np.random.default_rng(3)
+    for n, support in ((6, [-1, 0, 1]), (10, [-3, -1, 1, 3]), (25, [-2, -1, 0, 1, 2])):
+        hl_hits = med_hits = 0
+        for _ in range(1000):
+            d = rng.choice(support, size=n)
+            _, lo, hi, level = st.hodges_lehmann(d)
+            hl_hits += lo <= 0 <= hi
+            _, mlo, mhi, mlevel = st.median_interval(d)
+            med_hits += mlo <= 0 <= mhi
+        assert hl_hits / 1000 >= level - 0.01, (n, support, hl_hits)
+        assert med_hits / 1000 >= mlevel - 0.01, (n, support, med_hits)
