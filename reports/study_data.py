@@ -14,7 +14,8 @@ import os
 import sqlite3
 from collections import defaultdict
 
-SCHEMA_VERSIONS = ("1", "2")  # version 1: no particle-filter columns (the comparison section is left out)
+SCHEMA_VERSIONS = ("1", "2", "3")  # version 1: no particle-filter columns (the comparison section is left out);
+# version 3: the trial_columns table (every column's type, unit and doc: bench/store/trial_columns.cpp)
 STATUSES = ("ok", "error", "crash", "timeout")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -154,8 +155,16 @@ def _load(con, db):
         raise BadDatabase(f"{db}: meta: schema_version: expected {' or '.join(SCHEMA_VERSIONS)}, got {got}")
     version = version[0]
     trial_columns = dict(TRIAL_COLUMNS)
-    if version == "2":
+    if version != "1":
         trial_columns.update(TRIAL_COLUMNS_V2)
+    # The columns' units and docs, as the database declares them (version 3 on; older ones: by suffix).
+    units = {}
+    if version not in ("1", "2"):
+        _require_columns(con, db, "trial_columns", ["name", "type", "unit", "doc"])
+        for name, unit in con.execute("SELECT name, unit FROM trial_columns"):
+            if not isinstance(name, str) or not isinstance(unit, str):
+                raise BadDatabase(f"{db}: trial_columns: name, unit: expected text, got {name!r:.40}, {unit!r:.40}")
+            units[name] = unit
     _require_columns(con, db, "studies", STUDY_COLUMNS)
     _require_columns(con, db, "configurations", CONFIG_COLUMNS)
     _require_columns(con, db, "config_params", ["configuration_id", "name", "value"])
@@ -247,13 +256,23 @@ def _load(con, db):
                 raise BadDatabase(f"{db}: config_params of configuration {c['id']}: pf.particles_min: expected a "
                                   f"number, got {v!r:.40}") from None
     return Contents(studies=studies, trials=trials, repeated=repeated, modes=modes, pictures=pictures,
-                    configs=configs, version=version)
+                    configs=configs, version=version, units=units)
 
 
 class Contents:
     """What load() read: studies, trials (one per setting, planner and seed), repeated (the older
     copies of trials stored twice, left out), modes (trial id -> [(step, modes)]), pictures, configs
-    (each with its `params` and `overrides_list`), version (the schema version, "1" or "2")."""
+    (each with its `params` and `overrides_list`), version (the schema version, "1" to "3"), units
+    (column -> unit, from the database's trial_columns table)."""
 
     def __init__(self, **kw):
         self.__dict__.update(kw)
+
+    def unit(self, column):
+        """The column's unit as the database declares it (older databases: read off its name)."""
+        if column in self.units:
+            return self.units[column]
+        for suffix, unit in (("_m", "m"), ("_s", "s"), ("_rad", "rad"), ("_kb", "KiB")):
+            if column.endswith(suffix):
+                return unit
+        return "steps" if column.endswith("steps") else ""

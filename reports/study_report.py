@@ -620,8 +620,13 @@ def planner_table(doc, by_planner):
                "planning compute (median [95% CI])", "peak MB (median)", "Ceres refinements (rejected)"], rows)
 
 
-def pair_table(doc, comparisons):
-    """One row per pair of planners: the success, distance and steps comparisons side by side."""
+def pair_table(doc, comparisons, contents=None):
+    """One row per pair of planners: the success, distance and steps comparisons side by side (units as
+    the database declares the compared columns)."""
+    def unit_of(metric, fallback):
+        column = cmp.PAIRED_METRICS.get(metric)
+        u = contents.unit(column) if (contents is not None and column) else fallback
+        return " " + u if u and u != "steps" else ""
     rows = []
     pairs = OrderedDict()
     for c in comparisons:
@@ -637,14 +642,14 @@ def pair_table(doc, comparisons):
         s, d, st = m.get("success"), m.get("distance_m"), m.get("steps")
         k = s.counts
         rows.append([f"{a} vs {b}", s.n_pairs, f"{k['only_a']} / {k['only_b']}", fmt_interval(s, 100, 0, " pp"),
-                     fmt_corrected(s), 0 if d is None else d.n_pairs, shift(d, 2, " m"), fmt_corrected(d),
-                     shift(st, 0, ""), fmt_corrected(st)])
+                     fmt_corrected(s), 0 if d is None else d.n_pairs, shift(d, 2, unit_of("distance_m", "m")),
+                     fmt_corrected(d), shift(st, 0, unit_of("steps", "")), fmt_corrected(st)])
     doc.table(["a vs b", "paired seeds", "succeeded alone: a / b", "success a \u2212 b [95% CI]", "p (Holm)",
                "both succeeded", "distance a \u2212 b (Hodges-Lehmann [95% CI])", "p (Holm)",
                "steps a \u2212 b (Hodges-Lehmann [95% CI])", "p (Holm)"], rows)
 
 
-def results_section(doc, groups, family, modes, shared):
+def results_section(doc, groups, family, modes, shared, contents=None):
     doc.h(2, "Results")
     doc.p("Success: for `recover`, the belief localized to a single mode within 0.5 m and 0.3 rad of the true "
           "pose without a collision; for `full`, in addition the robot reached the goal. A wrong localization "
@@ -661,7 +666,7 @@ def results_section(doc, groups, family, modes, shared):
         planner_table(doc, by_planner)
         if len(planners) > 1:
             doc.h(4, "Paired comparisons (same seeds)")
-            pair_table(doc, family.main.get(key, []))
+            pair_table(doc, family.main.get(key, []), contents)
             doc.p("a \u2212 b: success in percentage points (positive: a succeeded more often), distance in metres "
                   "and steps to localize (negative: a needed less), on the seeds where both succeeded. "
                   "p (Holm): corrected over the report's family; * below 0.05; "
@@ -870,7 +875,7 @@ def build(contents, db_path, out_dir):
     doc.p("Every parameter value of each configuration is in the database (`config_params`); `m3p params` "
           "lists the defaults.")
 
-    results_section(doc, groups, family, contents.modes, shared)
+    results_section(doc, groups, family, contents.modes, shared, contents)
     particle_filter_section(doc, contents, shadows, family)
 
     if contents.pictures:

@@ -23,6 +23,7 @@ import pytest
 ROOT = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..")
 REPORT = os.path.join(ROOT, "reports", "study_report.py")
 RESULTS_DB_CPP = os.path.join(ROOT, "bench", "store", "results_db.cpp")
+TRIAL_COLUMNS_CPP = os.path.join(ROOT, "bench", "store", "trial_columns.cpp")
 sys.path.insert(0, os.path.join(ROOT, "reports"))
 import study_stats  # noqa: E402  (only for Newcombe's interval, checked against published values elsewhere)
 
@@ -32,14 +33,20 @@ DELTA = [5, 5, 10, -3, 0, 7, 7, 7, 12, 20, 15, 9]  # slow - good steps, per seed
 
 
 def schema_sql():
-    """The CREATE statements of bench/store/results_db.cpp (kSchemaTemplate with kColumnsAddedInV2)."""
+    """The CREATE statements the C++ writes: kSchemaTemplate of bench/store/results_db.cpp with the trial
+    columns declared in bench/store/trial_columns.cpp (in their order)."""
     src = open(RESULTS_DB_CPP, encoding="utf-8").read()
-    added = src[src.index("kColumnsAddedInV2[] = {"):]
-    added = added[:added.index("};")]
-    cols = re.findall(r'\{"(\w+)",\s*"(\w+)"\}', added)
-    assert len(cols) >= 20, "the version-2 columns were not found in results_db.cpp"
+    decl = open(TRIAL_COLUMNS_CPP, encoding="utf-8").read()
+    cols = re.findall(r'(?:TRIAL|RECORD)\(\s*"(\w+)",\s*"(\w+)"', decl)
+    assert len(cols) >= 60, "the trial columns were not found in trial_columns.cpp"
     template = re.search(r'kSchemaTemplate = R"sql\((.*?)\)sql"', src, re.S).group(1)
-    return template.replace("%V2_COLUMNS%", ", ".join(f"{n} {t}" for n, t in cols))
+    return template.replace("%TRIAL_COLUMNS%", ", ".join(f"{n} {t}" for n, t in cols))
+
+
+def trial_column_units():
+    """(name, type, unit) of every column declared in bench/store/trial_columns.cpp."""
+    decl = open(TRIAL_COLUMNS_CPP, encoding="utf-8").read()
+    return re.findall(r'(?:TRIAL|RECORD)\(\s*"(\w+)",\s*"(\w+)",\s*"([^"]*)"', decl)
 
 
 def tiny_png():
@@ -67,7 +74,8 @@ def make_database(path):
     on each; the filter first on 3 (step 250), at the same step on 1, and never on 8."""
     con = sqlite3.connect(path)
     con.executescript(schema_sql())
-    con.execute("INSERT INTO meta VALUES ('schema_version', '2')")
+    con.execute("INSERT INTO meta VALUES ('schema_version', '3')")
+    con.executemany("INSERT INTO trial_columns VALUES (?, ?, ?, '', 1, 1)", trial_column_units())
     con.execute("INSERT INTO studies(id, name, profile_text, profile_hash, git_commit, git_dirty, host, cpu_model, "
                 "cores, compiler, build_type, jobs, trials_planned, trials_run, started_at, finished_at) VALUES "
                 "(1, 'known', 'name: known', 'h', 'abcdef1234567890', 0, 'testhost', 'CPU', 2, 'GCC', 'Release', 1, "
@@ -374,8 +382,8 @@ DAMAGE = {
     "no_trials_table": (sql("DROP TABLE trials"), "no table 'trials'"),
     "no_steps_column": (sql("ALTER TABLE trials DROP COLUMN recovery_steps"), "missing column(s) recovery_steps"),
     "future_version": (sql("UPDATE meta SET value = '99' WHERE key = 'schema_version'"),
-                       "schema_version: expected 1 or 2"),
-    "no_version": (sql("DELETE FROM meta"), "schema_version: expected 1 or 2, got none"),
+                       "schema_version: expected 1 or 2 or 3"),
+    "no_version": (sql("DELETE FROM meta"), "schema_version: expected 1 or 2 or 3, got none"),
     "text_steps": (sql("UPDATE trials SET recovery_steps = 'many' WHERE id = 3"),
                    "recovery_steps: expected an integer"),
     "negative_distance": (sql("UPDATE trials SET recovery_distance_m = -1 WHERE id = 5"),

@@ -34,7 +34,7 @@ struct StudyOptions {
   CLI::App* studies = nullptr;
   std::string profile = "paper";
   int trials = 0;
-  int jobs = 1;
+  int jobs = 0;  // 0: from the cores and the threads per trial
   int threads = 0;
   std::string db;
   std::string out;
@@ -62,8 +62,9 @@ std::shared_ptr<StudyOptions> AddStudyCommands(CLI::App* app) {
   s->add_option("profile", o->profile, "A built-in study (m3p studies lists them) or a profile YAML file")
       ->capture_default_str();
   s->add_option("--trials", o->trials, "Seeds per setting (replaces the profile's seeds with 1..N)");
-  s->add_option("--jobs", o->jobs, "Trials at once (separate processes); timings are trustworthy with 1")
-      ->capture_default_str();
+  s->add_option("--jobs", o->jobs,
+                "Trials at once (separate processes; default: the cores / threads per trial); timings are "
+                "trustworthy with 1");
   s->add_option("--threads", o->threads, "Threads inside each trial (replaces the profile's threads)");
   s->add_option("--out", o->out, "Output folder (default studies/<name>): results.db and report/");
   s->add_option("--db", o->db, "Results database (default <out>/results.db)");
@@ -343,7 +344,7 @@ int RunStudyCommands(const StudyOptions& o) {
     for (const char* opt : {"--shards", "--partition", "--time", "--cpus-per-task", "--dry-run"})
       if (o.study->count(opt) > 0) throw InputError("command line", opt, "only with --slurm");
   }
-  if (o.jobs < 1 || o.jobs > kMaxThreads)
+  if (o.study->count("--jobs") > 0 && (o.jobs < 1 || o.jobs > kMaxThreads))
     throw InputError("command line", "--jobs", "expected a number in [1, " + std::to_string(kMaxThreads) + "]");
   if (o.threads < 0 || o.threads > kMaxThreads)
     throw InputError("command line", "--threads",
@@ -388,7 +389,17 @@ int RunStudyCommands(const StudyOptions& o) {
 
   study::RunnerOptions ro;
   ro.db_path = db;
-  ro.jobs = o.jobs;
+  // Trials at once: as many as the cores hold at the threads each trial runs, unless told; told more, a
+  // warning (the records keep jobs, threads and concurrent_max, and the report flags shared timings).
+  int per_trial = o.threads;
+  if (per_trial <= 0)
+    for (int t : profile.threads) per_trial = std::max(per_trial, t);
+  per_trial = std::max(1, per_trial);
+  const int cores = std::max(1, study::DescribeMachine().cores);
+  ro.jobs = o.jobs > 0 ? o.jobs : std::max(1, cores / per_trial);
+  if (ro.jobs * per_trial > cores && !o.quiet)
+    std::cerr << "m3p: warning: --jobs " << ro.jobs << " x " << per_trial << " threads per trial oversubscribes the "
+              << cores << " cores: timings will be shared-machine timings\n";
   if (o.threads > 0) ro.threads = o.threads;
   ro.resume = o.resume;
   ro.shard = shard;
