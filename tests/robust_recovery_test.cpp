@@ -39,7 +39,11 @@ Scenario KidnappedAt(const Pose& pose) {
   return s;
 }
 
-PlannerConfig Preset(const std::string& name, const std::vector<std::pair<std::string, std::string>>& set = {}) {
+// six_corridor's robot has a bumper (the authors' iRobot Create); the honesty rules of a robot without
+// one (a collision ends the recovery: the paper's reading) are tested with it ignored.
+PlannerConfig Preset(const std::string& name, std::vector<std::pair<std::string, std::string>> set = {},
+                     bool bumper = false) {
+  if (!bumper) set.insert(set.begin(), {"execution.bumper", "false"});
   return MakePlannerConfig(name, set, "robust_recovery_test");
 }
 
@@ -265,7 +269,7 @@ TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
 
 namespace {
 
-// --- A robot with a bumper (execution.bump_sensing; preset nbm3p_bump) ---
+// --- A robot with a bumper (six_corridor's robot.bumper, used unless execution.bumper = false) ---
 
 // The true robot driving into a wall: without a bumper the step is made and the recovery's collision;
 // with one the step is not made (the pose stays), the bump is counted, and the robot still senses.
@@ -345,11 +349,11 @@ TEST(BumpSensing, ExplorationCountsABumpAsInformation) {
   EXPECT_EQ(ExplorationDrives(ExplorationParams{}), (std::vector<double>{0.25, 0.5, 1.0}));
 }
 
-// Recoveries with a bumper (nbm3p_bump) on seeds 1..n of the scenarios scenario_of(seed) makes: none
+// Recoveries with the robot's bumper (the default planner on six_corridor) on seeds 1..n of the scenarios scenario_of(seed) makes: none
 // wrong, none collided (and, with must_explore, each made exploratory motions); returns how many were correct.
 int CorrectWithBumper(const std::function<Scenario(std::uint64_t)>& scenario_of, int n, const std::string& what,
                       bool must_explore = false) {
-  const PlannerConfig config = Preset("nbm3p_bump");
+  const PlannerConfig config = Preset("nbm3p", {}, /*bumper=*/true);
   const TbbExecutor ex(2);
   int correct = 0;
   for (int seed = 1; seed <= n; ++seed) {

@@ -81,8 +81,9 @@ std::string RecoverySummary(const RecoveryRecord& r, const Scenario& scenario) {
       why = "no motion within the collision-risk bound is expected to tell the modes apart; ";
       why += r.required_risk > 1.0 ? std::string("none of the exploratory motions would, at any risk")
                                    : Format("the least risky informative one would risk %.0f%%", 100.0 * r.required_risk);
-      if (r.bumps == 0 && !r.collided)
-        why += "; a robot with a bumper learns from the walls instead: --planner nbm3p_bump (profiles/ALGORITHMS.md)";
+      if (!r.bumper && !r.collided)
+        why += "; a robot with a bumper learns from the walls instead (the scenario's robot.bumper, with "
+               "execution.bumper = true: profiles/ALGORITHMS.md)";
     }
     out << Format("not localized after %d steps: unsolvable (%s)\n", r.steps, why.c_str());
   } else {

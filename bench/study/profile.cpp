@@ -8,11 +8,11 @@
 #include <string_view>
 
 #include "m3p/common/error.hpp"
-#include "m3p/common/yaml_paths.hpp"
 #include "m3p/common/format.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/common/tolerant_xml.hpp"
+#include "m3p/common/yaml_paths.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/params.hpp"
 
@@ -348,8 +348,12 @@ StudyProfile LoadStudyProfile(const std::string& name_or_path) {
 }
 
 void SetTrialCount(StudyProfile* profile, int n) {
+  // From the profile's first seed on: a built-in study's seeds are evaluation seeds, never the ones
+  // the defaults were tuned on (profiles/ALGORITHMS.md, "Tuning and evaluation seeds").
+  const std::uint64_t first =
+      profile->seeds.empty() ? 1 : *std::min_element(profile->seeds.begin(), profile->seeds.end());
   profile->seeds.clear();
-  for (int k = 1; k <= n; ++k) profile->seeds.push_back(static_cast<std::uint64_t>(k));
+  for (int k = 0; k < n; ++k) profile->seeds.push_back(first + static_cast<std::uint64_t>(k));
 }
 
 std::vector<TrialSpec> ExpandTrials(const StudyProfile& p) {

@@ -79,7 +79,7 @@ StudyProfile ParseStudyProfile(const std::string& text, const std::string& sourc
 /// A built-in name (`m3p studies`) or a YAML file path.
 StudyProfile LoadStudyProfile(const std::string& name_or_path);
 
-/// Replaces the seeds with 1..n (`--trials N`).
+/// Replaces the seeds with n seeds from the profile's first one on (`--trials N`).
 void SetTrialCount(StudyProfile* profile, int n);
 
 /// Every trial of the profile, in order.

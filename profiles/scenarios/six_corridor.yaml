@@ -33,6 +33,7 @@ world:
       polygon: [[14.2715, 19.9088], [14.4325, 20.1877], [14.2715, 20.4666], [13.9495, 20.4666], [13.7885, 20.1877], [13.9495, 19.9088]]
 robot:
   radius_m: 0.46          # iRobot.obj footprint: 0.92 m across
+  bumper: true            # the authors' robot is an iRobot Create, whose front bumper senses contact
 motion:                   # unicycle, eq. 10; noise std = eta * |u| + sigma
   dt_s: 0.1
   v_max_mps: 0.5

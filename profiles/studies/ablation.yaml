@@ -17,7 +17,7 @@ planners:
   - {name: no_lookahead, preset: nbm3p, set: {execution.lookahead_steps: 0}}
   - {name: radius_10m, preset: nbm3p, set: {targets.neighbourhood_radius_m: 10}}
   - random
-seeds: {first: 1, count: 20}
+seeds: {first: 3001, count: 20}  # evaluation seeds: no default was tuned on them (ALGORITHMS.md, "Tuning and evaluation seeds")
 threads: 1
 limits:
   recovery_steps: 6000

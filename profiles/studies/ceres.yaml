@@ -15,7 +15,7 @@ planners:
   - nbm3p
   - nbm3p_ceres
   - {name: ceres_turn_and_drive, preset: nbm3p_ceres, set: {controls: turn_and_drive}}
-seeds: {first: 1, count: 10}
+seeds: {first: 4001, count: 10}  # evaluation seeds: no default was tuned on them (ALGORITHMS.md, "Tuning and evaluation seeds")
 threads: 1
 limits:
   recovery_steps: 6000

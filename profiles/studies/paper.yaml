@@ -1,6 +1,6 @@
 # The default study (`m3p study`): the paper's world and mission, every planner m3p has (NBM3P, the
 # random policy, NBM3P with Ceres-refined paths, NBM3P on the particle filter, NBM3P with the
-# particle filter as a shadow of its episodes, and NBM3P on a robot with a bumper) on the same seeds, kidnapped at the paper's pose and
+# particle filter as a shadow of its episodes, and NBM3P with the robot's bumper ignored) on the same seeds, kidnapped at the paper's pose and
 # at poses drawn anywhere in the free space; the recovery alone and the full mission. Other
 # configurations have studies of their own: the paper's rules as printed (`nbm3p_paper`) in
 # `robust`, the random policy on particles (`pf-random`) and particle budgets in `pf`. Sized to
@@ -20,7 +20,7 @@ planners:
   - random
   - nbm3p_ceres
   - pf
-  - nbm3p_bump
+  - {name: nbm3p_no_bumper, preset: nbm3p, set: {execution.bumper: false}}
 seeds: {first: 1, count: 4}
 threads: 1
 limits:

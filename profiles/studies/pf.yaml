@@ -22,7 +22,7 @@ planners:
   - {name: pf_10k, preset: pf, set: {pf.particles_min: 10000}}
   - pf-random
   - random
-seeds: {first: 1, count: 20}
+seeds: {first: 6001, count: 20}  # evaluation seeds: no default was tuned on them (ALGORITHMS.md, "Tuning and evaluation seeds")
 threads: 1
 limits:
   recovery_steps: 6000

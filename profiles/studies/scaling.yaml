@@ -20,7 +20,7 @@ planners:
       rrt.backend: native
       gmm.delta_w: 1e-4
       exploration.max_planning_modes: 1000000
-seeds: {first: 1, count: 3}
+seeds: {first: 7001, count: 3}  # evaluation seeds: no default was tuned on them (ALGORITHMS.md, "Tuning and evaluation seeds")
 threads: [1, 2]
 limits:
   recovery_steps: 6000

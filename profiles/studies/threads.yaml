@@ -7,7 +7,7 @@ scenarios: [six_corridor]
 missions: [recover]
 kidnaps: [paper]
 planners: [nbm3p]
-seeds: {first: 1, count: 5}
+seeds: {first: 8001, count: 5}  # evaluation seeds: no default was tuned on them (ALGORITHMS.md, "Tuning and evaluation seeds")
 threads: [1, 2, 4, 8]
 limits:
   recovery_steps: 6000

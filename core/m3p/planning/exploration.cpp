@@ -218,6 +218,11 @@ const ParamDecls<ExplorationParams>& ExplorationParamDecls() {
     d.Int("max_uninformative_motions", "motions", 0, 1000000,
           "... and at most this many in a row that are expected to learn nothing",
           &ExplorationParams::max_uninformative_motions);
+    d.Real("bump_max_drive_m", "m", 0.25, 1000, "with a bumper: the longest exploratory drive (instead of max_drive_m)",
+           &ExplorationParams::bump_max_drive_m);
+    d.Int("bump_max_uninformative_motions", "motions", 0, 1000000,
+          "with a bumper: uninformative exploratory motions in a row (instead of max_uninformative_motions)",
+          &ExplorationParams::bump_max_uninformative_motions);
     return d;
   }();
   return decls;

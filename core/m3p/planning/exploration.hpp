@@ -78,6 +78,11 @@ struct ExplorationParams {
   int max_motions = 400;
   /// ... or this many in a row that are not expected to tell modes apart.
   int max_uninformative_motions = 0;
+  /// With a bumper (bump_sensing) a drive tells something even where no view differs (it may bump), so
+  /// drives are longer and uninformative ones allowed: these replace max_drive_m and
+  /// max_uninformative_motions then (issue 8's closing study: profiles/ALGORITHMS.md).
+  double bump_max_drive_m = 4.0;
+  int bump_max_uninformative_motions = 3;
   std::size_t parallel_grain = 64;  ///< modes per task
 };
 

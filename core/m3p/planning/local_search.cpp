@@ -117,7 +117,8 @@ LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& 
     node.length_m = e.length;
     node.turns = e.turns;
     node.parent = e.parent;
-    const bool drive = e.parent >= 0 && (out.nodes[e.parent].rel[0] != node.rel[0] || out.nodes[e.parent].rel[1] != node.rel[1]);
+    const bool drive =
+        e.parent >= 0 && (out.nodes[e.parent].rel[0] != node.rel[0] || out.nodes[e.parent].rel[1] != node.rel[1]);
     // Every hypothesis along the move from the parent.
     auto evaluate = [&](std::size_t i) {
       thread_local std::vector<PredictedLandmark> visible;

@@ -32,9 +32,9 @@
 namespace m3p {
 
 struct LocalSearchParams {
-  double step_m = 0.5;            ///< lattice cell
-  double radius_m = 8.0;          ///< search no farther than this from the robot
-  double clearance_m = 0.05;      ///< added to the robot radius when a hypothesis' path is checked
+  double step_m = 0.5;                   ///< lattice cell
+  double radius_m = 8.0;                 ///< search no farther than this from the robot
+  double clearance_m = 0.05;             ///< added to the robot radius when a hypothesis' path is checked
   std::size_t max_evaluations = 400000;  ///< hypothesis x node evaluations per search at most
 };
 

@@ -355,9 +355,13 @@ Scenario ImportFirmSetupXmlText(const std::string& text, const std::string& path
 
   if (const XmlTag* robot = xml.First("Robot")) {
     tried.clear();
-    if (const std::optional<fs::path> mesh = xml.ResolveModel(*robot, "robotFile", &tried))
+    if (const std::optional<fs::path> mesh = xml.ResolveModel(*robot, "robotFile", &tried)) {
       s.robot_radius_m = ReadObjFootprintRadius(mesh->string());
-    else
+      // The authors' only robot, iRobot.obj, is an iRobot Create: it has a bumper.
+      std::string file = mesh->filename().string();
+      for (char& ch : file) ch = static_cast<char>(std::tolower(static_cast<unsigned char>(ch)));
+      s.robot_bumper = file == "irobot.obj";
+    } else
       WarnAboutInput(
           path, "robot mesh not found (tried " + tried + "); using the default radius " + Num(s.robot_radius_m) + " m");
   } else {

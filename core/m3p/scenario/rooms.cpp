@@ -147,8 +147,13 @@ RoomsParams ParseRoomsSpec(const std::string& spec) {
       p.unique_every = parse_int(value, field);
     } else if (key == "kidnap_room") {
       p.kidnap_room = parse_int(value, field);
+    } else if (key == "bumper") {
+      const int b = parse_int(value, field);
+      if (b != 0 && b != 1) fail(field, "expected 0 or 1, got '" + value + "'");
+      p.bumper = b == 1;
     } else {
-      fail(field, "unknown key (expected one of: rows, room_m, door_m, wall_m, corridor_m, unique_every, kidnap_room)");
+      fail(field,
+           "unknown key (expected one of: rows, room_m, door_m, wall_m, corridor_m, unique_every, kidnap_room, bumper)");
     }
   }
   return p;
@@ -164,6 +169,7 @@ std::string RoomsSpec(const RoomsParams& p) {
   if (p.corridor_m != d.corridor_m) s += ",corridor_m=" + Num(p.corridor_m);
   if (p.unique_every != d.unique_every) s += ",unique_every=" + std::to_string(p.unique_every);
   if (p.kidnap_room != d.kidnap_room) s += ",kidnap_room=" + std::to_string(p.kidnap_room);
+  if (p.bumper != d.bumper) s += std::string(",bumper=") + (p.bumper ? "1" : "0");
   return s;
 }
 
@@ -208,6 +214,7 @@ Scenario GenerateRoomsScenario(const RoomsParams& p, RoomsLayout* layout_out) {
   s.description = std::to_string(k) + " look-alike rooms in " + std::to_string(rows) + " rows of " +
                   std::to_string(cols) + ", doors onto shared corridors, unique landmarks in the corridors";
   s.robot_radius_m = kRobotRadiusM;
+  s.robot_bumper = p.bumper;
   s.motion = UnicycleParams{};
   s.motion.dt_s = 0.1;
   s.motion.v_max_mps = 0.5;

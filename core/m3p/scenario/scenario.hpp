@@ -29,6 +29,10 @@ struct Scenario {
 
   World world;
   double robot_radius_m = 0.46;
+  /// The robot has a bumper (a contact switch around its disk): a step that would put its disk into an
+  /// obstacle is not made, and the contact is a measurement (profiles/ALGORITHMS.md, "A robot with a
+  /// bumper"). execution.bumper = false ignores it (the paper's reading: a collision ends the recovery).
+  bool robot_bumper = false;
   UnicycleParams motion;
   SensorParams sensor;
   std::vector<Landmark> landmarks;
@@ -64,6 +68,7 @@ struct RoomsParams {
   double corridor_m = 3.0;  ///< corridor width (horizontal corridors and spines)
   int unique_every = 2;     ///< a unique landmark at every n-th place along each corridor (see SCENARIOS.md)
   int kidnap_room = -1;     ///< room of the kidnap pose; -1: K / 2
+  bool bumper = false;      ///< the robot has a bumper (Scenario::robot_bumper)
 };
 
 /// Reads `rooms:K[,key=value...]` (keys: the RoomsParams field names). Throws InputError naming the

@@ -54,8 +54,9 @@ class ScenarioYamlReader {
     s.world = ReadWorld(Required(root, "", "world"), "world");
 
     const YAML::Node robot = Required(root, "", "robot");
-    ExpectMap(robot, "robot", {"radius_m"});
+    ExpectMap(robot, "robot", {"radius_m", "bumper"});
     s.robot_radius_m = Number(Required(robot, "robot", "radius_m"), "robot.radius_m");
+    if (const YAML::Node b = robot["bumper"]) s.robot_bumper = Boolean(b, "robot.bumper");
 
     const YAML::Node motion = Required(root, "", "motion");
     ExpectMap(motion, "motion",
@@ -168,6 +169,15 @@ class ScenarioYamlReader {
       }
     }
     Fail(path, "expected an integer, got " + Describe(node));
+  }
+
+  bool Boolean(const YAML::Node& node, const std::string& path) const {
+    if (node.IsScalar()) {
+      const std::string& t = node.Scalar();
+      if (t == "true" || t == "yes" || t == "on") return true;
+      if (t == "false" || t == "no" || t == "off") return false;
+    }
+    Fail(path, "expected true or false, got " + Describe(node));
   }
 
   std::string String(const YAML::Node& node, const std::string& path) const {

@@ -62,9 +62,10 @@ std::vector<ParamInfo> MakeParams() {
       "rollout.", +[](C& c) -> RolloutParams& { return c.nbm3p.rollout; }, RolloutParamDecls());
   all.Mount(
       "exploration.", +[](C& c) -> ExplorationParams& { return c.exploration; }, ExplorationParamDecls());
-  all.Mount("local_search.", +[](C& c) -> LocalSearchParams& { return c.local_search; }, LocalSearchParamDecls());
-  all.Mount("entropy_greedy.", +[](C& c) -> EntropyGreedyParams& { return c.entropy_greedy; },
-            EntropyGreedyParamDecls());
+  all.Mount(
+      "local_search.", +[](C& c) -> LocalSearchParams& { return c.local_search; }, LocalSearchParamDecls());
+  all.Mount(
+      "entropy_greedy.", +[](C& c) -> EntropyGreedyParams& { return c.entropy_greedy; }, EntropyGreedyParamDecls());
   all.Mount(
       "execution.", +[](C& c) -> ExecutionParams& { return c.execution; }, ExecutionParamDecls());
   all.Mount(
@@ -90,18 +91,6 @@ std::vector<PlannerPreset> MakePresets() {
        "NBM3P on the particle filter: its clusters are the modes (issue 7's baseline belief)",
        {{"belief", "particles"}}},
       {"pf-random", "the random policy on the particle filter", {{"planner", "random"}, {"belief", "particles"}}},
-      {"nbm3p_bump",
-       "NBM3P on a robot with a bumper: a bump is a measurement, not the end (execution.bump_sensing), "
-       "exploratory drives up to 4 m, and up to 3 uninformative ones in a row",
-       {{"execution.bump_sensing", "true"},
-        {"exploration.max_drive_m", "4"},
-        {"exploration.max_uninformative_motions", "3"}}},
-      {"random_bump",
-       "the random policy on a robot with a bumper",
-       {{"planner", "random"},
-        {"execution.bump_sensing", "true"},
-        {"exploration.max_drive_m", "4"},
-        {"exploration.max_uninformative_motions", "3"}}},
       {"nbm3p_ceres",
        "NBM3P with every candidate path refined by Ceres and followed with continuous (tracking) controls",
        {{"post_process", "ceres"}}},
@@ -109,7 +98,8 @@ std::vector<PlannerPreset> MakePresets() {
        "NBM3P with the paper's rules as printed (documented fixes only): Algorithm 1's and 2's delta_w prune, "
        "Algorithm 4's targets, Algorithm 5's score with Algorithm 6's c_fail / k, every mode under the "
        "look-ahead, no exploration, no fallbacks, no budget",
-       {{"gmm.prune_rule", "paper"},
+       {{"execution.bumper", "false"},
+        {"gmm.prune_rule", "paper"},
         {"gmm.impossible_rule", "mean_in_obstacle"},
         {"nbm3p.target_rule", "uniqueness_graph"},
         {"nbm3p.selection", "paper"},
@@ -218,7 +208,6 @@ bool Reads(const std::vector<std::string>& reads, std::string_view name) {
   return false;
 }
 
-bool StartsWith(std::string_view s, std::string_view prefix) { return s.substr(0, prefix.size()) == prefix; }
 
 // The shadow particle filter reads the particle filter's parameters whatever the belief.
 const std::vector<std::string>& ShadowReads() {
@@ -235,31 +224,59 @@ struct ParamCondition {
 };
 const std::vector<ParamCondition>& Conditions() {
   static const std::vector<ParamCondition> conditions = {
-      {{"ceres."}, [](const C& c) { return c.path_post_processor == "ceres"; }, "post_process = ceres", {{"post_process", "ceres"}}},
+      {{"ceres."},
+       [](const C& c) { return c.path_post_processor == "ceres"; },
+       "post_process = ceres",
+       {{"post_process", "ceres"}}},
       {{"tracking."},
-       [](const C& c) { return c.nbm3p.controls == "track" || (c.nbm3p.controls == "auto" && c.path_post_processor == "ceres"); },
-       "tracked controls (controls = track, or auto with post_process = ceres)", {{"controls", "track"}}},
-      {{"execution.bump_tolerance_sigmas", "execution.bump_tolerance_min_m", "execution.bump_contact_update"},
-       [](const C& c) { return c.execution.bump_sensing; }, "a robot with a bumper (execution.bump_sensing = true)", {{"execution.bump_sensing", "true"}}},
-      {{"gmm.prune_relative", "gmm.prune_mass_budget"}, [](const C& c) { return c.gmm.prune_rule != PruneRule::kPaper; },
-       "gmm.prune_rule = negligible or unexplained", {{"gmm.prune_rule", "negligible"}}},
-      {{"gmm.prune_strong_relative"}, [](const C& c) { return c.gmm.prune_rule == PruneRule::kUnexplained; },
-       "gmm.prune_rule = unexplained", {{"gmm.prune_rule", "unexplained"}}},
+       [](const C& c) {
+         return c.nbm3p.controls == "track" || (c.nbm3p.controls == "auto" && c.path_post_processor == "ceres");
+       },
+       "tracked controls (controls = track, or auto with post_process = ceres)",
+       {{"controls", "track"}}},
+      {{"execution.bump_tolerance_sigmas", "execution.bump_tolerance_min_m", "execution.bump_contact_update",
+        "exploration.bump_max_drive_m", "exploration.bump_max_uninformative_motions"},
+       [](const C& c) { return c.execution.bumper; },
+       "the robot's bumper in use (execution.bumper = true, and a scenario robot with robot.bumper)",
+       {{"execution.bumper", "true"}}},
+      {{"gmm.prune_relative", "gmm.prune_mass_budget"},
+       [](const C& c) { return c.gmm.prune_rule != PruneRule::kPaper; },
+       "gmm.prune_rule = negligible or unexplained",
+       {{"gmm.prune_rule", "negligible"}}},
+      {{"gmm.prune_strong_relative"},
+       [](const C& c) { return c.gmm.prune_rule == PruneRule::kUnexplained; },
+       "gmm.prune_rule = unexplained",
+       {{"gmm.prune_rule", "unexplained"}}},
       {{"gmm.impossible_margin_sigmas", "gmm.impossible_min_margin_m"},
-       [](const C& c) { return c.gmm.impossible_rule == ImpossibleRule::kRobotDisk; }, "gmm.impossible_rule = robot_disk", {{"gmm.impossible_rule", "robot_disk"}}},
-      {{"pf.kld_epsilon", "pf.kld_confidence"}, [](const C& c) { return c.particle_filter.kld_sampling; },
-       "pf.kld_sampling = true", {{"pf.kld_sampling", "true"}}},
+       [](const C& c) { return c.gmm.impossible_rule == ImpossibleRule::kRobotDisk; },
+       "gmm.impossible_rule = robot_disk",
+       {{"gmm.impossible_rule", "robot_disk"}}},
+      {{"pf.kld_epsilon", "pf.kld_confidence"},
+       [](const C& c) { return c.particle_filter.kld_sampling; },
+       "pf.kld_sampling = true",
+       {{"pf.kld_sampling", "true"}}},
       {{"pf.alpha_slow", "pf.alpha_fast", "pf.min_injection_fraction"},
-       [](const C& c) { return c.particle_filter.augmented; }, "pf.augmented = true", {{"pf.augmented", "true"}}},
-      {{"pf.roughening_scale"}, [](const C& c) { return c.particle_filter.roughen; }, "pf.roughen = true", {{"pf.roughen", "true"}}},
-      {{"rollout.agreement_sigmas"}, [](const C& c) { return c.nbm3p.rollout.model == "fast"; }, "rollout.model = fast", {{"rollout.model", "fast"}}},
+       [](const C& c) { return c.particle_filter.augmented; },
+       "pf.augmented = true",
+       {{"pf.augmented", "true"}}},
+      {{"pf.roughening_scale"},
+       [](const C& c) { return c.particle_filter.roughen; },
+       "pf.roughen = true",
+       {{"pf.roughen", "true"}}},
+      {{"rollout.agreement_sigmas"},
+       [](const C& c) { return c.nbm3p.rollout.model == "fast"; },
+       "rollout.model = fast",
+       {{"rollout.model", "fast"}}},
       {{"nbm3p.max_collision_risk"},
        [](const C& c) { return c.nbm3p.selection == PolicySelection::kChanceConstrained; },
-       "nbm3p.selection = chance_constrained", {{"nbm3p.selection", "chance_constrained"}}},
+       "nbm3p.selection = chance_constrained",
+       {{"nbm3p.selection", "chance_constrained"}}},
       // Algorithm 6's collision charge enters only the paper's score (the chance-constrained rule
       // bounds the collision risk instead).
-      {{"rollout.c_fail"}, [](const C& c) { return c.nbm3p.selection == PolicySelection::kPaper; },
-       "nbm3p.selection = paper", {{"nbm3p.selection", "paper"}}},
+      {{"rollout.c_fail"},
+       [](const C& c) { return c.nbm3p.selection == PolicySelection::kPaper; },
+       "nbm3p.selection = paper",
+       {{"nbm3p.selection", "paper"}}},
   };
   return conditions;
 }
@@ -312,8 +329,9 @@ PlannerConfig MakePlannerConfig(const std::string& preset,
   // Every parameter set must matter to this configuration (the preset's own overrides too).
   auto check = [&](const std::string& name, const std::string& src, const std::string& where) {
     const std::string why = ParamInapplicability(*FindPlannerParam(name), config);
-    if (!why.empty()) throw InputError(src, where, "does not apply to planner " + config.planner + " with belief " +
-                                                       config.belief + ": " + why);
+    if (!why.empty())
+      throw InputError(src, where,
+                       "does not apply to planner " + config.planner + " with belief " + config.belief + ": " + why);
   };
   for (const auto& [name, value] : p->overrides) check(name, "planner preset " + p->name, name);
   for (const auto& [name, value] : overrides) check(name, source, prefix + join + name);

@@ -13,10 +13,10 @@ const ParamDecls<ExecutionParams>& ExecutionParamDecls() {
           "replan for a foreseen collision at most this often", &ExecutionParams::min_steps_between_lookahead_replans);
     d.Bool("remove_impossible_modes", "drop impossible modes (gmm.impossible_rule)",
            &ExecutionParams::remove_impossible_modes);
-    d.Bool("bump_sensing",
-           "the robot has a bumper: a step into an obstacle is not made and the bump is a measurement "
-           "(false: a collision ends the recovery)",
-           &ExecutionParams::bump_sensing);
+    d.Bool("bumper",
+           "use the robot's bumper when the scenario's robot has one (robot.bumper): a step into an obstacle is "
+           "not made and the bump is a measurement; false: a collision ends the recovery (the paper's reading)",
+           &ExecutionParams::bumper);
     d.Real("bump_tolerance_sigmas", "", 0, 100,
            "a mode explains a bump when its predicted disk, grown by this many position sigmas, touches",
            &ExecutionParams::bump_tolerance_sigmas);

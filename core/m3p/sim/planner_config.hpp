@@ -30,11 +30,15 @@ struct ExecutionParams {
   /// weight): the policy is meant to tell them apart by the constraint. false: every mode (the paper).
   bool lookahead_skips_accepted_modes = true;
   bool remove_impossible_modes = true;  ///< drop modes whose mean is inside an obstacle
-  /// The robot has a bumper (the iRobot Create of the authors' world has one): a step that would put
-  /// the robot disk into an obstacle is not made, the robot stops at the contact and the bump is a
-  /// measurement (GaussianMixture::ApplyBump), and exploratory motions count a bump as an outcome,
-  /// not a risk. false (default, the paper's c_fail): a collision ends the recovery.
+  /// The episode's robot senses bumps (derived, not a parameter: Scenario::robot_bumper && bumper): a
+  /// step that would put the robot disk into an obstacle is not made, the robot stops at the contact
+  /// and the bump is a measurement (Belief::Bump), and exploratory motions count a bump as an outcome,
+  /// not a risk. false: a collision ends the recovery.
   bool bump_sensing = false;
+  /// Use the robot's bumper when it has one (Scenario::robot_bumper); false ignores it: every contact is
+  /// a collision that ends the recovery (the paper's c_fail reading). bump_sensing above is derived
+  /// from the two when an episode starts (EffectiveConfig, sim/recovery.hpp); it is not a parameter.
+  bool bumper = true;
   /// A mode explains a bump when its predicted robot disk, grown by this many sigmas of its predicted
   /// position (at least bump_tolerance_min_m), touches an obstacle; a mode explains a step without a
   /// bump unless its disk, shrunk the same way, does (exploration.constraint_margin_m / the

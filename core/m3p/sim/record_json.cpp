@@ -116,6 +116,7 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["final_error_rad"] = r.final_error_rad;
   j["uniqueness_graph"] = {{"nodes", r.uniqueness_nodes}, {"edges", r.uniqueness_edges}};
   j["exploration"] = {{"motions", r.exploration_motions}, {"steps", r.exploration_steps}};
+  j["bumper"] = r.bumper;
   j["bumps"] = r.bumps;
   j["accepted_risk"] = r.accepted_risk;
   j["required_risk"] = r.required_risk;

@@ -200,11 +200,18 @@ void RecordCounts(const Belief& belief, RecoveryRecord* rec) {
 
 }  // namespace
 
-RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
+PlannerConfig EffectiveConfig(const Scenario& scenario, const PlannerConfig& config) {
+  PlannerConfig effective = config;
+  effective.execution.bump_sensing = scenario.robot_bumper && config.execution.bumper;
+  return effective;
+}
+
+RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_config, std::uint64_t seed,
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief, const GaussianMixture* start_belief,
                        const RecoveryPlanner* planner_override) {
   const Clock::time_point t_episode = Clock::now();
+  const PlannerConfig config = EffectiveConfig(world.scenario(), given_config);
   RecoveryParts parts = MakeParts(world, config, seed);
   const RecoveryPlanner& planner = planner_override ? *planner_override : *parts.planner;
   Belief& belief = *parts.belief;
@@ -223,6 +230,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
   RecoveryRecord rec;
   rec.scenario = sc.name;
   rec.planner = config.planner;
+  rec.bumper = ep.bump_sensing;
   rec.belief = config.belief;
   rec.seed = seed;
   rec.threads = executor.NumThreads();

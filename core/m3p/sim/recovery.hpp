@@ -95,7 +95,9 @@ struct RecoveryRecord {
   // Information first (planning/exploration.hpp).
   int exploration_motions = 0;  ///< exploratory motions chosen
   int exploration_steps = 0;    ///< steps executed in them
-  /// execution.bump_sensing: steps the bumper stopped (the robot stayed at the contact).
+  /// The robot sensed bumps (its scenario robot has a bumper and execution.bumper is true).
+  bool bumper = false;
+  /// With a bumper: steps the bumper stopped (the robot stayed at the contact).
   int bumps = 0;
   /// 1 - prod_k (1 - r_k) over the risks r_k of every executed choice: the chance, as the planner saw
   /// it, that one of the collisions it accepted would have been the robot's.
@@ -176,6 +178,10 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& config, 
                        const Executor& executor, EpisodeObserver* observer, RobotState* robot, int max_steps,
                        GaussianMixture* final_belief = nullptr, const GaussianMixture* start_belief = nullptr,
                        const RecoveryPlanner* planner = nullptr);
+
+/// The configuration as an episode on `scenario` runs it: execution.bump_sensing is the scenario robot's
+/// bumper when execution.bumper allows it.
+PlannerConfig EffectiveConfig(const Scenario& scenario, const PlannerConfig& config);
 
 /// What one executed control did to the true robot.
 enum class StepOutcome {

@@ -24,6 +24,10 @@ std::unique_ptr<RecoveryPlanner> CandidatePlanner(std::unique_ptr<MultiModalPlan
   Nbm3pDecisionParams d;
   d.exploration = config.exploration;
   d.exploration.bump_sensing = config.execution.bump_sensing;
+  if (config.execution.bump_sensing) {
+    d.exploration.max_drive_m = config.exploration.bump_max_drive_m;
+    d.exploration.max_uninformative_motions = config.exploration.bump_max_uninformative_motions;
+  }
   d.measurement = config.gmm.measurement;
   d.distinguish = config.nbm3p.distinguish;
   d.targets_per_mode = config.nbm3p.targets_per_mode;
@@ -121,14 +125,16 @@ std::vector<PlannerRegistration> MakePlanners() {
                }});
   v.push_back({"nearest_informative",
                "greedy localization: to the nearest place, by path length, where two hypotheses would be told apart",
-               "Mudgal, Tovey and Koenig 2004", {"local_search.", "exploration.max_collision_risk"},
+               "Mudgal, Tovey and Koenig 2004",
+               {"local_search.", "exploration.max_collision_risk"},
                [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
                  return std::make_unique<NearestInformativePlanner>(GreedyOf(c));
                }});
   v.push_back({"entropy_greedy",
                "active Markov localization: the local motion minimising the expected entropy after it plus a travel "
                "cost",
-               "Burgard, Fox and Thrun 1997", {"local_search.", "entropy_greedy.", "exploration.max_collision_risk"},
+               "Burgard, Fox and Thrun 1997",
+               {"local_search.", "entropy_greedy.", "exploration.max_collision_risk"},
                [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
                  return std::make_unique<EntropyGreedyPlanner>(GreedyOf(c), c.entropy_greedy);
                }});
@@ -198,7 +204,7 @@ const std::vector<std::string>& LoopReads() {
                                               "execution.max_steps",
                                               "execution.lookahead_steps",
                                               "execution.min_steps_between_lookahead_replans",
-                                              "execution.bump_sensing",
+                                              "execution.bumper",
                                               "execution.bump_tolerance_sigmas",
                                               "execution.bump_tolerance_min_m",
                                               "execution.replan_every_change_up_to_modes",
