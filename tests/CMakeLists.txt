@@ -98,3 +98,5 @@ foreach(name study_stats_test study_report_test)
                                 ${CMAKE_CURRENT_SOURCE_DIR}/${name}.py)
   set_tests_properties(${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
 endforeach()
+# The active-localization baselines (issue 21) and their hypothesis-relative search.
+m3p_add_test(baselines_test baselines_test.cpp)

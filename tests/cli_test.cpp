@@ -347,7 +347,8 @@ TEST_F(CliTest, ParamsListTheRegistries) {
   EXPECT_NE(r.out.find("- nbm3p: "), std::string::npos);
   EXPECT_NE(r.out.find("- particles: "), std::string::npos);
   EXPECT_NE(r.out.find("| applies to |"), std::string::npos);
-  EXPECT_NE(r.out.find("planners nbm3p, random, with post_process = ceres"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("| planners nbm3p, random, mlh, with post_process = ceres |"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("- entropy_greedy: "), std::string::npos);
 }
 
 // A parameter the configuration does not read is refused, naming it (issue 22's example works both

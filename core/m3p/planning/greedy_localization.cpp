@@ -82,7 +82,9 @@ Decision NearestInformativePlanner::Decide(const Belief& beliefs, const Planning
   for (std::size_t n = 1; n < s.nodes.size() && chosen < 0; ++n)
     if (s.nodes[n].groups > 1) chosen = static_cast<int>(n);
   const bool informative = chosen >= 0;
-  if (!informative) chosen = Farthest(s);
+  // Nothing in reach tells anything apart: beyond the budget, the farthest node sees new places; an
+  // exhaustive search that found nothing is an honest end.
+  if (!informative) chosen = s.truncated ? Farthest(s) : -1;
   if (chosen < 0) return NoMotion("nearest_informative");
   Decision d = DriveTo(belief, s, chosen, ctx, "nearest_informative",
                        informative ? s.entropy_now - s.nodes[chosen].expected_entropy : 0.0);
@@ -110,7 +112,7 @@ Decision EntropyGreedyPlanner::Decide(const Belief& beliefs, const PlanningConte
     }
   }
   const bool informative = chosen >= 0;
-  if (!informative) chosen = Farthest(s);
+  if (!informative) chosen = s.truncated ? Farthest(s) : -1;
   if (chosen < 0) return NoMotion("entropy_greedy");
   Decision d = DriveTo(belief, s, chosen, ctx, "entropy_greedy",
                        informative ? s.entropy_now - s.nodes[chosen].expected_entropy : 0.0);

@@ -20,8 +20,9 @@
 // Where the papers leave a choice open (profiles/ALGORITHMS.md, "The baselines"): Mudgal et al. and
 // Burgard et al. plan on a grid of the map with the hypotheses known; here the grid is the robot's own
 // frame (the same thing under rigid motion) and it is bounded (local_search.radius_m); when no node in
-// reach tells anything apart, both drive to the farthest node reached (the next search sees new
-// places), and the recovery ends "unsolvable" (no_admissible_motion) when no motion is admissible.
+// reach tells anything apart, both drive to the farthest node reached when the search was cut short by
+// its budget (the next search sees new places), and otherwise the recovery ends "unsolvable"
+// (no_admissible_motion): no admissible path within the radius tells the hypotheses apart.
 // The policy is executed until a hypothesis is ruled out or it is used up (the loop's NBM3P rules of
 // replanning); the hypotheses it accepted to drive into obstacles are the look-ahead's accepted modes.
 

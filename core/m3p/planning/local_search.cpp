@@ -62,6 +62,8 @@ const ParamDecls<LocalSearchParams>& LocalSearchParamDecls() {
         .Probe("2");
     d.Real("clearance_m", "m", 0, 10, "added to the robot radius when a hypothesis' path is checked",
            &LocalSearchParams::clearance_m);
+    d.Real("escape_radius_m", "m", 0, 100, "near the robot only the bare radius must be free",
+           &LocalSearchParams::escape_radius_m);
     d.Size("max_evaluations", "", 1, 1e12, "hypothesis x node evaluations per search at most",
            &LocalSearchParams::max_evaluations)
         .Probe("2000");
@@ -100,6 +102,8 @@ LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& 
     margin_rad[i] = std::max(mp.margin_min_rad, mp.margin_sigmas * std::sqrt(std::max(0.0, cov(2, 2))));
   }
   const double radius = models.robot_radius_m + p.clearance_m;
+  // With an omnidirectional sensor a turn in place sees nothing new: its node keeps the signature.
+  const bool omni = models.sensor->params().half_fov_rad >= kPi - 1e-12;
   std::vector<std::vector<std::uint64_t>> signature;  // per node, per hypothesis
   std::map<Cell, int> settled;
   std::priority_queue<Entry, std::vector<Entry>, std::greater<Entry>> open;
@@ -130,11 +134,21 @@ LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& 
         hit[i] = 1;
         return;
       }
+      if (e.parent < 0 || (!drive && omni)) {  // where the robot is, or a turn that sees nothing new
+        hit[i] = 0;
+        if (e.parent >= 0) {
+          sig[i] = before;
+          return;
+        }
+      }
       const Pose x = Compose(belief[i].g.mean, node.rel);
-      bool collides = !models.map->IsDiskFree(Position(x), radius);
-      if (!collides && drive) {
+      bool collides = false;
+      if (drive) {
+        // Near the start only the bare radius must be free (a hypothesis near a wall can leave it).
+        const bool near = std::hypot(node.rel[0], node.rel[1]) <= p.escape_radius_m;
+        const double r = near ? models.robot_radius_m : radius;
         const Pose from = Compose(belief[i].g.mean, out.nodes[e.parent].rel);
-        collides = !models.map->IsCapsuleFree(Position(from), Position(x), radius);
+        collides = !models.map->IsDiskFree(Position(x), r) || !models.map->IsCapsuleFree(Position(from), Position(x), r);
       }
       if (collides) {
         hit[i] = 1;
@@ -162,6 +176,10 @@ LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& 
       groups.emplace_back(hit[i] ? Mix64(sig[i] ^ 0xdeadull) : sig[i], w[i]);
     }
     if (risk > max_collision_risk + 1e-12) continue;  // not this way; another path may reach the cell
+    // With a bumper a path ends at the first bump: the robot would stop there (and decide again).
+    bool bumped_here = false;
+    if (bump_sensing)
+      for (std::size_t i = 0; i < nm; ++i) bumped_here = bumped_here || (hit[i] && !(e.parent >= 0 && out.collided[e.parent][i]));
     node.risk = risk;
     std::sort(groups.begin(), groups.end());
     double kept = 0.0;
@@ -186,6 +204,7 @@ LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& 
     out.nodes.push_back(node);
     signature.push_back(sig);
     out.collided.emplace_back(hit.begin(), hit.end());
+    if (bumped_here) continue;  // a leaf
     // Expand: turns in place (no distance) and the drive along the heading.
     for (int turn : {1, -1}) {
       Cell c = e.cell;
@@ -199,6 +218,7 @@ LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& 
     if (std::hypot(c.ix * p.step_m, c.iy * p.step_m) <= p.radius_m && !settled.count(c))
       open.push({e.length + step, e.turns, order++, c, index});
   }
+  out.truncated = !open.empty() && out.nodes.size() >= max_nodes;
   return out;
 }
 

@@ -12,7 +12,8 @@
 //   - its disk (robot radius + clearance) must stay free: a hypothesis whose disk would collide is
 //     ruled out for the rest of the path; without a bumper that is a risk (the robot would collide if
 //     it were the truth), and a path is kept only while the ruled-out weight is at most
-//     max_collision_risk; with a bumper it is an outcome the robot would sense (no risk);
+//     max_collision_risk; with a bumper it is an outcome the robot would sense (no risk), and the path
+//     ends there (the robot would stop at the contact and decide again);
 //   - what it would see: at every cell reached, the IDs it is certain to see (LandmarkSensor::
 //     PredictVisible with the filter's margins, as NBM3P's exploration reads them), folded into a
 //     signature of the path, and with a bumper the step at which it bumps.
@@ -33,9 +34,14 @@ namespace m3p {
 
 struct LocalSearchParams {
   double step_m = 0.5;                   ///< lattice cell
-  double radius_m = 8.0;                 ///< search no farther than this from the robot
-  double clearance_m = 0.05;             ///< added to the robot radius when a hypothesis' path is checked
-  std::size_t max_evaluations = 400000;  ///< hypothesis x node evaluations per search at most
+  /// Search no farther than this from the robot: the default covers the worlds m3p ships (the nearest
+  /// informative place from six_corridor's paper pose is 15-30 m away, beyond the corridor's end).
+  double radius_m = 50.0;
+  /// Within this of the robot only the bare robot radius must be free (as RRT*'s escape radius): a
+  /// hypothesis near a wall can still leave it.
+  double escape_radius_m = 1.0;
+  double clearance_m = 0.15;  ///< added to the robot radius when a hypothesis' path is checked (RRT*'s clearance)
+  std::size_t max_evaluations = 2000000;  ///< hypothesis x node evaluations per search at most
 };
 
 /// The fields of LocalSearchParams as parameters (sim/params.cpp mounts them as "local_search.*").
@@ -57,6 +63,7 @@ struct LocalNode {
 struct LocalSearchResult {
   std::vector<LocalNode> nodes;  ///< in the order settled (nodes[0]: the root)
   double entropy_now = 0.0;      ///< H(w) of the belief's weights [nats]
+  bool truncated = false;        ///< the evaluation budget ended the search before the radius did
   /// The labels of the hypotheses that collide (ruled out by a collision) on the way to node n.
   std::vector<int> CollidingLabels(const GaussianMixture& belief, int node) const;
   std::vector<std::vector<char>> collided;  ///< per node, per hypothesis
