@@ -3,49 +3,150 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
-#include <iostream>
+#include <set>
 
 #include "m3p/belief/initial_belief.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/planning/local_search.hpp"
+#include "m3p/sim/episode.hpp"
 #include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
+#include "m3p/sim/registry.hpp"
 #include "test_support.hpp"
 
 namespace m3p {
 namespace {
 
-GaussianMixture PaperPoseBelief(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed) {
-  const Pose truth = *world.scenario().kidnap;
-  const SenseFn sense = [&](int it, std::vector<LandmarkObservation>* z) {
-    Rng rng(seed, StreamPurpose::kInitialSensing, {0, static_cast<std::uint64_t>(it)});
-    world.sensor().ObserveNoisy(truth, rng, z);
+// Two look-alike corridors along x, 1.6 m wide, with the same landmark (ID 1) at their west ends and
+// a landmark of ID 2 at x = 16 in the southern one only; two hypotheses at (2, y_c, 0) in each.
+Scenario TwoCorridors() {
+  Scenario s = test::SixCorridor();  // models and sensor of the paper's world
+  s.name = "two_corridors";
+  s.world.bounds = {0.0, 20.0, 0.0, 8.0};
+  s.world.obstacles.clear();
+  auto rect = [](const char* name, double x0, double y0, double x1, double y1) {
+    Polygon p;
+    p.name = name;
+    p.vertices = {Vec2(x0, y0), Vec2(x1, y0), Vec2(x1, y1), Vec2(x0, y1)};
+    return p;
   };
-  return GenerateInitialBelief(world.map(), world.scenario().robot_radius_m, world.sensor(), world.motion(),
-                               config.gmm, config.initial_belief, seed, sense)
-      .belief;
+  s.world.obstacles = {rect("south", 0.0, 0.0, 20.0, 1.2), rect("middle", 0.0, 2.8, 20.0, 5.2),
+                       rect("north", 0.0, 6.8, 20.0, 8.0)};
+  s.landmarks = {{1, Vec2(0.5, 2.0)}, {1, Vec2(0.5, 6.0)}, {2, Vec2(16.0, 2.0)}};
+  s.start.reset();
+  s.goal.reset();
+  s.kidnap = Pose(2.0, 2.0, 0.0);
+  s.kidnap_trigger.reset();
+  return s;
 }
 
-TEST(LocalSearch, DebugPaperPose) {
+GaussianMixture TwoHypotheses() {
+  std::vector<Mode> modes(2);
+  Mat3 cov = Mat3::Zero();
+  cov.diagonal() << 0.01, 0.01, 0.001;
+  modes[0].g = Gaussian{Pose(2.0, 2.0, 0.0), cov};
+  modes[1].g = Gaussian{Pose(2.0, 6.0, 0.0), cov};
+  modes[0].weight = modes[1].weight = 0.5;
+  modes[0].label = 0;
+  modes[1].label = 1;
+  return GaussianMixture(modes);
+}
+
+// The first place that tells the corridors apart is where the southern hypothesis is certain to see
+// landmark 2: 2 m of range minus the visibility margin short of it, so between 16 - 2 - 2 = 12 m and
+// 16 - 2 - 2 + 0.5 m of straight driving from x = 2.
+TEST(LocalSearch, TheNearestInformativePlaceIsWhereOneHypothesisSeesTheUniqueLandmark) {
+  const Scenario sc = TwoCorridors();
   const PlannerConfig config = MakePlannerConfig("nbm3p", {}, "test");
-  const RecoveryWorld world(test::SixCorridor(), config, 1);
-  const GaussianMixture belief = PaperPoseBelief(world, config, 1);
-  ASSERT_EQ(belief.size(), 6u);
-  const LocalSearchResult s =
-      SearchLocalPaths(belief, world.models(), config.local_search, config.gmm.measurement, 0.05, true, Serial());
-  double longest = 0;
-  int informative = 0, hits = 0;
-  for (std::size_t n = 0; n < s.nodes.size(); ++n) {
-    longest = std::max(longest, s.nodes[n].length_m);
-    informative += s.nodes[n].groups > 1;
-    for (char c : s.collided[n]) hits += c;
+  const RecoveryWorld world(sc, config, 1);
+  const LocalSearchResult s = SearchLocalPaths(TwoHypotheses(), world.models(), config.local_search,
+                                               config.gmm.measurement, 0.05, false, Serial());
+  int first = -1;
+  for (std::size_t n = 0; n < s.nodes.size() && first < 0; ++n)
+    if (s.nodes[n].groups > 1) first = static_cast<int>(n);
+  ASSERT_GE(first, 0);
+  const LocalNode& node = s.nodes[first];
+  EXPECT_NEAR(node.rel[1], 0.0, 1e-9);  // straight ahead
+  EXPECT_GE(node.length_m, 11.5);
+  EXPECT_LE(node.length_m, 12.5 + 1e-9);
+  EXPECT_NEAR(node.expected_entropy, 0.0, 1e-12);  // seeing it or not leaves one hypothesis
+  EXPECT_NEAR(s.entropy_now, std::log(2.0), 1e-12);
+  EXPECT_NEAR(node.risk, 0.0, 1e-12);
+  // Its controls drive the noise-free robot there.
+  const std::vector<Control> u = LocalPathControls(s, first, world.motion().params());
+  Pose x = TwoHypotheses()[0].g.mean;
+  for (const Control& c : u) x = world.motion().Propagate(x, c);
+  EXPECT_NEAR(x[0], 2.0 + node.rel[0], 1e-9);
+  EXPECT_NEAR(x[1], 2.0, 1e-9);
+}
+
+// A path on which a hypothesis would collide is a risk without a bumper (pruned above the bound) and
+// an outcome with one (the path ends at the bump).
+TEST(LocalSearch, CollisionsAreRisksWithoutABumperAndOutcomesWithOne) {
+  const Scenario sc = TwoCorridors();
+  const PlannerConfig config = MakePlannerConfig("nbm3p", {}, "test");
+  const RecoveryWorld world(sc, config, 1);
+  GaussianMixture belief = TwoHypotheses();
+  belief.mutable_modes()[1].g.mean = Pose(17.0, 6.0, 0.0);  // the northern one near its corridor's east end
+  for (bool bumper : {false, true}) {
+    const LocalSearchResult s =
+        SearchLocalPaths(belief, world.models(), config.local_search, config.gmm.measurement, 0.05, bumper, Serial());
+    EXPECT_GT(s.nodes.size(), 20u);  // the search went on where both hypotheses are free (west)
+    double farthest_east = 0.0;
+    for (const LocalNode& n : s.nodes) {
+      EXPECT_LE(n.risk, 0.05 + 1e-12);
+      if (std::abs(n.rel[1]) < 1e-9) farthest_east = std::max(farthest_east, n.rel[0]);
+    }
+    // The northern hypothesis meets the east wall after about 2.4 m: without a bumper no path goes
+    // beyond (its collision would be a risk of 0.5), with one the bump ends the path there.
+    EXPECT_LT(farthest_east, 3.0) << "bumper " << bumper;
   }
-  std::cout << "nodes " << s.nodes.size() << " longest " << longest << " informative " << informative << " hits "
-            << hits << " truncated " << s.truncated << "\n";
-  for (std::size_t n = 0; n < std::min<std::size_t>(s.nodes.size(), 30); ++n)
-    std::cout << n << ": " << s.nodes[n].rel.transpose() << " len " << s.nodes[n].length_m << " groups "
-              << s.nodes[n].groups << "\n";
+}
+
+// Every baseline is a function of the seed, whatever the threads; each localizes at the paper's pose.
+TEST(Baselines, LocalizeAtThePaperPoseAndAreDeterministic) {
+  for (const char* planner : {"mlh", "nearest_informative", "entropy_greedy"}) {
+    const PlannerConfig config = MakePlannerConfig(planner, {}, "test");
+    const RecoveryWorld world(test::SixCorridor(), config, 2);
+    const TbbExecutor two(2);
+    const RecoveryRecord a = RunRecovery(world, config, 2, Serial());
+    const RecoveryRecord b = RunRecovery(world, config, 2, two);
+    EXPECT_TRUE(a.correct) << planner << ": " << a.termination;
+    EXPECT_EQ(a.steps, b.steps) << planner;
+    EXPECT_EQ(a.distance_m, b.distance_m) << planner;
+    EXPECT_EQ(a.final_true_pose, b.final_true_pose) << planner;
+    EXPECT_EQ(a.replans.size(), b.replans.size()) << planner;
+    for (const ReplanRecord& r : a.replans) EXPECT_EQ(r.kind, planner == std::string("mlh") ? "nbm3p" : planner);
+  }
+}
+
+// The random walk draws its motions from the seed's stream: the same motions with any threads, other
+// motions on another seed, and every one within the risk bound.
+TEST(Baselines, TheRandomWalkIsRandomButRepeatable) {
+  const PlannerConfig config = MakePlannerConfig("random_walk", {{"execution.max_steps", "300"}}, "test");
+  const RecoveryWorld world(test::SixCorridor(), config, 3);
+  const TbbExecutor two(2);
+  const RecoveryRecord a = RunRecovery(world, config, 3, Serial());
+  const RecoveryRecord b = RunRecovery(world, config, 3, two);
+  const RecoveryRecord c = RunRecovery(world, config, 4, Serial());
+  EXPECT_EQ(a.final_true_pose, b.final_true_pose);
+  EXPECT_NE(a.final_true_pose, c.final_true_pose);
+  ASSERT_FALSE(a.replans.empty());
+  for (const ReplanRecord& r : a.replans) {
+    EXPECT_EQ(r.kind, "random_walk");
+    EXPECT_LE(r.chosen_risk, config.exploration.max_collision_risk + 1e-12);
+  }
+  EXPECT_GT(a.exploration_motions, 1);
+}
+
+TEST(Baselines, EveryRegisteredPlannerRunsFromTheCommandLineName) {
+  for (const PlannerRegistration& p : RegisteredPlanners()) {
+    const PlannerConfig config = MakePlannerConfig(p.name, {}, "test");
+    EXPECT_EQ(config.planner, p.name);
+    EXPECT_FALSE(p.doc.empty());
+    EXPECT_FALSE(p.reference.empty());
+  }
 }
 
 }  // namespace
