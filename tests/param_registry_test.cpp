@@ -4,9 +4,9 @@
 // does, setting it to its probe value changes some record of a small probe corpus, run here for real,
 // or, for a parameter declared compute-only (a task grain), changes none.
 //
-// The probe corpus (six_corridor): the paper's kidnap pose and a blind random kidnap pose (the large
-// belief that explores first), recoveries cut short; the full mission for the mission's parameters
-// (firm.*, mission.*, lost_detector.*). A parameter is probed under each part that claims it: a
+// The probe corpus (six_corridor): the paper's kidnap pose, a blind random kidnap pose (the large belief
+// that explores first) and the top-hall pose (where the bumper acts), recoveries cut short but the first;
+// the full mission for the mission's parameters (firm.*, mission.*, lost_detector.*). A parameter is probed under each part that claims it: a
 // planner's parameters with that planner (on the mixture), a belief's with NBM3P on that belief, the
 // loop's with NBM3P on every belief, the shadow filter's with the shadow on; a parameter with a
 // condition of its own (ceres.* needs post_process = ceres) is probed with the condition made true
@@ -55,6 +55,7 @@ struct Episode {
   KidnapSpec kidnap;
   std::uint64_t seed;
   Overrides limits;  // cut the episode short
+  bool drop_trigger = false;  // the scenario without its kidnap trigger (the mission kidnaps by step)
 };
 
 KidnapSpec Random() {
@@ -63,17 +64,28 @@ KidnapSpec Random() {
   return k;
 }
 
-// Seed 4's random kidnap pose is blind (Algorithm 1 leaves hundreds of modes: exploration first).
+KidnapSpec At(const Pose& p) {
+  KidnapSpec k;
+  k.kind = KidnapSpec::Kind::kPose;
+  k.pose = p;
+  return k;
+}
+
+// The paper's pose (the whole recovery: the correctness tolerances act on its end); seed 4's random
+// kidnap pose, which is blind (Algorithm 1 leaves 164 modes: exploration first); issue 8's top-hall pose
+// (10, 29, 0), where the robot with six_corridor's bumper bumps on the way (the bump rules act there).
 const std::vector<Episode>& RecoverProbes() {
   static const std::vector<Episode> probes = {
-      {"paper pose", MissionKind::kRecover, KidnapSpec{}, 7, {{"execution.max_steps", "300"}}},
-      {"blind pose", MissionKind::kRecover, Random(), 4, {{"execution.max_steps", "150"}}},
+      {"paper pose", MissionKind::kRecover, KidnapSpec{}, 7, {}},
+      {"blind pose", MissionKind::kRecover, Random(), 4, {{"execution.max_steps", "400"}}},
+      {"top hall", MissionKind::kRecover, At(Pose(10.0, 29.0, 0.0)), 2, {{"execution.max_steps", "600"}}},
   };
   return probes;
 }
 const std::vector<Episode>& MissionProbes() {
   static const std::vector<Episode> probes = {
       {"full mission", MissionKind::kFull, KidnapSpec{}, 1, {{"mission.max_steps", "700"}}},
+      {"full mission, kidnapped by step", MissionKind::kFull, KidnapSpec{}, 1, {{"mission.max_steps", "700"}}, true},
   };
   return probes;
 }
@@ -88,7 +100,8 @@ std::string RunProbe(const Overrides& overrides, const Episode& e) {
   all.insert(all.end(), overrides.begin(), overrides.end());
   try {
     const PlannerConfig config = MakePlannerConfig("nbm3p", all, "param_registry_test");
-    const Scenario scenario = WithKidnap(test::SixCorridor(), e.kidnap, e.seed);
+    Scenario scenario = WithKidnap(test::SixCorridor(), e.kidnap, e.seed);
+    if (e.drop_trigger) scenario.kidnap_trigger.reset();
     const RecoveryWorld world(scenario, config, e.seed);
     Json j = Json::parse(EpisodeResultToJson(RunEpisode(world, config, e.mission, e.seed, Serial()), -1));
     StripTimings(&j);

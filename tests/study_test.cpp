@@ -122,7 +122,8 @@ using test::Text;
 TEST_F(StudyTest, SchemaHoldsTheStudyTheMachineAndEveryTrial) {
   const fs::path& db = Straight();
   EXPECT_EQ(Text(db, "PRAGMA integrity_check"), "ok");
-  EXPECT_EQ(Text(db, "SELECT value FROM meta WHERE key='schema_version'"), "2");
+  EXPECT_EQ(Text(db, "SELECT value FROM meta WHERE key='schema_version'"), std::to_string(store::kSchemaVersion));
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trial_columns"), static_cast<int>(store::TrialColumns().size()));
   EXPECT_EQ(Count(db, "SELECT count(*) FROM studies"), 1);
   EXPECT_EQ(Count(db,
                   "SELECT count(*) FROM studies WHERE length(git_commit) > 0 AND length(host) > 0 AND cores > 0 "
@@ -408,7 +409,7 @@ TEST_F(StudyTest, BadProfilesExitTwoBeforeAnyTrialRuns) {
   }
   const Result r = Run("study no_such_study --no-report");
   EXPECT_EQ(r.code, 2);
-  EXPECT_NE(r.err.find("expected a built-in study (ablation, ceres, paper, pf, robust, scaling, threads"), std::string::npos)
+  EXPECT_NE(r.err.find("expected a built-in study (ablation, baselines, ceres, paper, pf, robust, scaling, threads"), std::string::npos)
       << r.err;
 }
 
@@ -514,7 +515,7 @@ TEST(Params, BadNamesAndValuesAreInputErrors) {
 TEST(Profile, ExpandsSeedMajorWithStableKeysAndPartitionsIntoShards) {
   const study::StudyProfile p = study::ParseStudyProfile(
       "name: t\nscenarios: [six_corridor]\nmissions: [recover, full]\nkidnaps: [paper, random]\n"
-      "planners: [nbm3p, {name: cf, preset: nbm3p, set: {rollout.c_fail: 1e3}}]\nseeds: [4, 7]\nthreads: [1, 2]\n",
+      "planners: [nbm3p, {name: risk, preset: nbm3p, set: {nbm3p.max_collision_risk: 0.2}}]\nseeds: [4, 7]\nthreads: [1, 2]\n",
       "t.yaml", "");
   const std::vector<study::TrialSpec> trials = study::ExpandTrials(p);
   ASSERT_EQ(trials.size(), 2u * 2u * 2u * 2u * 2u);

@@ -402,13 +402,13 @@ const ParamDecls<GmmParams>& GmmParamDecls() {
   static const ParamDecls<GmmParams> decls = [] {
     ParamDecls<GmmParams> d;
     // --- Gaussian mixture (eq. 1-3, Algorithm 2) ---
-    d.Real("delta_w", "", 0, 1, "modes below this normalised weight are removed", &GmmParams::delta_w);
+    d.Real("delta_w", "", 0, 1, "modes below this normalised weight are removed", &GmmParams::delta_w).Probe("0.3");
     d.Real("gamma_rate", "", 0, 1e6, "c of Algorithm 2's gamma = exp(-c alpha beta)", &GmmParams::gamma_rate);
     d.Real("merge_distance_m", "m", 0, 100, "merge modes whose positions are closer than this ...",
            &GmmParams::merge_distance_m);
     d.Real("merge_angle_rad", "rad", 0, kPi, "... and whose headings differ by less than this",
-           &GmmParams::merge_angle_rad);
-    d.Size("parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel", &GmmParams::parallel_grain);
+           &GmmParams::merge_angle_rad).Probe("3");
+    d.Size("parallel_grain", "modes", 1, 1e9, "modes per task when updating in parallel", &GmmParams::parallel_grain).ComputeOnly();
     d.Enum<PruneRule>(
         "prune_rule",
         {{"unexplained", PruneRule::kUnexplained},
@@ -425,7 +425,7 @@ const ParamDecls<GmmParams>& GmmParamDecls() {
            &GmmParams::prune_mass_budget);
     d.Real("prune_strong_relative", "", 0, 1,
            "unexplained: a mode lighter than this x the heaviest may go although it explained everything",
-           &GmmParams::prune_strong_relative);
+           &GmmParams::prune_strong_relative).Probe("0.5");
     d.Enum<ImpossibleRule>(
         "impossible_rule",
         {{"robot_disk", ImpossibleRule::kRobotDisk}, {"mean_in_obstacle", ImpossibleRule::kMeanInObstacle}},

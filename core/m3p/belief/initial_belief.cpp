@@ -117,7 +117,7 @@ const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
     d.Int("iekf_iterations", "", 1, 100, "iterated-EKF iterations inside Algorithm 1",
           &InitialBeliefParams::iekf_iterations);
     d.Int("max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",
-          &InitialBeliefParams::max_iterations);
+          &InitialBeliefParams::max_iterations).Probe("1");
     d.Int("stable_iterations", "observations", 1, 10000,
           "converged = the same mode count this many observations in a row", &InitialBeliefParams::stable_iterations);
     return d;

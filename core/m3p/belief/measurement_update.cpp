@@ -199,10 +199,10 @@ const ParamDecls<MeasurementUpdateParams>& MeasurementUpdateParamDecls() {
     d.Real("unmatched_mahalanobis_sq", "", 0, 1e9, "D^2 charged per unexplained measurement (chi2 2 dof 0.999)",
            &MeasurementUpdateParams::unmatched_mahalanobis_sq);
     d.Real("margin_sigmas", "", 0, 100, "visibility margin in standard deviations of a mode",
-           &MeasurementUpdateParams::margin_sigmas);
-    d.Real("margin_min_m", "m", 0, 10, "smallest position margin", &MeasurementUpdateParams::margin_min_m);
+           &MeasurementUpdateParams::margin_sigmas).Probe("0");
+    d.Real("margin_min_m", "m", 0, 10, "smallest position margin", &MeasurementUpdateParams::margin_min_m).Probe("0.45");
     d.Real("margin_max_m", "m", 0, 10, "largest position margin", &MeasurementUpdateParams::margin_max_m);
-    d.Real("margin_min_rad", "rad", 0, kPi, "smallest heading margin", &MeasurementUpdateParams::margin_min_rad);
+    d.Real("margin_min_rad", "rad", 0, kPi, "smallest heading margin", &MeasurementUpdateParams::margin_min_rad).Probe("0.5");
     d.Int("iterations", "", 1, 100, "EKF update iterations (> 1: iterated EKF)", &MeasurementUpdateParams::iterations);
     return d;
   }();

@@ -689,7 +689,7 @@ const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls() {
            &ParticleFilterParams::lattice_initialization);
     d.Size("particles_min", "particles", 1, 1e8, "KLD-sampling's lower clamp (the particle budget)",
            &ParticleFilterParams::min_particles);
-    d.Size("particles_max", "particles", 1, 1e8, "KLD-sampling's upper clamp", &ParticleFilterParams::max_particles);
+    d.Size("particles_max", "particles", 1, 1e8, "KLD-sampling's upper clamp", &ParticleFilterParams::max_particles).Probe("4000");
     d.Size("block_size", "particles", 1, 1e8, "particles per random stream and parallel task",
            &ParticleFilterParams::block_size);
     d.Real("resample_ess_fraction", "", 1e-9, 1, "resample when N_eff falls below this fraction of N",

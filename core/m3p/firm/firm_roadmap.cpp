@@ -320,14 +320,14 @@ const ParamDecls<FirmParams>& FirmParamDecls() {
     // --- FIRM (the full mission) ---
     d.Int("min_nodes", "nodes", 1, 100000, "sampled roadmap nodes at least", &FirmParams::min_nodes);
     // Bounded so that any roadmap a mission builds fits a roadmap file (limits.hpp).
-    d.Int("max_nodes", "nodes", 1, 5000, "grow the roadmap up to this many nodes ...", &FirmParams::max_nodes);
+    d.Int("max_nodes", "nodes", 1, 5000, "grow the roadmap up to this many nodes ...", &FirmParams::max_nodes).Probe("90");
     d.Int("node_batch", "nodes", 1, 100000, "... this many at a time", &FirmParams::node_batch);
     d.Real("connection_radius_m", "m", 0, 1e6, "connect nodes closer than this ...", &FirmParams::connection_radius_m);
     d.Int("max_neighbours", "", 1, 100, "... at most this many nearest ones per node", &FirmParams::max_neighbours);
-    d.Int("monte_carlo_runs", "", 1, 100000, "closed-loop simulations per edge", &FirmParams::monte_carlo_runs);
-    d.Real("failure_cost", "", 0, 1e300, "cost-to-go of failure in dynamic programming", &FirmParams::failure_cost);
+    d.Int("monte_carlo_runs", "", 1, 100000, "closed-loop simulations per edge", &FirmParams::monte_carlo_runs).Probe("1");
+    d.Real("failure_cost", "", 0, 1e300, "cost-to-go of failure in dynamic programming", &FirmParams::failure_cost).Probe("0");
     d.Int("stabilizer_step_limit", "steps", 0, 1000000, "steps allowed in a node stabilizer",
-          &FirmParams::stabilizer_step_limit);
+          &FirmParams::stabilizer_step_limit).Probe("1");
     d.Enum<FirmParams::TimeoutPolicy>(
         "stabilizer_timeout",
         {{"continue", FirmParams::TimeoutPolicy::kContinue}, {"fail", FirmParams::TimeoutPolicy::kFail}},

@@ -295,8 +295,8 @@ const ParamDecls<CeresSmootherParams>& CeresSmootherParamDecls() {
            &CeresSmootherParams::w_original);
     d.Real("keep_start_heading_max_rad", "rad", 0, kPi,
            "keep the start heading when the first leg leaves within this of it",
-           &CeresSmootherParams::keep_start_heading_max_rad);
-    d.Int("max_iterations", "", 0, 100000, "Levenberg-Marquardt iteration bound", &CeresSmootherParams::max_iterations);
+           &CeresSmootherParams::keep_start_heading_max_rad).Probe("3");
+    d.Int("max_iterations", "", 0, 100000, "Levenberg-Marquardt iteration bound", &CeresSmootherParams::max_iterations).Probe("1");
     d.Real("field_resolution_m", "m", 0.01, 10, "grid spacing of the sampled clearance field",
            &CeresSmootherParams::field_resolution_m);
     return d;

@@ -219,7 +219,7 @@ const ParamDecls<DistinguishParams>& DistinguishParamDecls() {
           &DistinguishParams::max_view_comparisons);
     d.Real("max_replay_error_m", "m", 0, 1e6,
            "indistinguishable test: some node within this replay error must have been compared",
-           &DistinguishParams::max_replay_error_m);
+           &DistinguishParams::max_replay_error_m).Probe("0");
     return d;
   }();
   return decls;

@@ -199,7 +199,7 @@ const ParamDecls<ExplorationParams>& ExplorationParamDecls() {
     // --- Information first (planning/exploration.hpp) ---
     d.Int("max_planning_modes", "modes", 1, 1000000000,
           "NBM3P plans for beliefs of at most this many modes; larger ones explore first",
-          &ExplorationParams::max_planning_modes);
+          &ExplorationParams::max_planning_modes).Probe("4");
     d.Real("max_collision_risk", "", 0, 1, "largest weight of modes an exploratory motion may drive into an obstacle",
            &ExplorationParams::max_collision_risk);
     d.Real("max_drive_m", "m", 0.25, 1000,
@@ -209,20 +209,20 @@ const ParamDecls<ExplorationParams>& ExplorationParamDecls() {
            &ExplorationParams::clearance_m);
     d.Real("constraint_margin_m", "m", 0, 10,
            "while exploring, remove modes whose robot disk, shrunk by this, collides",
-           &ExplorationParams::constraint_margin_m);
+           &ExplorationParams::constraint_margin_m).Probe("0.3");
     d.Real("info_tolerance", "", 0, 1,
            "primitives within this fraction of the most informative count as equally informative",
-           &ExplorationParams::info_tolerance);
+           &ExplorationParams::info_tolerance).Probe("1");
     d.Int("max_motions", "motions", 0, 1000000, "exploratory motions per recovery at most",
-          &ExplorationParams::max_motions);
+          &ExplorationParams::max_motions).Probe("1");
     d.Int("max_uninformative_motions", "motions", 0, 1000000,
           "... and at most this many in a row that are expected to learn nothing",
-          &ExplorationParams::max_uninformative_motions);
+          &ExplorationParams::max_uninformative_motions).Probe("3");
     d.Real("bump_max_drive_m", "m", 0.25, 1000, "with a bumper: the longest exploratory drive (instead of max_drive_m)",
            &ExplorationParams::bump_max_drive_m);
     d.Int("bump_max_uninformative_motions", "motions", 0, 1000000,
           "with a bumper: uninformative exploratory motions in a row (instead of max_uninformative_motions)",
-          &ExplorationParams::bump_max_uninformative_motions);
+          &ExplorationParams::bump_max_uninformative_motions).Probe("0");
     return d;
   }();
   return decls;

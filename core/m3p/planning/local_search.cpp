@@ -63,7 +63,8 @@ const ParamDecls<LocalSearchParams>& LocalSearchParamDecls() {
     d.Real("clearance_m", "m", 0, 10, "added to the robot radius when a hypothesis' path is checked",
            &LocalSearchParams::clearance_m);
     d.Real("escape_radius_m", "m", 0, 100, "near the robot only the bare radius must be free",
-           &LocalSearchParams::escape_radius_m);
+           &LocalSearchParams::escape_radius_m)
+        .Probe("0");
     d.Size("max_evaluations", "", 1, 1e12, "hypothesis x node evaluations per search at most",
            &LocalSearchParams::max_evaluations)
         .Probe("2000");

@@ -205,7 +205,7 @@ const ParamDecls<PathTrackingParams>& PathTrackingParamDecls() {
     d.Real("lateral_gain_per_m2", "1/m^2", 0, 1e3, "k_d of the path-following law",
            &PathTrackingParams::lateral_gain_per_m2);
     d.Real("end_tolerance_m", "m", 1e-6, 10, "noise-free end error above which a straight correction is added",
-           &PathTrackingParams::end_tolerance_m);
+           &PathTrackingParams::end_tolerance_m).Probe("5");
     return d;
   }();
   return decls;

@@ -34,7 +34,7 @@ const ParamDecls<RrtStarParams>& RrtStarParamDecls() {
           &RrtStarParams::iterations);
     d.Real("range_m", "m", 0, 1e6, "maximum motion length (0: OMPL's default)", &RrtStarParams::range_m);
     d.Real("goal_bias", "", 0, 1, "goal bias", &RrtStarParams::goal_bias);
-    d.Real("rewire_factor", "", 0, 100, "RRT* rewire factor", &RrtStarParams::rewire_factor);
+    d.Real("rewire_factor", "", 0, 100, "RRT* rewire factor", &RrtStarParams::rewire_factor).Probe("0");
     d.Real("heading_weight", "", 0, 100, "weight of the SO(2) part of the SE(2) metric",
            &RrtStarParams::heading_weight);
     d.Real("goal_tolerance", "", 0, 100, "SE(2) distance at which the goal counts as reached",

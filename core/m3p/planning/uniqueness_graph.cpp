@@ -154,7 +154,7 @@ const ParamDecls<UniquenessGraphParams>& UniquenessGraphParamDecls() {
     ParamDecls<UniquenessGraphParams> d;
     d.Real("min_separation_m", "m", 0, 1e6,
            "join only uniqueness-graph nodes farther apart than this (authors: 2 x range)",
-           &UniquenessGraphParams::min_separation_m);
+           &UniquenessGraphParams::min_separation_m).Probe("20");
     return d;
   }();
   return decls;
@@ -163,7 +163,7 @@ const ParamDecls<UniquenessGraphParams>& UniquenessGraphParamDecls() {
 const ParamDecls<TargetSelectionParams>& TargetSelectionParamDecls() {
   static const ParamDecls<TargetSelectionParams> decls = [] {
     ParamDecls<TargetSelectionParams> d;
-    d.Real("neighbourhood_radius_m", "m", 0, 1e6, "R of Algorithm 4", &TargetSelectionParams::neighbourhood_radius_m);
+    d.Real("neighbourhood_radius_m", "m", 0, 1e6, "R of Algorithm 4", &TargetSelectionParams::neighbourhood_radius_m).Probe("5");
     d.Real("min_target_distance_m", "m", 0, 1e6, "targets closer to the mode than this are skipped",
            &TargetSelectionParams::min_target_distance_m);
     d.Int("min_visible_landmarks", "landmarks", 0, 1000, "targets must see at least this many",

@@ -55,7 +55,7 @@ std::vector<ParamInfo> MakeParams() {
   // --- Controls from a path (planning/controls.hpp, planning/path_tracking.hpp) ---
   all.Choice("controls", ControlsKindNames(),
              "turn_and_drive, track (continuous controls), or auto: track when post_process is ceres",
-             [](C& c) -> std::string& { return c.nbm3p.controls; });
+             [](C& c) -> std::string& { return c.nbm3p.controls; }).Probe("track");
   all.Mount(
       "tracking.", +[](C& c) -> PathTrackingParams& { return c.nbm3p.tracking; }, PathTrackingParamDecls());
   all.Mount(
@@ -247,22 +247,41 @@ const std::vector<ParamCondition>& Conditions() {
        [](const C& c) { return c.gmm.prune_rule == PruneRule::kUnexplained; },
        "gmm.prune_rule = unexplained",
        {{"gmm.prune_rule", "unexplained"}}},
-      {{"gmm.impossible_margin_sigmas", "gmm.impossible_min_margin_m"},
+            {{"gmm.impossible_margin_sigmas", "gmm.impossible_min_margin_m"},
        [](const C& c) { return c.gmm.impossible_rule == ImpossibleRule::kRobotDisk; },
-       "gmm.impossible_rule = robot_disk",
-       {{"gmm.impossible_rule", "robot_disk"}}},
+       "gmm.impossible_rule = robot_disk (and a robot without a bumper: a bumper's free-space rule is its own)",
+       {{"gmm.impossible_rule", "robot_disk"}, {"execution.bumper", "false"}}},
+      // Documented, not refused (the configuration cannot see the scenario's robot): these rules are a
+      // robot's without a bumper; with one, its own (execution.bump_* and exploration.bump_*) apply.
+      {{"gmm.impossible_rule", "exploration.max_drive_m", "exploration.constraint_margin_m",
+        "exploration.max_uninformative_motions"},
+       [](const C&) { return true; }, "a robot without a bumper (robot.bumper false, or execution.bumper = false)",
+       {{"execution.bumper", "false"}}},
+      // RRT*'s retries matter only when a run fails to reach its target.
+      {{"rrt.attempts"}, [](const C&) { return true; }, "an RRT* run that fails (small rrt.iterations)",
+       {{"rrt.iterations", "10"}}},
       {{"pf.kld_epsilon", "pf.kld_confidence"},
        [](const C& c) { return c.particle_filter.kld_sampling; },
        "pf.kld_sampling = true",
        {{"pf.kld_sampling", "true"}}},
       {{"pf.alpha_slow", "pf.alpha_fast", "pf.min_injection_fraction"},
-       [](const C& c) { return c.particle_filter.augmented; },
-       "pf.augmented = true",
-       {{"pf.augmented", "true"}}},
+       [](const C& c) { return c.particle_filter.augmented; }, "pf.augmented = true",
+       {{"pf.augmented", "true"}, {"pf.min_injection_fraction", "0"}}},
+      // Augmented MCL injects only when w_fast falls below w_slow by more than min_injection_fraction.
+      {{"pf.augmented"}, [](const C&) { return true; }, "injections (pf.min_injection_fraction low enough)",
+       {{"pf.min_injection_fraction", "0"}}},
+      {{"firm.stabilizer_timeout"}, [](const C&) { return true; }, "a stabilizer that times out",
+       {{"firm.stabilizer_step_limit", "5"}}},
+      {{"mission.default_kidnap_step"}, [](const C&) { return true; }, "a scenario without a kidnap_trigger", {}},
       {{"pf.roughening_scale"},
        [](const C& c) { return c.particle_filter.roughen; },
        "pf.roughen = true",
        {{"pf.roughen", "true"}}},
+      // With a bumper a collision is an outcome the robot senses, not a risk: the bound on it matters for a
+      // robot without one (a scenario whose robot has none, or execution.bumper = false). The
+      // configuration cannot see the scenario, so this is documented, not refused.
+      {{"exploration.max_collision_risk"}, [](const C&) { return true; },
+       "a robot without a bumper (robot.bumper false, or execution.bumper = false)", {{"execution.bumper", "false"}}},
       {{"rollout.agreement_sigmas"},
        [](const C& c) { return c.nbm3p.rollout.model == "fast"; },
        "rollout.model = fast",

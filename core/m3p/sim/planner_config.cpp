@@ -29,23 +29,23 @@ const ParamDecls<ExecutionParams>& ExecutionParamDecls() {
            &ExecutionParams::lookahead_skips_accepted_modes);
     d.Int("replan_every_change_up_to_modes", "modes", 0, 1000000000,
           "replan on every change of the mode count up to this many modes (the paper: always) ...",
-          &ExecutionParams::replan_every_change_up_to_modes);
+          &ExecutionParams::replan_every_change_up_to_modes).Probe("0");
     d.Real("replan_drop_fraction", "", 0, 1,
            "... above it, once the count fell below this fraction of the count at the last replan",
-           &ExecutionParams::replan_drop_fraction);
+           &ExecutionParams::replan_drop_fraction).Probe("0.01");
     d.Int("fallback_targets_per_mode", "targets", 0, 1000,
           "nothing informative within the risk bound: plan again once with this many targets per mode",
-          &ExecutionParams::fallback_targets_per_mode);
+          &ExecutionParams::fallback_targets_per_mode).Probe("0");
     d.Int("max_replans", "", 0, 100000000,
           "compute budget: planning decisions per recovery (0: none); then compute_budget",
-          &ExecutionParams::max_replans);
+          &ExecutionParams::max_replans).Probe("1");
     d.Real("max_planning_s", "s", 0, 1e9,
            "compute budget: planning compute per recovery (0: none; wall-clock, not seed-determined)",
-           &ExecutionParams::max_planning_s);
+           &ExecutionParams::max_planning_s).Probe("1e-6");
     d.Real("correct_position_m", "m", 0, 1e6, "correct = surviving mode this close to the truth",
-           &ExecutionParams::correct_position_m);
+           &ExecutionParams::correct_position_m).Probe("0.001");
     d.Real("correct_heading_rad", "rad", 0, kPi, "... and within this heading error",
-           &ExecutionParams::correct_heading_rad);
+           &ExecutionParams::correct_heading_rad).Probe("0.0001");
     return d;
   }();
   return decls;
