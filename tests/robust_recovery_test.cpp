@@ -100,8 +100,10 @@ TEST(RobustRecovery, BlindKidnapIsNeverConfidentlyWrong) {
     EXPECT_TRUE(r.wrong_localization);  // the record calls it what it is
     EXPECT_FALSE(r.correct);
   }
-  const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, 1, Serial());
-  Print("blind (default)", r);
+  // Without a bumper (the paper's reading; with six_corridor's bumper the same kidnap localizes:
+  // BumpSensing.EastHallBlindKidnapLocalizes).
+  const RecoveryRecord r = RunRecovery(scenario, Preset("nbm3p"), 1, Serial());
+  Print("blind (no bumper)", r);
   EXPECT_FALSE(r.wrong_localization);
   EXPECT_FALSE(r.collided);
   EXPECT_EQ(r.termination, "unsolvable");
@@ -115,7 +117,7 @@ TEST(RobustRecovery, BlindKidnapIsNeverConfidentlyWrong) {
 // ("unsolvable"), and the mission says that it ended there, not localized, without a second FIRM leg.
 TEST(RobustRecovery, MissionWithABlindKidnapEndsHonestly) {
   const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
-  const PlannerConfig config;
+  const PlannerConfig config = Preset("nbm3p");  // a robot without a bumper
   const RecoveryWorld world(scenario, config, 1);
   const TbbExecutor ex(2);
   const MissionRecord m = RunMission(world, config, config.firm, config.mission, 1, ex);
@@ -129,6 +131,17 @@ TEST(RobustRecovery, MissionWithABlindKidnapEndsHonestly) {
   EXPECT_FALSE(m.reached_goal);
   EXPECT_TRUE(m.final_policy_nodes.empty());
   EXPECT_LT(m.steps, m.lost_detected_at_step + 100);
+
+  // six_corridor's robot as it is, with its bumper: the bumps tell the blind hypotheses apart, the
+  // recovery localizes and FIRM takes the robot to the goal.
+  const PlannerConfig bumper;
+  const RecoveryWorld bumper_world(scenario, bumper, 1);
+  const MissionRecord b = RunMission(bumper_world, bumper, bumper.firm, bumper.mission, 1, ex);
+  std::cout << "blind mission (bumper): " << b.termination << ", recovery " << b.recovery.termination << ", "
+            << b.steps << " steps\n";
+  EXPECT_TRUE(b.recovered);
+  EXPECT_TRUE(b.recovery.correct);
+  EXPECT_TRUE(b.reached_goal);
 }
 
 // With a collision-risk bound that admits exploration (30%), the east-hall kidnap explores first and
@@ -228,12 +241,13 @@ TEST(RobustRecovery, IndistinguishableTwinsEndUnsolvable) {
 // The top hall at (10, 29, 0) sees one landmark: every pose on a circle around each of its look-alikes
 // explains it (176 modes), and every motion that could show a second landmark drives most of those
 // hypotheses into a wall. The recovery says so at once (and what risk it would take) instead of spending
-// minutes of planning; it never localizes wrongly.
+// minutes of planning; it never localizes wrongly. This is a robot without a bumper; with one, the bumps
+// are evidence and the same kidnap localizes (BumpSensing.TopHallKidnapLocalizes).
 TEST(RobustRecovery, TopHallSingleLandmarkEndsHonestlyAndFast) {
   const Scenario scenario = KidnappedAt(Pose(10.0, 29.0, 0.0));
   for (std::uint64_t seed : {1u, 2u, 3u}) {
-    const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, seed, Serial());
-    Print("top hall (default)", r);
+    const RecoveryRecord r = RunRecovery(scenario, Preset("nbm3p"), seed, Serial());  // no bumper
+    Print("top hall (no bumper)", r);
     EXPECT_FALSE(r.wrong_localization);
     EXPECT_FALSE(r.collided);
     EXPECT_TRUE(r.correct || r.termination == "unsolvable") << r.termination;

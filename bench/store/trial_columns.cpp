@@ -147,7 +147,7 @@ const std::vector<TrialColumn> kColumns = {
            J(Rec(v), "planning_compute_s")),
     RECORD("episode_wall_s", "REAL", "s", false, 1, "the episode, simulation included", J(Top(v), "wall_s")),
     // --- The full mission (NULL for recover) ---
-    RECORD("reached_goal", "INTEGER", "", true, 1, "the belief ended in the goal node's funnel", FullJ(v, "reached_goal")),
+    RECORD("reached_goal", "INTEGER", "", true, 1, "the belief ended in the goal node's funnel and the true robot within mission.goal_tolerance_m of the goal", FullJ(v, "reached_goal")),
     RECORD("goal_error_m", "REAL", "m", true, 1, "the true robot's distance to the goal at the end",
            FullJ(v, "goal_error_m")),
     RECORD("kidnapped_at_step", "INTEGER", "steps", true, 1, "", FullJ(v, "kidnapped_at_step")),

@@ -316,11 +316,13 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
   // The detector fired again after the recovery (the first FIRM leg's kLost started the recovery).
   if (leg == Leg::kLost) rec.termination = "lost_again";
   rec.collided = leg == Leg::kCollision || rec.recovery.collided;
-  rec.reached_goal = leg == Leg::kGoal && rec.termination == "goal";
   rec.steps = robot.step;
   rec.distance_m += rec.recovery.distance_m;
   rec.final_true_pose = robot.truth;
   rec.goal_error_m = (Position(robot.truth) - Position(*sc.goal)).norm();
+  // The belief's funnel says "goal"; the mission succeeds only if the true robot is there too.
+  if (rec.termination == "goal" && rec.goal_error_m > params.goal_tolerance_m) rec.termination = "false_goal";
+  rec.reached_goal = leg == Leg::kGoal && rec.termination == "goal";
   rec.roadmap_nodes = static_cast<int>(roadmap.nodes.size());
   rec.roadmap_edges = static_cast<int>(roadmap.edges.size());
   rec.wall_s = Seconds(t_mission, Clock::now());

@@ -33,7 +33,8 @@ struct MissionRecord {
   int threads = 1;
   bool reached_goal = false;
   bool collided = false;
-  /// "goal", "goal_funnel_missed", "collision", "step_limit" (the mission's), "not_localized" (the
+  /// "goal" (the belief in the goal's funnel and the true robot within mission.goal_tolerance_m of the
+  /// goal), "false_goal" (the belief in the funnel, the true robot farther away), "goal_funnel_missed", "collision", "step_limit" (the mission's), "not_localized" (the
   /// recovery ended without localizing: recovery.termination says why, e.g. "unsolvable"),
   /// "unreachable", "lost_again" (lost after a recovery), "edge_failed" (FirmParams::TimeoutPolicy::kFail)
   std::string termination;

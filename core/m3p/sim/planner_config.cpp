@@ -70,6 +70,9 @@ const ParamDecls<MissionParams>& MissionParamDecls() {
     d.Int("default_kidnap_step", "steps", 0, 100000000,
           "kidnap after this many steps when the scenario sets no trigger", &MissionParams::default_kidnap_step);
     d.Bool("kidnap", "kidnap the robot on the way (false: a plain FIRM run)", &MissionParams::kidnap);
+    d.Real("goal_tolerance_m", "m", 0, 1000,
+           "the goal counts as reached only where the true robot ends this close to it (beside the belief's funnel)",
+           &MissionParams::goal_tolerance_m).Probe("0.001");
     return d;
   }();
   return decls;

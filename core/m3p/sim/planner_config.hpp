@@ -72,6 +72,9 @@ struct MissionParams {
   int max_steps = 20000;          ///< the whole mission's step limit
   int default_kidnap_step = 400;  ///< kidnap after this many steps when the scenario sets no trigger
   bool kidnap = true;             ///< false: no kidnapping (a plain FIRM run)
+  /// The mission reaches its goal only where the true robot ends this close to the goal (the belief's
+  /// funnel alone can be satisfied by a wrong belief).
+  double goal_tolerance_m = 1.0;
 };
 
 /// The fields of MissionParams as parameters (sim/params.cpp mounts them as "mission.*").
