@@ -93,10 +93,11 @@ elseif(EXISTS /usr/bin/python3)
 else()
   find_program(M3P_REPORT_PYTHON python3 REQUIRED)
 endif()
-foreach(name study_stats_test study_report_test)
+set(M3P_PY_TEST_ENVIRONMENT ${M3P_TEST_ENVIRONMENT} "M3P_CLI=$<TARGET_FILE:m3p>")
+foreach(name study_stats_test study_report_test readme_example_test)
   add_test(NAME ${name} COMMAND ${M3P_REPORT_PYTHON} -B -m pytest -q -p no:cacheprovider
                                 ${CMAKE_CURRENT_SOURCE_DIR}/${name}.py)
-  set_tests_properties(${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
+  set_tests_properties(${name} PROPERTIES TIMEOUT 600 ENVIRONMENT "${M3P_PY_TEST_ENVIRONMENT}")
 endforeach()
 # The active-localization baselines (issue 21) and their hypothesis-relative search.
 m3p_add_test(baselines_test baselines_test.cpp)
