@@ -1,29 +1,28 @@
-# The default study (`m3p study`): the paper's world and mission, every planner m3p has (NBM3P, the
-# random policy, NBM3P with Ceres-refined paths, NBM3P on the particle filter, NBM3P with the
-# particle filter as a shadow of its episodes, and NBM3P with the robot's bumper ignored) on the same seeds, kidnapped at the paper's pose and
-# at poses drawn anywhere in the free space; the recovery alone and the full mission. Other
-# configurations have studies of their own: the paper's rules as printed (`nbm3p_paper`) in
-# `robust`, the random policy on particles (`pf-random`) and particle budgets in `pf`. Sized to
-# finish in about 2-3 minutes on a 2-core machine; scale it up with `m3p study paper --trials 100
-# --jobs N`. Format: profiles/STUDIES.md.
+# The default study (`m3p study`): does NBM3P localize the kidnapped robot of the paper's world, and with
+# less travel than the simpler ways to do it? six_corridor, kidnapped at the paper's pose and at poses
+# drawn anywhere in the free space, the recovery (Algorithm 3) from the kidnapping to a single mode;
+# NBM3P against the paper's own baseline (the random policy of Remark 1) and three of the field's
+# (issue 21; profiles/ALGORITHMS.md, "The baselines"): the most-likely-hypothesis heuristic, greedy
+# localization to the nearest informative place, and the naive random walk. Every planner on the same
+# seeds, robot (with six_corridor's bumper), sensors and step limits. 25 evaluation seeds per setting
+# (no default was tuned on seeds 1001-; ALGORITHMS.md, "Tuning and evaluation seeds"): 250 trials, about
+# 3 minutes on 2 cores with the default --jobs. The whole mission (FIRM, kidnapping, recovery, FIRM to
+# the goal) is `m3p run`; the other planners and variants (Ceres, the particle filter, the shadow filter,
+# the paper's rules as printed, entropy_greedy) have studies of their own: `m3p studies`. Scale it up
+# with `m3p study paper --trials 100`. Format: profiles/STUDIES.md.
 name: paper
-description: six_corridor, paper and random kidnap poses, recovery and full mission, every planner on the same seeds
+description: six_corridor, paper and random kidnap poses, the recovery; NBM3P vs random (Remark 1), MLH, nearest informative and random walk on the same seeds
 scenarios: [six_corridor]
-missions: [recover, full]
+missions: [recover]
 kidnaps: [paper, random]
 planners:
   - nbm3p
-  # The shadow particle filter rides along NBM3P's episodes (the same episodes: tests/study_test.cpp).
-  # A planner of its own, so that nbm3p's compute figures stay clean: the shadow's global
-  # initialisation runs inside the episode's Algorithm 1 time.
-  - {name: nbm3p_shadow, preset: nbm3p, set: {shadow_pf.enabled: true}}
   - random
-  - nbm3p_ceres
-  - pf
-  - {name: nbm3p_no_bumper, preset: nbm3p, set: {execution.bumper: false}}
-seeds: {first: 1, count: 4}
+  - mlh
+  - nearest_informative
+  - random_walk
+seeds: {first: 1001, count: 25}
 threads: 1
 limits:
   recovery_steps: 6000
-  mission_steps: 20000
   trial_timeout_s: 120
