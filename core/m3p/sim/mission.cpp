@@ -196,6 +196,8 @@ FirmRoadmap BuildMissionRoadmap(const RecoveryWorld& world, const PlannerConfig&
     rp.count = firm.max_nodes;
     sequence = SampleRoadmapNodes(world.map(), sc.robot_radius_m, rp, seed);
   }
+  // firm.max_nodes bounds the sampled nodes, the uniqueness graph's included.
+  if (static_cast<int>(sequence.size()) > firm.max_nodes) sequence.resize(static_cast<std::size_t>(firm.max_nodes));
   // Grow the prefix until start and goal are connected (geometry only; cheap), then pay for the
   // Monte Carlo statistics once.
   std::vector<Pose> poses;
@@ -255,6 +257,8 @@ MissionRecord RunMission(const RecoveryWorld& world, const PlannerConfig& config
   rec.roadmap_nodes = static_cast<int>(roadmap.nodes.size());
   rec.roadmap_edges = static_cast<int>(roadmap.edges.size());
   for (const FirmNode& n : roadmap.nodes) rec.roadmap_unobservable_nodes += n.observable ? 0 : 1;
+  for (const FirmEdge& e : roadmap.edges) rec.roadmap_mean_edge_success += e.success_prob;
+  if (!roadmap.edges.empty()) rec.roadmap_mean_edge_success /= static_cast<double>(roadmap.edges.size());
 
   Clock::time_point t0 = Clock::now();
   FirmPolicy policy = SolveFirmPolicy(roadmap, goal_node, firm);

@@ -47,6 +47,7 @@ struct MissionRecord {
   int roadmap_nodes = 0;
   int roadmap_edges = 0;
   int roadmap_unobservable_nodes = 0;  ///< nodes that see too few landmarks to be localized
+  double roadmap_mean_edge_success = 0.0;  ///< the edges' Monte Carlo success fractions, mean (the first roadmap)
   double policy_solve_s = 0.0;         ///< dynamic programming, all solves
   double rejoin_s = 0.0;               ///< adding the localized belief to the roadmap (Monte Carlo edges)
   std::vector<MissionPhase> timeline;

@@ -148,7 +148,8 @@ std::string MissionRecordToJson(const MissionRecord& m, int indent) {
   j["roadmap_loaded"] = m.roadmap_loaded;
   j["roadmap_build_s"] = m.roadmap_build_s;
   j["roadmap"] = {
-      {"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}, {"unobservable_nodes", m.roadmap_unobservable_nodes}};
+      {"nodes", m.roadmap_nodes}, {"edges", m.roadmap_edges}, {"unobservable_nodes", m.roadmap_unobservable_nodes},
+      {"mean_edge_success", m.roadmap_mean_edge_success}};
   j["policy_solve_s"] = m.policy_solve_s;
   j["stabilizer_timeouts"] = m.stabilizer_timeouts;
   j["rejoin_s"] = m.rejoin_s;
