@@ -19,6 +19,17 @@ option(M3P_BUILD_BENCHMARKS "Build the Google Benchmark micro-benchmarks" ON)
 option(M3P_NATIVE "Compile with -march=native (not portable; off by default so results are comparable)" OFF)
 option(M3P_SANITIZE "AddressSanitizer + UndefinedBehaviorSanitizer, every report fatal (profiles/HARDENING.md)" OFF)
 option(M3P_FUZZ "Build the libFuzzer targets of the loaders (clang; implies M3P_SANITIZE)" OFF)
+option(M3P_BUILD_PYTHON "Build the Python module m3p (pybind11; profiles/PYTHON.md)" ON)
+
+# Install layout (cmake/install.cmake): P/bin, P/lib, P/include, P/share/m3p. The programs find their data
+# (the report scripts) relative to their own location: M3P_BIN_TO_DATA from the installed bin/ to share/m3p,
+# and the build tree mirrors share/m3p in ${PROJECT_BINARY_DIR}/share/m3p beside the m3p binary.
+include(GNUInstallDirs)
+set(M3P_INSTALL_DATADIR ${CMAKE_INSTALL_DATADIR}/m3p)
+set(M3P_INSTALL_CMAKEDIR ${CMAKE_INSTALL_LIBDIR}/cmake/m3p)
+file(RELATIVE_PATH M3P_BIN_TO_DATA /${CMAKE_INSTALL_BINDIR} /${M3P_INSTALL_DATADIR})
+file(RELATIVE_PATH M3P_BIN_TO_LIB /${CMAKE_INSTALL_BINDIR} /${CMAKE_INSTALL_LIBDIR})
+set(M3P_BUILD_DATADIR ${PROJECT_BINARY_DIR}/share/m3p)
 
 add_compile_options(-Wall -Wextra -Wpedantic)
 if(M3P_NATIVE)
@@ -26,6 +37,11 @@ if(M3P_NATIVE)
 endif()
 if(M3P_FUZZ)
   set(M3P_SANITIZE ON)
+endif()
+if(M3P_SANITIZE AND M3P_BUILD_PYTHON)
+  # A Python interpreter cannot load an ASan-instrumented module (the runtime must come first).
+  message(STATUS "m3p: M3P_SANITIZE: the Python module is not built")
+  set(M3P_BUILD_PYTHON OFF)
 endif()
 if(M3P_SANITIZE)
   # ThreadSanitizer is not offered: Debian's libtbb is not instrumented, so TSan reports races inside the
@@ -52,6 +68,9 @@ add_subdirectory(core)
 add_subdirectory(parallel)
 add_subdirectory(reports)
 add_subdirectory(bench)
+if(M3P_BUILD_PYTHON)
+  add_subdirectory(python)
+endif()
 
 if(M3P_BUILD_TESTS)
   find_package(GTest REQUIRED)
@@ -62,3 +81,8 @@ if(M3P_FUZZ)
   enable_testing()
   add_subdirectory(tests/fuzz)
 endif()
+if(M3P_BUILD_PYTHON AND M3P_BUILD_TESTS)
+  add_subdirectory(tests/python)
+endif()
+
+include(cmake/install.cmake)

@@ -38,8 +38,8 @@ file(GLOB M3P_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cp
 add_executable(m3p ${M3P_CLI_SOURCES})
 target_include_directories(m3p PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(m3p PRIVATE m3p_study m3p_core m3p_parallel m3p_render CLI11::CLI11)
-# The report script is still found in the source tree (issue 19 moves it next to the binary).
-set_source_files_properties(cli/db_commands.cpp PROPERTIES COMPILE_DEFINITIONS M3P_SOURCE_DIR="${PROJECT_SOURCE_DIR}")
+# The report script is found relative to the executable (cli/data_dir.hpp; cmake/install.cmake).
+set_source_files_properties(cli/data_dir.cpp PROPERTIES COMPILE_DEFINITIONS M3P_BIN_TO_DATA="${M3P_BIN_TO_DATA}")
 set_target_properties(m3p PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 if(M3P_BUILD_BENCHMARKS)

@@ -15,8 +15,15 @@ add_custom_command(
   COMMENT "Embedding built-in scenarios"
   VERBATIM)
 
-add_library(m3p_core STATIC ${M3P_CORE_SOURCES} ${M3P_BUILTIN_CPP})
-target_include_directories(m3p_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_include_directories(m3p_core SYSTEM PUBLIC ${OMPL_INCLUDE_DIRS})
-target_link_libraries(m3p_core PUBLIC Eigen3::Eigen ${OMPL_LIBRARIES} Boost::headers
-                               PRIVATE yaml-cpp nlohmann_json::nlohmann_json Ceres::ceres)
+# A shared library (installed and exported as m3p::core, cmake/install.cmake; the Python module links it).
+# Its public headers need Eigen and Boost's headers only: OMPL, Ceres, yaml-cpp and nlohmann_json stay
+# private (no public header includes them; common/yaml_paths.hpp is internal and not installed).
+add_library(m3p_core SHARED ${M3P_CORE_SOURCES} ${M3P_BUILTIN_CPP})
+add_library(m3p::core ALIAS m3p_core)
+target_include_directories(m3p_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
+                                           $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_include_directories(m3p_core SYSTEM PRIVATE ${OMPL_INCLUDE_DIRS})
+target_link_libraries(m3p_core PUBLIC Eigen3::Eigen Boost::headers
+                               PRIVATE ${OMPL_LIBRARIES} yaml-cpp nlohmann_json::nlohmann_json Ceres::ceres)
+set_target_properties(m3p_core PROPERTIES EXPORT_NAME core VERSION ${PROJECT_VERSION}
+                                          SOVERSION ${PROJECT_VERSION_MAJOR}.${PROJECT_VERSION_MINOR})

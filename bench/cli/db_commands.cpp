@@ -11,6 +11,7 @@
 #include <vector>
 
 #include "cli/commands.hpp"
+#include "cli/data_dir.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/common/output_file.hpp"
 #include "store/ompl_export.hpp"
@@ -53,9 +54,10 @@ void RequireDatabase(const std::string& path, const std::string& field) {
   if (!std::filesystem::is_regular_file(path)) throw InputError(path, field, "expected an existing results database");
 }
 
+// M3P_REPORT_SCRIPT, else share/m3p/reports/study_report.py beside the executable (cli/data_dir.hpp).
 std::string FindReportScript() {
   if (const char* env = std::getenv("M3P_REPORT_SCRIPT")) return env;
-  return std::string(M3P_SOURCE_DIR) + "/reports/study_report.py";
+  return FindDataFile("reports/study_report.py");
 }
 
 std::string FindPython() {
@@ -70,6 +72,13 @@ int MakeReport(const std::string& db, const std::string& out_dir, bool quiet) {
   RequireDatabase(db, "db");
   CheckOutputDirectory(out_dir, "--out");
   const std::string script = FindReportScript();
+  if (script.empty()) {
+    std::string tried;
+    for (const std::string& d : DataDirCandidates()) tried += (tried.empty() ? "" : ", ") + d + "/reports";
+    throw InputError("study_report.py", "M3P_REPORT_SCRIPT",
+                     "the report script is missing from " + tried +
+                         " (install m3p with cmake --install, or set M3P_REPORT_SCRIPT or M3P_DATA_DIR)");
+  }
   if (!std::filesystem::is_regular_file(script))
     throw InputError(script, "M3P_REPORT_SCRIPT", "the report script is missing (set M3P_REPORT_SCRIPT)");
   const std::string python = FindPython();
