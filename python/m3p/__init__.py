@@ -132,10 +132,27 @@ def registered():
     return list(_m3p.registered())
 
 
+def _typed(kind, text):
+    if kind == "real":
+        return float(text)
+    if kind == "int":
+        return int(text)
+    if kind == "bool":
+        return text == "true"
+    return text
+
+
 def params():
-    """Every parameter of an episode's configuration: dicts with name, kind, default, unit, min, max, choices,
-    readers (what reads it) and doc; `m3p params` prints the same table."""
-    return list(_m3p.params())
+    """Every parameter of an episode's configuration, in `m3p params` order: dicts with name, kind ('real',
+    'int', 'bool', 'choice'), default (as a Python value), default_text (its canonical text, as the results
+    database stores it), unit, min, max, choices, readers (what reads it) and doc."""
+    out = []
+    for p in _m3p.params():
+        p = dict(p)
+        p["default_text"] = p["default"]
+        p["default"] = _typed(p["kind"], p["default"])
+        out.append(p)
+    return out
 
 
 def executable():
