@@ -20,6 +20,7 @@ option(M3P_NATIVE "Compile with -march=native (not portable; off by default so r
 option(M3P_SANITIZE "AddressSanitizer + UndefinedBehaviorSanitizer, every report fatal (profiles/HARDENING.md)" OFF)
 option(M3P_FUZZ "Build the libFuzzer targets of the loaders (clang; implies M3P_SANITIZE)" OFF)
 option(M3P_BUILD_PYTHON "Build the Python module m3p (pybind11; profiles/PYTHON.md)" ON)
+option(M3P_SHARED "Build m3p_core and m3p_parallel as shared libraries (installed as m3p::core, m3p::parallel)" ON)
 
 # Install layout (cmake/install.cmake): P/bin, P/lib, P/include, P/share/m3p. The programs find their data
 # (the report scripts) relative to their own location: M3P_BIN_TO_DATA from the installed bin/ to share/m3p,
@@ -37,6 +38,21 @@ if(M3P_NATIVE)
 endif()
 if(M3P_FUZZ)
   set(M3P_SANITIZE ON)
+endif()
+if(M3P_FUZZ AND M3P_SHARED)
+  # The fuzz targets replace the loaders' objects of a static m3p_core with instrumented ones
+  # (tests/fuzz/CMakeLists.txt); a shared m3p_core would keep its own copies (and ASan's ODR check fails).
+  message(STATUS "m3p: M3P_FUZZ: m3p_core and m3p_parallel are static libraries")
+  set(M3P_SHARED OFF)
+endif()
+if(M3P_SHARED)
+  set(M3P_LIBRARY_TYPE SHARED)
+else()
+  set(M3P_LIBRARY_TYPE STATIC)
+endif()
+if(NOT M3P_SHARED AND M3P_BUILD_PYTHON)
+  message(STATUS "m3p: M3P_SHARED is off: the Python module is not built")
+  set(M3P_BUILD_PYTHON OFF)
 endif()
 if(M3P_SANITIZE AND M3P_BUILD_PYTHON)
   # A Python interpreter cannot load an ASan-instrumented module (the runtime must come first).

@@ -5,7 +5,8 @@
 # packages are for tests/slurm_test.cpp, which starts a one-node cluster of its own: no service is
 # started by this install (see policy-rc.d below). clang-14, its sanitizer runtimes, libFuzzer and llvm-14
 # (llvm-symbolizer for readable reports) serve the sanitizer build and the fuzz targets of .ci/run
-# (profiles/HARDENING.md).
+# (profiles/HARDENING.md). pybind11 and pandas serve the Python module (python/, profiles/PYTHON.md);
+# strace lets .ci/install-check see that the installed m3p never touches the source or build tree.
 set -euo pipefail
 
 packages=(
@@ -16,6 +17,7 @@ packages=(
   libcairo2-dev pkg-config fonts-dejavu-core
   libsqlite3-dev sqlite3
   python3 python3-matplotlib python3-numpy python3-scipy python3-pytest
+  python3-dev pybind11-dev python3-pybind11 python3-pandas strace
   ompl-demos chromium
   slurmctld slurmd slurm-client munge
   clang-14 libclang-rt-14-dev libfuzzer-14-dev llvm-14

@@ -26,7 +26,7 @@ set_target_properties(m3p_core m3p_parallel PROPERTIES INSTALL_RPATH "$ORIGIN")
 
 install(TARGETS ${M3P_INSTALLED_PROGRAMS} RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 install(TARGETS m3p_core m3p_parallel EXPORT m3pTargets
-        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR} ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
         INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
 
 # Public headers: everything under core/m3p and parallel/m3p but the internal YAML helper (it includes
@@ -34,6 +34,18 @@ install(TARGETS m3p_core m3p_parallel EXPORT m3pTargets
 install(DIRECTORY core/m3p parallel/m3p DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
         FILES_MATCHING PATTERN "*.hpp" PATTERN "yaml_paths.hpp" EXCLUDE)
 
+install(DIRECTORY reports/ DESTINATION ${M3P_INSTALL_DATADIR}/reports FILES_MATCHING PATTERN "*.py"
+        PATTERN "__pycache__" EXCLUDE PATTERN "m3p" EXCLUDE)
+install(DIRECTORY profiles/scenarios profiles/studies DESTINATION ${M3P_INSTALL_DATADIR}/profiles
+        FILES_MATCHING PATTERN "*.yaml")
+install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
+install(DIRECTORY profiles/ DESTINATION ${CMAKE_INSTALL_DOCDIR} FILES_MATCHING PATTERN "*.md")
+
+if(NOT M3P_SHARED)
+  # Static libraries would carry their private dependencies into users' links: no package then.
+  message(STATUS "m3p: M3P_SHARED is off: the CMake package (m3pConfig.cmake) is not installed")
+  return()
+endif()
 install(EXPORT m3pTargets NAMESPACE m3p:: DESTINATION ${M3P_INSTALL_CMAKEDIR})
 configure_package_config_file(cmake/m3pConfig.cmake.in ${PROJECT_BINARY_DIR}/m3pConfig.cmake
                               INSTALL_DESTINATION ${M3P_INSTALL_CMAKEDIR})
@@ -42,9 +54,3 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/m3pConfigVersion.cmake CO
 install(FILES ${PROJECT_BINARY_DIR}/m3pConfig.cmake ${PROJECT_BINARY_DIR}/m3pConfigVersion.cmake
         DESTINATION ${M3P_INSTALL_CMAKEDIR})
 
-install(DIRECTORY reports/ DESTINATION ${M3P_INSTALL_DATADIR}/reports FILES_MATCHING PATTERN "*.py"
-        PATTERN "__pycache__" EXCLUDE PATTERN "m3p" EXCLUDE)
-install(DIRECTORY profiles/scenarios profiles/studies DESTINATION ${M3P_INSTALL_DATADIR}/profiles
-        FILES_MATCHING PATTERN "*.yaml")
-install(FILES README.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
-install(DIRECTORY profiles/ DESTINATION ${CMAKE_INSTALL_DOCDIR} FILES_MATCHING PATTERN "*.md")

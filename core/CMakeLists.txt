@@ -15,10 +15,11 @@ add_custom_command(
   COMMENT "Embedding built-in scenarios"
   VERBATIM)
 
-# A shared library (installed and exported as m3p::core, cmake/install.cmake; the Python module links it).
+# A shared library (M3P_SHARED; static in fuzz builds), installed and exported as m3p::core (cmake/install.cmake);
+# the Python module links it.
 # Its public headers need Eigen and Boost's headers only: OMPL, Ceres, yaml-cpp and nlohmann_json stay
 # private (no public header includes them; common/yaml_paths.hpp is internal and not installed).
-add_library(m3p_core SHARED ${M3P_CORE_SOURCES} ${M3P_BUILTIN_CPP})
+add_library(m3p_core ${M3P_LIBRARY_TYPE} ${M3P_CORE_SOURCES} ${M3P_BUILTIN_CPP})
 add_library(m3p::core ALIAS m3p_core)
 target_include_directories(m3p_core PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                            $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

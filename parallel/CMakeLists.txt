@@ -1,6 +1,6 @@
-# m3p_parallel: TBB executors (the only TBB user in m3p). Shared, exported as m3p::parallel; its header
+# m3p_parallel: TBB executors (the only TBB user in m3p). Shared (M3P_SHARED), exported as m3p::parallel; its header
 # hides TBB (pimpl), so TBB stays private.
-add_library(m3p_parallel SHARED m3p/parallel/tbb_executor.cpp)
+add_library(m3p_parallel ${M3P_LIBRARY_TYPE} m3p/parallel/tbb_executor.cpp)
 add_library(m3p::parallel ALIAS m3p_parallel)
 target_include_directories(m3p_parallel PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}>
                                                $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)

@@ -2,4 +2,4 @@
 add_test(NAME python_module_test
          COMMAND ${M3P_PYTHON_EXECUTABLE} -B -m pytest -q -p no:cacheprovider ${CMAKE_CURRENT_SOURCE_DIR}/test_m3p.py)
 set_tests_properties(python_module_test PROPERTIES
-                     ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;M3P_EXECUTABLE=$<TARGET_FILE:m3p>")
+                     TIMEOUT 300 ENVIRONMENT "PYTHONPATH=${PROJECT_BINARY_DIR}/python;M3P_EXECUTABLE=$<TARGET_FILE:m3p>")
