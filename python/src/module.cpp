@@ -53,8 +53,10 @@ std::string RunJson(const std::string& scenario_name, const std::string& preset,
   if (!planner_fn.is_none()) {
     const PlannerRegistration* reg = FindRegisteredPlanner(config.planner);
     if (!reg) throw InputError("m3p.run", "base", "expected a registered planner, got '" + config.planner + "'");
-    python = std::make_unique<PythonPlanner>(reg->make(config), py::reinterpret_borrow<py::function>(planner_fn),
-                                             WorldDict(world));
+    // Made as Recover makes its own planner: from the configuration in effect for this scenario (the
+    // robot's bumper), so that a function returning None at every decision is the base planner itself.
+    python = std::make_unique<PythonPlanner>(reg->make(EffectiveConfig(scenario, config)),
+                                             py::reinterpret_borrow<py::function>(planner_fn), WorldDict(world));
   }
   EpisodeOptions options;
   options.planner = python.get();

@@ -151,10 +151,19 @@ def test_python_planner_sees_belief_candidates_and_world():
 
     rec = m3p.run(seed=3, mission="recover", planner=spy, threads=2)
     assert seen and [r for r, _, _ in seen] == list(range(len(seen)))
-    # Keeping the inner planner's choice at every decision is NBM3P itself.
-    nbm3p = m3p.run(seed=3, mission="recover", threads=2)
     assert rec["planner"] == "python:spy"
-    assert untimed({**rec, "planner": "nbm3p"}) == untimed(nbm3p)
+
+
+@pytest.mark.parametrize("base, kidnap", [("nbm3p", "paper"), ("nbm3p", "random"), ("random", "random")])
+def test_python_planner_keeping_the_base_choice_is_the_base_planner(base, kidnap):
+    # Seed 8004's random kidnap pose is one where the robot's bumper decides the first decision (six_corridor's
+    # robot has one): the base planner must see the configuration in effect, as the loop's own planner does.
+    for seed in (8004,):
+        rec = m3p.run(seed=seed, mission="recover", kidnap=kidnap, planner=lambda b, c, w: None, base=base,
+                      threads=2)
+        alone = m3p.run(seed=seed, mission="recover", kidnap=kidnap, planner=base, threads=2)
+        assert rec["planner"] == "python:<lambda>"
+        assert untimed({**rec, "planner": base}) == untimed(alone)
 
 
 def test_python_planner_is_deterministic_and_its_choice_is_executed():
