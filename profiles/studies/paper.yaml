@@ -4,8 +4,8 @@
 # NBM3P against the paper's own baseline (the random policy of Remark 1) and three of the field's
 # (issue 21; profiles/ALGORITHMS.md, "The baselines"): the most-likely-hypothesis heuristic, greedy
 # localization to the nearest informative place, and the naive random walk. Every planner on the same
-# seeds, robot (with six_corridor's bumper), sensors and step limits. 25 evaluation seeds per setting
-# (no default was tuned on seeds 1001-; ALGORITHMS.md, "Tuning and evaluation seeds"): 250 trials, about
+# seeds, robot (with six_corridor's bumper), sensors and step limits. 40 evaluation seeds per setting
+# (no default was tuned on seeds 1001-; ALGORITHMS.md, "Tuning and evaluation seeds"): 400 trials, about
 # 3 minutes on 2 cores with the default --jobs. The whole mission (FIRM, kidnapping, recovery, FIRM to
 # the goal) is `m3p run`; the other planners and variants (Ceres, the particle filter, the shadow filter,
 # the paper's rules as printed, entropy_greedy) have studies of their own: `m3p studies`. Scale it up
@@ -21,7 +21,7 @@ planners:
   - mlh
   - nearest_informative
   - random_walk
-seeds: {first: 1001, count: 25}
+seeds: {first: 1001, count: 40}
 threads: 1
 limits:
   recovery_steps: 6000

@@ -402,7 +402,7 @@ const ParamDecls<GmmParams>& GmmParamDecls() {
   static const ParamDecls<GmmParams> decls = [] {
     ParamDecls<GmmParams> d;
     // --- Gaussian mixture (eq. 1-3, Algorithm 2) ---
-    d.Real("delta_w", "", 0, 1, "modes below this normalised weight are removed", &GmmParams::delta_w).Probe("0.3");
+    d.Real("delta_w", "", 0, 1, "modes below this normalised weight are removed", &GmmParams::delta_w).Probe("0");
     d.Real("gamma_rate", "", 0, 1e6, "c of Algorithm 2's gamma = exp(-c alpha beta)", &GmmParams::gamma_rate);
     d.Real("merge_distance_m", "m", 0, 100, "merge modes whose positions are closer than this ...",
            &GmmParams::merge_distance_m);

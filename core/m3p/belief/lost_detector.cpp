@@ -41,7 +41,7 @@ const ParamDecls<LostDetectorParams>& LostDetectorParamDecls() {
   static const ParamDecls<LostDetectorParams> decls = [] {
     ParamDecls<LostDetectorParams> d;
     // --- Lost detection ---
-    d.Int("window", "steps", 1, 100000, "innovation window", &LostDetectorParams::window).Probe("1");
+    d.Int("window", "steps", 1, 100000, "innovation window", &LostDetectorParams::window).Probe("1000");
     d.Real("false_alarm_probability", "", 1e-300, 1, "false alarm probability per window",
            &LostDetectorParams::false_alarm_probability).Probe("0.5");
     d.Real("unmatched_mahalanobis_sq", "", 0, 1e9, "statistic per unexplained measurement",

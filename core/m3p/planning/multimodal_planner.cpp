@@ -404,9 +404,9 @@ const ParamDecls<Nbm3pParams>& Nbm3pParamDecls() {
           "plan candidates from at most this many (heaviest, spread-out) modes (0: all)",
           &Nbm3pParams::max_candidate_modes);
     d.Real("candidate_spacing_m", "m", 0, 1e6, "candidate source modes at least this far apart ...",
-           &Nbm3pParams::candidate_spacing_m);
+           &Nbm3pParams::candidate_spacing_m).Probe("50");
     d.Real("candidate_spacing_rad", "rad", 0, kPi, "... or this far apart in heading",
-           &Nbm3pParams::candidate_spacing_rad);
+           &Nbm3pParams::candidate_spacing_rad).Probe("3");
     return d;
   }();
   return decls;

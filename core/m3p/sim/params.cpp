@@ -273,6 +273,9 @@ const std::vector<ParamCondition>& Conditions() {
       {{"firm.stabilizer_timeout"}, [](const C&) { return true; }, "a stabilizer that times out",
        {{"firm.stabilizer_step_limit", "5"}}},
       {{"mission.default_kidnap_step"}, [](const C&) { return true; }, "a scenario without a kidnap_trigger", {}},
+      // The heading spacing separates source modes that the distance spacing would merge.
+      {{"nbm3p.candidate_spacing_rad"}, [](const C&) { return true; }, "source modes close in position",
+       {{"nbm3p.candidate_spacing_m", "50"}}},
       {{"pf.roughening_scale"},
        [](const C& c) { return c.particle_filter.roughen; },
        "pf.roughen = true",
