@@ -11,17 +11,38 @@ exits 2. Nothing is written.
 import json
 import math
 import os
+import shlex
 import sqlite3
 from collections import defaultdict
 
 SCHEMA_VERSIONS = ("1", "2", "3")  # version 1: no particle-filter columns (the comparison section is left out);
 # version 3: the trial_columns table (every column's type, unit and doc: bench/store/trial_columns.cpp)
-STATUSES = ("ok", "error", "crash", "timeout")
+STATUSES = ("ok", "error", "crash", "timeout", "memory", "interrupted")  # bench/store/trial_columns.cpp
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 class BadDatabase(Exception):
     """A database the report cannot read: str() is the one line to print."""
+
+
+def recover_hint(db):
+    """How SQLite may recover a damaged file with Debian's sqlite3 (no .recover there): the same words
+    as m3p's (bench/store/sqlite.cpp, RecoverHint)."""
+    return (f"SQLite may recover what is readable with `sqlite3 {shlex.quote(db)} .dump | "
+            "sed '$s/^ROLLBACK;.*/COMMIT;/' | sqlite3 fixed.db`")
+
+
+def _sqlite_problem(db, e):
+    """The one line for an sqlite3 error that is the file's (damaged, locked, unreadable), else None."""
+    name = getattr(e, "sqlite_errorname", "")  # Python 3.11: SQLite's result code, e.g. SQLITE_CORRUPT
+    text = str(e)
+    if name.startswith("SQLITE_CORRUPT") or name.startswith("SQLITE_NOTADB") or "malformed" in text:
+        return f"{db}: damaged database: {text}: {recover_hint(db)}"
+    if name.startswith(("SQLITE_BUSY", "SQLITE_LOCKED")) or "locked" in text:
+        return f"{db}: in use by another process ({text}): wait for it to finish"
+    if name.startswith(("SQLITE_IOERR", "SQLITE_CANTOPEN", "SQLITE_PERM", "SQLITE_NOMEM")):
+        return f"{db}: cannot read ({text})"
+    return None
 
 
 # The columns the report reads, with their kind: "int", "real", "text", "bool" (0 or 1), "id"
@@ -96,6 +117,9 @@ def _rows(con, db, sql, table):
             column = text.split("column ", 1)[1].split(" with", 1)[0] if "column " in text else "?"
             raise BadDatabase(f"{db}: damaged database: table {table}: column {column}: a text value is not "
                               "UTF-8") from None
+        problem = _sqlite_problem(db, e)
+        if problem:
+            raise BadDatabase(problem) from None
         raise BadDatabase(f"{db}: table {table}: {e} (expected m3p's schema, profiles/STUDIES.md)") from None
 
 
@@ -134,7 +158,7 @@ def load(db_path):
     try:
         return _load(con, db_path)
     except sqlite3.Error as e:
-        raise BadDatabase(f"{db_path}: damaged database: {e}") from None
+        raise BadDatabase(_sqlite_problem(db_path, e) or f"{db_path}: damaged database: {e}") from None
     except UnicodeDecodeError as e:
         raise BadDatabase(f"{db_path}: damaged database: a text value is not UTF-8 ({e.reason} at byte "
                           f"{e.start})") from None
@@ -147,7 +171,7 @@ def _load(con, db):
     check = [r[0] for r in con.execute("PRAGMA quick_check")]
     if check != ["ok"]:
         raise BadDatabase(f"{db}: damaged database: SQLite's quick_check says {check[0]!r:.120}"
-                          + (f" (and {len(check) - 1} more)" if len(check) > 1 else ""))
+                          + (f" (and {len(check) - 1} more)" if len(check) > 1 else "") + f": {recover_hint(db)}")
     _require_columns(con, db, "meta", ["key", "value"])
     version = con.execute("SELECT value FROM meta WHERE key='schema_version'").fetchone()
     if version is None or version[0] not in SCHEMA_VERSIONS:

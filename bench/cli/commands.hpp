@@ -1,7 +1,8 @@
 #pragma once
 // The subcommands of `m3p`, one function pair each: Add* declares the options on the CLI11 app,
 // Run* runs the command after parsing. Commands are thin: they turn options into library calls
-// (core/, bench/study, bench/store) and print. Exit codes: 0 success, 1 internal error, 2 bad input.
+// (core/, bench/study, bench/store) and print. Exit codes: 0 success, 1 internal error, 2 bad input
+// (a damaged results database and a full disk included; bench/cli/main.cpp).
 
 #include <CLI/CLI.hpp>
 #include <cstdint>

@@ -90,7 +90,7 @@ int MakeReport(const std::string& db, const std::string& out_dir, bool quiet) {
   const int rc = WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   if (rc == 0) {
     std::cout << "Report: " << out_dir << "/index.html (and " << out_dir << "/report.md)\n";
-  } else {
+  } else if (rc != 2) {  // 2: the script printed the one line naming the database and what is wrong
     std::cerr << "m3p: the report script failed (exit code " << rc << "): " << python << ' ' << script << '\n';
   }
   return rc == 2 ? 2 : (rc == 0 ? 0 : 1);

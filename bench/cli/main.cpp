@@ -5,10 +5,14 @@
 //   m3p merge / export / report    results databases: join shards, OMPL's benchmark log, the report
 //   m3p scenarios / params / columns   what m3p has: built-in scenarios, planners, beliefs, parameters and
 //                  presets, the results database's trial columns
-// Exit codes: 0 success, 1 internal error, 2 bad input (one line naming file, field and expectation).
+// Exit codes: 0 success, 1 internal error (m3p's own bug), 2 bad input (one line naming file, field and
+// expectation) or a file or machine problem the user fixes: a results database that is not one, is
+// damaged, unreadable or locked, a full disk; 128 + N when a study was stopped by signal N (130
+// SIGINT, 143 SIGTERM).
 
 #include <CLI/CLI.hpp>
 #include <iostream>
+#include <optional>
 #include <set>
 #include <string>
 
@@ -17,6 +21,7 @@
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/params.hpp"
 #include "m3p/sim/registry.hpp"
+#include "store/sqlite.hpp"
 #include "store/trial_columns.hpp"
 
 int main(int argc, char** argv) {
@@ -92,6 +97,14 @@ int main(int argc, char** argv) {
   } catch (const m3p::InputError& e) {
     std::cerr << "m3p: " << e.what() << '\n';
     return 2;
+  } catch (const m3p::store::SqliteError& e) {
+    // The database file's fault or the machine's (store/sqlite.hpp), or else m3p's.
+    if (const std::optional<std::string> line = m3p::store::DescribeFileProblem(e)) {
+      std::cerr << "m3p: " << *line << '\n';
+      return 2;
+    }
+    std::cerr << "m3p: internal error: " << e.what() << '\n';
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "m3p: internal error: " << e.what() << '\n';
     return 1;

@@ -3,6 +3,7 @@
 // to a Slurm cluster instead: a job array over its shards and a dependent merge job
 // (bench/study/slurm.hpp, profiles/SLURM.md).
 
+#include <signal.h>
 #include <sys/stat.h>
 #include <unistd.h>
 
@@ -44,6 +45,7 @@ struct StudyOptions {
   bool no_report = false;
   bool no_pictures = false;
   bool quiet = false;
+  int trial_memory_mb = 0;  // 0: the profile's limits.trial_memory_mb
   // Slurm (the "Slurm" option group)
   bool slurm = false;
   int shards = 0;
@@ -74,6 +76,9 @@ std::shared_ptr<StudyOptions> AddStudyCommands(CLI::App* app) {
   s->add_flag("--no-report", o->no_report, "Do not write the report at the end");
   s->add_flag("--no-pictures", o->no_pictures, "Do not store representative episode pictures");
   s->add_flag("--quiet", o->quiet, "Print only errors and the report's location");
+  s->add_option("--trial-memory-mb", o->trial_memory_mb,
+                "Memory limit per trial, MiB of address space (replaces the profile's limits.trial_memory_mb); a "
+                "trial past it is a `memory` row");
   CLI::Option_group* slurm = s->add_option_group(
       "Slurm",
       "Submit the study to a Slurm cluster: a job array over its shards, then a merge job (profiles/SLURM.md)");
@@ -156,6 +161,28 @@ std::vector<std::string> ActiveJobs(const study::SlurmLayout& layout) {
 void WriteScript(const std::string& path, const std::string& text) {
   WriteFileAtomically(path, text, "--slurm");
   chmod(path.c_str(), 0755);
+}
+
+// The command that continues a stopped study: what chose its trials (profile, --trials, --threads,
+// --shard), where it writes (--out, --db), and --resume.
+std::string ResumeCommand(const StudyOptions& o, const std::string& db) {
+  std::string c = "m3p study " + o.profile;
+  if (o.trials > 0) c += " --trials " + std::to_string(o.trials);
+  if (o.threads > 0) c += " --threads " + std::to_string(o.threads);
+  if (!o.shard.empty()) c += " --shard " + o.shard;
+  if (o.trial_memory_mb > 0) c += " --trial-memory-mb " + std::to_string(o.trial_memory_mb);
+  if (!o.out.empty()) c += " --out " + o.out;
+  return c + " --db " + db + " --resume";
+}
+
+// How many trials of this profile and commit the database holds (-1 when it cannot be read).
+int StoredTrials(const std::string& db, const study::StudyProfile& profile) {
+  try {
+    store::ResultsDb r(db, false, store::ResultsDb::Open::kAsIs);
+    return static_cast<int>(r.StoredTrialKeys(study::ProfileHash(profile.text), study::BuildGitState().commit).size());
+  } catch (const std::exception&) {
+    return -1;
+  }
 }
 
 void RemoveDatabase(const std::string& path) {
@@ -343,7 +370,12 @@ int RunStudyCommands(const StudyOptions& o) {
   if (!o.slurm) {
     for (const char* opt : {"--shards", "--partition", "--time", "--cpus-per-task", "--dry-run"})
       if (o.study->count(opt) > 0) throw InputError("command line", opt, "only with --slurm");
+  } else if (o.study->count("--trial-memory-mb") > 0) {
+    throw InputError("command line", "--trial-memory-mb",
+                     "with --slurm set the profile's limits.trial_memory_mb (the array tasks run the profile)");
   }
+  if (o.study->count("--trial-memory-mb") > 0 && (o.trial_memory_mb < 1 || o.trial_memory_mb > (1 << 24)))
+    throw InputError("command line", "--trial-memory-mb", "expected a number of MiB in [1, 16777216]");
   if (o.study->count("--jobs") > 0 && (o.jobs < 1 || o.jobs > kMaxThreads))
     throw InputError("command line", "--jobs", "expected a number in [1, " + std::to_string(kMaxThreads) + "]");
   if (o.threads < 0 || o.threads > kMaxThreads)
@@ -374,6 +406,16 @@ int RunStudyCommands(const StudyOptions& o) {
   // A given --out must be in an existing directory, so that a typo does not grow a tree.
   if (o.out.empty() && !std::filesystem::exists("studies")) std::filesystem::create_directory("studies");
   CheckOutputDirectory(out_dir, "--out");
+  // A study is resumed only into a results database that is whole: one that is not one, or is
+  // damaged, is refused (exit 2, naming what is wrong) before anything is written, and left as it is.
+  if (o.resume && std::filesystem::is_regular_file(db)) {
+    if (std::filesystem::file_size(db) == 0)
+      throw InputError(db, "--db",
+                       "an empty file, not an m3p results database: nothing to resume (remove it, or pass --fresh)");
+    store::ResultsDb existing(db, false, store::ResultsDb::Open::kAsIs);
+    existing.CheckIntegrity();
+    existing.CheckReferences();
+  }
   std::filesystem::create_directories(out_dir);
   if (std::filesystem::exists(db)) {
     if (std::filesystem::is_directory(db)) throw InputError(db, "--db", "expected a file path, got a directory");
@@ -407,11 +449,31 @@ int RunStudyCommands(const StudyOptions& o) {
   ro.progress_tty = isatty(STDOUT_FILENO) != 0;
   ro.quiet = o.quiet;
   ro.command_line = g_command_line;
-  const study::RunSummary summary = study::RunStudy(profile, scenarios, ro, std::cout);
+  if (o.trial_memory_mb > 0) ro.trial_memory_mb = o.trial_memory_mb;
+  study::RunSummary summary;
+  try {
+    summary = study::RunStudy(profile, scenarios, ro, std::cout);
+  } catch (const store::SqliteError& e) {
+    if (e.code() != SQLITE_FULL) throw;
+    summary.disk_full = true;  // before any trial (the study's or a configuration's row)
+    summary.disk_error = e.message();
+  }
+  if (summary.disk_full) {
+    // Exit code 2: the machine's problem, which the user fixes; the trials committed are intact.
+    const int stored = StoredTrials(db, profile);
+    std::cerr << "m3p: disk full: " << summary.run << " trial(s) of this run saved in " << db
+              << (stored >= 0 ? Format(" (%d of the study's trials stored)", stored) : std::string())
+              << (summary.lost_in_flight > 0 ? Format(", %d in flight lost", summary.lost_in_flight) : std::string())
+              << " (" << summary.disk_error << "); free space and continue with: " << ResumeCommand(o, db) << '\n';
+    return 2;
+  }
   if (summary.interrupted) {
-    std::cout << "Interrupted after " << summary.run << " trials; they are stored in " << db
-              << ". Continue with: m3p study " << o.profile << " --db " << db << " --resume\n";
-    return 130;
+    const char* name = summary.signal == SIGINT ? "SIGINT" : summary.signal == SIGTERM ? "SIGTERM" : "a signal";
+    std::cerr << "m3p: interrupted by " << name << ": " << summary.run << " trial(s) of this run saved in " << db;
+    if (summary.interrupted_rows > 0)
+      std::cerr << ", " << summary.interrupted_rows << " in flight stored as interrupted (--resume re-runs them)";
+    std::cerr << "; continue with: " << ResumeCommand(o, db) << '\n';
+    return 128 + summary.signal;
   }
   const study::GitState git = study::BuildGitState();
   if (!o.quiet) {
@@ -421,7 +483,7 @@ int RunStudyCommands(const StudyOptions& o) {
               << "steps of the recovery, correct trials only):\n"
               << study::SummaryTable(db, study::ProfileHash(profile.text), git.commit);
     if (summary.failed > 0)
-      std::cout << summary.failed << " trial(s) failed (crash, error or timeout): they are rows with their reason.\n";
+      std::cout << summary.failed << " trial(s) failed (crash, error, timeout or memory): they are rows with their reason.\n";
   }
   if (!o.no_report && !shard) {
     const std::string report_dir = out_dir + "/report";

@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "m3p/common/error.hpp"
 #include "store/results_db.hpp"
 
 namespace m3p::store {
@@ -34,13 +35,14 @@ std::string Cell(const Statement& st, int i) {
 
 std::vector<std::string> ExportOmplLog(const std::string& db_path, const std::string& log_path) {
   ResultsDb db(db_path, false, ResultsDb::Open::kAsIs);  // read only: an older database stays as it is
+  db.CheckIntegrity();  // a damaged database is refused before any log is written
   // The machine and the first study's profile, for the header blocks.
   std::string host, cpu, profile, started, version;
   {
     Statement st = db.db().Prepare(
         "SELECT host, cpu_model, cores, profile_text, started_at, m3p_version, git_commit FROM studies ORDER BY id "
         "LIMIT 1");
-    if (!st.Step()) throw std::runtime_error(db_path + ": no study in this database");
+    if (!st.Step()) throw InputError(db_path, "", "holds no study: nothing to export");
     host = st.Text(0);
     cpu = st.Text(1) + " (" + std::to_string(st.Int(2)) + " cores)";
     profile = st.Text(3);

@@ -2,6 +2,7 @@
 
 #include "store/trial_columns.hpp"
 
+#include <cstdlib>
 #include <ctime>
 #include <filesystem>
 #include <nlohmann/json.hpp>
@@ -96,6 +97,16 @@ Value ColumnValue(const Statement& st, int i) {
 
 using Json = nlohmann::json;
 
+// A trial that is stored for real replaces the `interrupted` placeholders of its key left by a
+// stopped run of the same study (profile hash and commit): a study holds one row per trial.
+void DeleteInterrupted(Database& db, const std::string& key, std::int64_t study_id) {
+  Statement st = db.Prepare(
+      "DELETE FROM trials WHERE trial_key = ? AND status = 'interrupted' AND study_id IN (SELECT s.id FROM studies s "
+      "JOIN studies me ON me.id = ? WHERE s.profile_hash = me.profile_hash AND s.git_commit = me.git_commit)");
+  st.Bind(1, key).Bind(2, study_id);
+  st.Run();
+}
+
 }  // namespace
 
 std::vector<std::string> TrialColumnsAddedAfter(int version) {
@@ -125,28 +136,88 @@ const std::set<std::string>& NonDeterministicTrialColumns() {
 }
 
 ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path, create) {
-  db_.Exec("PRAGMA journal_mode=WAL; PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
-  bool has_meta = false;
+  // WAL is a property of the file, set when m3p creates it; a database opened without `create` is
+  // only read (merge's inputs, export, the summary) or upgraded, and is not switched.
+  if (create) db_.Exec("PRAGMA journal_mode=WAL");
+  db_.Exec("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
+  ApplyFaultInjection();
+  std::set<std::string> tables;
   {
-    Statement st = db_.Prepare("SELECT count(*) FROM sqlite_master WHERE type='table' AND name='meta'");
-    if (st.Step()) has_meta = st.Int(0) > 0;
+    Statement st = db_.Prepare("SELECT name FROM sqlite_master WHERE type='table'");
+    while (st.Step()) tables.insert(st.Text(0));
   }
-  if (!has_meta) {
+  if (!tables.count("meta")) {
     Statement st = db_.Prepare("SELECT count(*) FROM sqlite_master");
     const bool empty = st.Step() && st.Int(0) == 0;
-    if (!empty) throw SqliteError(path + ": not an m3p results database (no meta table)");
+    if (!empty) throw NotAResultsDatabase(path, "not an m3p results database (no meta table)");
+    // Nothing in it: an empty file (or an SQLite database without tables) is made a results
+    // database only where m3p creates one; read as an input it is refused, never written.
+    if (!create)
+      throw NotAResultsDatabase(path, std::filesystem::file_size(path) == 0
+                                          ? "an empty file, not an m3p results database"
+                                          : "an SQLite database without tables, not an m3p results database");
     CreateSchema();
     schema_version_ = kSchemaVersion;
     return;
   }
   {
     Statement st = db_.Prepare("SELECT value FROM meta WHERE key='schema_version'");
-    schema_version_ = st.Step() ? std::stoi(st.Text(0)) : 0;
+    const std::string text = st.Step() ? st.Text(0) : "";
+    schema_version_ = 0;
+    if (!text.empty() && text.size() < 4 && text.find_first_not_of("0123456789") == std::string::npos)
+      schema_version_ = std::stoi(text);
   }
   if (schema_version_ < 1 || schema_version_ > kSchemaVersion)
-    throw SqliteError(path + ": results schema version " + std::to_string(schema_version_) +
-                      ", this m3p reads versions 1 to " + std::to_string(kSchemaVersion));
+    throw NotAResultsDatabase(path, "results schema version " + std::to_string(schema_version_) +
+                                        ", this m3p reads versions 1 to " + std::to_string(kSchemaVersion));
+  std::string missing;
+  for (const char* t : {"studies", "configurations", "config_params", "trials", "replans", "mode_counts", "pictures"})
+    if (!tables.count(t)) missing += (missing.empty() ? "" : ", ") + std::string(t);
+  if (!missing.empty())
+    throw NotAResultsDatabase(path, "not an m3p results database: no table(s) " + missing +
+                                        " (expected the schema of profiles/STUDIES.md)");
   if (schema_version_ < kSchemaVersion && mode == Open::kUpgrade) Upgrade();
+}
+
+void ResultsDb::CheckIntegrity() {
+  Statement st = db_.Prepare("PRAGMA quick_check");
+  std::string first;
+  int problems = 0;
+  while (st.Step()) {
+    const std::string line = st.Text(0);
+    if (line == "ok") continue;
+    if (problems++ == 0) first = line;
+  }
+  if (problems == 0) return;
+  const std::string what = "SQLite's quick_check: " + first.substr(0, 120) +
+                           (problems > 1 ? " (and " + std::to_string(problems - 1) + " more)" : "");
+  throw SqliteError(db_.path() + ": damaged database: " + what, SQLITE_CORRUPT, db_.path(), what);
+}
+
+void ResultsDb::CheckReferences() {
+  Statement st = db_.Prepare("SELECT \"table\", count(*) FROM pragma_foreign_key_check GROUP BY 1 ORDER BY 1");
+  std::string tables;
+  std::int64_t rows = 0;
+  while (st.Step()) {
+    tables += (tables.empty() ? "" : ", ") + st.Text(0);
+    rows += st.Int(1);
+  }
+  if (rows == 0) return;
+  throw NotAResultsDatabase(db_.path(), "damaged database: " + std::to_string(rows) + " row(s) of " + tables +
+                                            " refer to rows that are not there (a database recovered from "
+                                            "damage?): `m3p merge whole.db " +
+                                            db_.path() + "` copies its whole trials into a new database");
+}
+
+void ResultsDb::ApplyFaultInjection() {
+  // Test-only (profiles/STUDIES.md, "Faults"): M3P_FAULT_DB_MAX_PAGES caps the file at that many
+  // pages, so that SQLite answers SQLITE_FULL ("database or disk is full") exactly as on a full disk.
+  const char* pages = std::getenv("M3P_FAULT_DB_MAX_PAGES");
+  if (!pages || !*pages) return;
+  char* end = nullptr;
+  const long long n = std::strtoll(pages, &end, 10);
+  if (*end != '\0' || n < 1) throw std::runtime_error("M3P_FAULT_DB_MAX_PAGES: expected a page count >= 1");
+  db_.Exec("PRAGMA max_page_count = " + std::to_string(n));
 }
 
 void ResultsDb::Upgrade() {
@@ -268,7 +339,7 @@ std::set<std::string> ResultsDb::StoredTrialKeys(const std::string& profile_hash
   std::set<std::string> keys;
   Statement st = db_.Prepare(
       "SELECT t.trial_key FROM trials t JOIN studies s ON s.id = t.study_id WHERE s.profile_hash = ? AND "
-      "s.git_commit = ?");
+      "s.git_commit = ? AND t.status != 'interrupted'");
   st.Bind(1, profile_hash).Bind(2, git_commit);
   while (st.Step()) keys.insert(st.Text(0));
   return keys;
@@ -291,6 +362,7 @@ void ResultsDb::InsertTrial(std::int64_t study_id, const TrialResult& t) {
   }
   if (!t.record_json.empty()) row.emplace_back("record_json", t.record_json);
   Transaction tx(db_);
+  if (t.status != "interrupted") DeleteInterrupted(db_, t.key, study_id);
   const std::int64_t trial_id = InsertRow("trials", row);
   if (!record.is_null()) {
     const Json& rec = t.mission == "full" ? record.at("recovery") : record;
@@ -389,17 +461,22 @@ std::string AsText(const Value& v) {
 }  // namespace
 
 void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string>& inputs) {
+  for (const std::string& in_path : inputs) {
+    if (std::filesystem::exists(out_path) && std::filesystem::equivalent(in_path, out_path))
+      throw NotAResultsDatabase(in_path, "cannot merge a database into itself");
+    ResultsDb in(in_path, false, Open::kAsIs);
+    in.CheckIntegrity();
+  }
   ResultsDb out(out_path, true);
   // Trials already in the output, by (key, profile hash, commit).
   std::set<std::string> have;
   {
     Statement st = out.db_.Prepare(
-        "SELECT t.trial_key, s.profile_hash, s.git_commit FROM trials t JOIN studies s ON s.id = t.study_id");
+        "SELECT t.trial_key, s.profile_hash, s.git_commit FROM trials t JOIN studies s ON s.id = t.study_id WHERE "
+        "t.status != 'interrupted'");
     while (st.Step()) have.insert(st.Text(0) + "\n" + st.Text(1) + "\n" + st.Text(2));
   }
   for (const std::string& in_path : inputs) {
-    if (std::filesystem::equivalent(in_path, out_path))
-      throw SqliteError(in_path + ": cannot merge a database into itself");
     ResultsDb in(in_path, false, Open::kAsIs);  // an input is read, never upgraded
     Transaction tx(out.db_);
     std::map<std::int64_t, std::int64_t> study_id, config_id, trial_id;
@@ -442,13 +519,22 @@ void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string
     for (Row r : ReadRows(in.db_, "SELECT * FROM trials ORDER BY id")) {
       const std::int64_t old = AsInt(Take(&r, "id"));
       const std::int64_t old_study = AsInt(Take(&r, "study_id"));
-      std::string key;
-      for (const auto& [k, v] : r)
+      std::string key, status;
+      for (const auto& [k, v] : r) {
         if (k == "trial_key") key = AsText(v);
+        if (k == "status") status = AsText(v);
+      }
+      if (status == "interrupted") continue;  // a placeholder: the trial did not run to its end
+      // A row whose study or configuration is not there (a database recovered from damage) is left
+      // out: only whole trials are merged.
+      const auto new_study = study_id.find(old_study);
+      if (new_study == study_id.end()) continue;
+      const Value cfg = Take(&r, "configuration_id");
+      if (std::holds_alternative<std::int64_t>(cfg) && !config_id.count(AsInt(cfg))) continue;
       const std::string ident = key + "\n" + study_identity[old_study];
       if (!have.insert(ident).second) continue;  // already merged (a re-run shard)
-      Put(&r, "study_id", study_id.at(old_study));
-      const Value cfg = Take(&r, "configuration_id");
+      Put(&r, "study_id", new_study->second);
+      DeleteInterrupted(out.db_, key, new_study->second);
       if (std::holds_alternative<std::int64_t>(cfg)) Put(&r, "configuration_id", config_id.at(AsInt(cfg)));
       if (in.schema_version_ < kSchemaVersion) {  // the columns added since, from the record
         std::string mission, record;
@@ -472,7 +558,11 @@ void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string
     for (Row r : ReadRows(in.db_, "SELECT * FROM pictures ORDER BY id")) {
       Take(&r, "id");
       const Value s = Take(&r, "study_id");
-      if (std::holds_alternative<std::int64_t>(s)) Put(&r, "study_id", study_id.at(AsInt(s)));
+      if (std::holds_alternative<std::int64_t>(s)) {
+        const auto it = study_id.find(AsInt(s));
+        if (it == study_id.end()) continue;
+        Put(&r, "study_id", it->second);
+      }
       out.InsertRow("pictures", r);
     }
     tx.Commit();

@@ -8,7 +8,7 @@
 //   configurations  one row per planner configuration (name + fingerprint): preset, overrides, and
 //                   every parameter value (config_params)
 //   trials          one row per trial: its key, scenario, mission, kidnap, configuration, seed, threads,
-//                   status (ok, error, crash, timeout) and every field of the episode record as typed
+//                   status (ok, error, crash, timeout, memory, interrupted) and every field of the episode record as typed
 //                   columns (plus the whole record as JSON), with how it ran (host, jobs, concurrent
 //                   trials, peak memory)
 //   replans         one row per replan of a trial
@@ -83,7 +83,7 @@ struct TrialResult {
   std::int64_t configuration_id = 0;
   std::uint64_t seed = 0;
   int threads = 1;
-  std::string status = "ok";  ///< ok, error, crash, timeout
+  std::string status = "ok";  ///< ok, error, crash, timeout, memory, interrupted
   std::string error;
   std::string record_json;
   double wall_s = 0.0;  ///< the child process, end to end
@@ -102,11 +102,20 @@ class ResultsDb {
   /// columns added and filled from each trial's record_json), so trials can be added to it.
   /// kAsIs: it is left as it is (merge's inputs); schema_version() says what it holds.
   enum class Open { kUpgrade, kAsIs };
-  /// Opens `path`, creating it and its schema when `create`; checks the schema version (1 to
-  /// kSchemaVersion are read).
+  /// Opens `path`, creating it and its schema when `create` (an empty file too); checks the schema
+  /// version (1 to kSchemaVersion are read) and the tables. Throws NotAResultsDatabase for an SQLite
+  /// file that is not one (an empty file opened without `create` included), SqliteError for one that
+  /// is not SQLite's or is damaged (DescribeFileProblem() says which).
   ResultsDb(const std::string& path, bool create, Open mode = Open::kUpgrade);
 
   int schema_version() const { return schema_version_; }
+  /// SQLite's quick_check of the whole file; throws SqliteError (SQLITE_CORRUPT) naming the first
+  /// problem. Merge's inputs, export and a resumed study are checked before anything is written.
+  void CheckIntegrity();
+  /// Every row's references (trials to studies and configurations, replans and mode counts to
+  /// trials) are there; throws NotAResultsDatabase naming the tables otherwise. A resumed study adds
+  /// to a database only when they are.
+  void CheckReferences();
 
   Database& db() { return db_; }
 
@@ -128,11 +137,14 @@ class ResultsDb {
   /// ones once), trials with their replans and mode counts, pictures. A trial already present for
   /// the same profile hash and commit is not copied twice. An older input is read as it is (not
   /// upgraded): its trials get the newer columns from their record_json; an older `out` is upgraded.
+  /// Every input is opened and checked (CheckIntegrity) before `out` is opened, so a damaged input
+  /// leaves `out` as it was (and creates no new one). Interrupted placeholders are not copied.
   static void Merge(const std::string& out, const std::vector<std::string>& inputs);
 
  private:
   void CreateSchema();
   void Upgrade();
+  void ApplyFaultInjection();
   std::int64_t InsertRow(const std::string& table, const Row& row);
   Database db_;
   int schema_version_ = kSchemaVersion;

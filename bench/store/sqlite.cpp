@@ -1,15 +1,85 @@
 #include "store/sqlite.hpp"
 
+#include <cstring>
+
 namespace m3p::store {
+
+namespace {
+
+// The errno behind an open or I/O error ("Permission denied"), else "".
+std::string SystemError(int code, int sys_errno) {
+  if (sys_errno == 0) return "";
+  if (code != SQLITE_CANTOPEN && code != SQLITE_IOERR && code != SQLITE_PERM && code != SQLITE_READONLY &&
+      code != SQLITE_FULL)
+    return "";
+  return std::strerror(sys_errno);
+}
+
+// The error of the call that returned `rc` on `db`: "<prefix><SQLite's message><suffix>".
+SqliteError MakeError(sqlite3* db, int rc, const std::string& path, const std::string& prefix,
+                      const std::string& suffix = {}) {
+  const std::string message = db ? sqlite3_errmsg(db) : sqlite3_errstr(rc);
+  return SqliteError(prefix + message + suffix, rc, path, message, db ? sqlite3_system_errno(db) : 0);
+}
+
+// The path as one shell word.
+std::string ShellWord(const std::string& s) {
+  if (!s.empty() && s.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789_+-=.,/:@%") ==
+                        std::string::npos)
+    return s;
+  std::string q = "'";
+  for (char c : s) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+}  // namespace
+
+std::string RecoverHint(const std::string& path) {
+  // Debian 12's sqlite3 has no .recover (built without the sqlite_dbpage table): .dump writes what
+  // is still readable and ends with ROLLBACK at the damage, which the sed makes a COMMIT.
+  return "SQLite may recover what is readable with `sqlite3 " + ShellWord(path) +
+         " .dump | sed '$s/^ROLLBACK;.*/COMMIT;/' | sqlite3 fixed.db`";
+}
+
+std::optional<std::string> DescribeFileProblem(const SqliteError& e) {
+  if (dynamic_cast<const NotAResultsDatabase*>(&e)) return std::string(e.what());
+  const std::string& path = e.path().empty() ? std::string("the results database") : e.path();
+  const std::string sys = SystemError(e.code(), e.sys_errno());
+  const std::string why = "(" + e.message() + (sys.empty() ? "" : ": " + sys) + ")";
+  switch (e.code()) {
+    case SQLITE_NOTADB:
+      return path + ": not an SQLite database " + why;
+    case SQLITE_CORRUPT:
+      return path + ": damaged database " + why + ": " + RecoverHint(path);
+    case SQLITE_FULL:
+      return path + ": disk full " + why;
+    case SQLITE_CANTOPEN:
+      return path + ": cannot open " + why;
+    case SQLITE_PERM:
+    case SQLITE_AUTH:
+      return path + ": permission denied " + why;
+    case SQLITE_READONLY:
+      return path + ": cannot write " + why;
+    case SQLITE_IOERR:
+      return path + ": cannot read or write " + why;
+    case SQLITE_BUSY:
+    case SQLITE_LOCKED:
+      return path + ": in use by another process " + why + ": wait for it to finish";
+    case SQLITE_NOMEM:
+      return path + ": out of memory " + why;
+    default:
+      return std::nullopt;
+  }
+}
 
 Database::Database(const std::string& path, bool create) : path_(path) {
   const int flags = SQLITE_OPEN_READWRITE | (create ? SQLITE_OPEN_CREATE : 0) | SQLITE_OPEN_NOMUTEX;
   const int rc = sqlite3_open_v2(path.c_str(), &db_, flags, nullptr);
   if (rc != SQLITE_OK) {
-    const std::string msg = db_ ? sqlite3_errmsg(db_) : sqlite3_errstr(rc);
+    const SqliteError error = MakeError(db_, rc, path, path + ": ");
     sqlite3_close(db_);
     db_ = nullptr;
-    throw SqliteError(path + ": " + msg);
+    throw error;
   }
   sqlite3_busy_timeout(db_, 10000);
 }
@@ -21,13 +91,14 @@ void Database::Exec(const std::string& sql) {
   if (sqlite3_exec(db_, sql.c_str(), nullptr, nullptr, &err) != SQLITE_OK) {
     const std::string msg = err ? err : "unknown error";
     sqlite3_free(err);
-    throw SqliteError(path_ + ": " + msg + " in: " + sql.substr(0, 200));
+    throw SqliteError(path_ + ": " + msg + " in: " + sql.substr(0, 200), sqlite3_errcode(db_), path_, msg,
+                      sqlite3_system_errno(db_));
   }
 }
 
-Statement Database::Prepare(const std::string& sql) { return Statement(db_, sql); }
+Statement Database::Prepare(const std::string& sql) { return Statement(db_, sql, path_); }
 
-Statement::Statement(sqlite3* db, const std::string& sql) : db_(db), sql_(sql) {
+Statement::Statement(sqlite3* db, const std::string& sql, std::string path) : db_(db), sql_(sql), path_(std::move(path)) {
   Check(sqlite3_prepare_v2(db_, sql.c_str(), static_cast<int>(sql.size()), &st_, nullptr), "prepare");
 }
 
@@ -35,7 +106,8 @@ Statement::~Statement() { sqlite3_finalize(st_); }
 
 void Statement::Check(int rc, const char* what) const {
   if (rc == SQLITE_OK || rc == SQLITE_ROW || rc == SQLITE_DONE) return;
-  throw SqliteError(std::string("sqlite ") + what + ": " + sqlite3_errmsg(db_) + " in: " + sql_.substr(0, 200));
+  throw MakeError(db_, rc, path_, (path_.empty() ? "" : path_ + ": ") + "sqlite " + what + ": ",
+                  " in: " + sql_.substr(0, 200));
 }
 
 Statement& Statement::Bind(int i, std::int64_t v) {

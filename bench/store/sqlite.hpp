@@ -1,7 +1,9 @@
 #pragma once
 // A thin RAII layer over SQLite's C API (Debian's libsqlite3): a connection, prepared statements
 // with typed binds and columns, and transactions. Errors throw SqliteError with SQLite's message
-// and the statement's text.
+// and the statement's text, its result code and the database's path; DescribeFileProblem() turns
+// the errors that are the file's or the machine's (not a database, damaged, unreadable, a full disk)
+// into the one line the command line prints with exit code 2.
 
 #include <sqlite3.h>
 
@@ -10,14 +12,51 @@
 #include <stdexcept>
 #include <string>
 #include <string_view>
+#include <utility>
 #include <vector>
 
 namespace m3p::store {
 
 class SqliteError : public std::runtime_error {
  public:
-  using std::runtime_error::runtime_error;
+  /// `code`: SQLite's primary result code (SQLITE_CORRUPT, SQLITE_FULL, ...; extended codes are
+  /// reduced to it); `path`: the database file as it was given; `message`: SQLite's own text;
+  /// `sys_errno`: the errno of the failed system call behind an I/O or open error (0 if none).
+  SqliteError(const std::string& what, int code = SQLITE_ERROR, std::string path = {}, std::string message = {},
+              int sys_errno = 0)
+      : std::runtime_error(what),
+        code_(code & 0xff),
+        path_(std::move(path)),
+        message_(std::move(message)),
+        sys_errno_(sys_errno) {}
+  int code() const { return code_; }
+  const std::string& path() const { return path_; }
+  const std::string& message() const { return message_; }
+  int sys_errno() const { return sys_errno_; }
+
+ private:
+  int code_;
+  std::string path_, message_;
+  int sys_errno_;
 };
+
+/// A file that SQLite reads but that is not an m3p results database (no meta table, a schema
+/// version this m3p does not know, tables missing): bad input.
+class NotAResultsDatabase : public SqliteError {
+ public:
+  NotAResultsDatabase(const std::string& path, const std::string& what)
+      : SqliteError(path + ": " + what, SQLITE_ERROR, path, what) {}
+};
+
+/// How to recover what is readable of the damaged database at `path` with Debian's sqlite3 CLI.
+std::string RecoverHint(const std::string& path);
+
+/// The one line (without a trailing newline) for an error that is the database file's or the
+/// machine's, not m3p's: "PATH: not an SQLite database (file is not a database)", "PATH: damaged
+/// database (database disk image is malformed): SQLite may recover what is readable with ..."
+/// (RecoverHint), "PATH: disk full (...)", cannot open / read / write, locked by another
+/// process, or NotAResultsDatabase's text. nullopt for anything else (m3p's own bug: SQL it got wrong).
+std::optional<std::string> DescribeFileProblem(const SqliteError& e);
 
 class Statement;
 
@@ -43,9 +82,12 @@ class Database {
 
 class Statement {
  public:
-  Statement(sqlite3* db, const std::string& sql);
+  /// `path` names the database in errors.
+  Statement(sqlite3* db, const std::string& sql, std::string path = {});
   ~Statement();
-  Statement(Statement&& o) noexcept : db_(o.db_), st_(o.st_), sql_(std::move(o.sql_)) { o.st_ = nullptr; }
+  Statement(Statement&& o) noexcept : db_(o.db_), st_(o.st_), sql_(std::move(o.sql_)), path_(std::move(o.path_)) {
+    o.st_ = nullptr;
+  }
   Statement(const Statement&) = delete;
   Statement& operator=(const Statement&) = delete;
 
@@ -84,6 +126,7 @@ class Statement {
   sqlite3* db_;
   sqlite3_stmt* st_ = nullptr;
   std::string sql_;
+  std::string path_;
 };
 
 /// BEGIN IMMEDIATE ... COMMIT, rolled back when destroyed without Commit().

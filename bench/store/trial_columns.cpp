@@ -99,7 +99,8 @@ const std::vector<TrialColumn> kColumns = {
     TRIAL("seed", "INTEGER", "", true, "the run seed", static_cast<std::int64_t>(v.trial->seed)),
     TRIAL("threads", "INTEGER", "", true, "threads inside the trial", static_cast<std::int64_t>(v.trial->threads)),
     TRIAL("status", "TEXT", "", true,
-          "ok, error (an exception: its message), crash (a signal or no result: stderr's tail), timeout",
+          "ok, error (an exception: its message), crash (a signal or no result: stderr's tail), timeout, memory "
+          "(past the trial memory limit), interrupted (running when the study was stopped; --resume re-runs it)",
           v.trial->status),
     TRIAL("error", "TEXT", "", true, "what went wrong, for a trial that is not ok", Text(v.trial->error)),
     // --- Outcome ---

@@ -82,11 +82,13 @@ class ProfileReader {
     if (const YAML::Node s = root["set"]) common = Overrides(s, "set");
     StudyLimits limits;
     if (const YAML::Node l = root["limits"]) {
-      ExpectMap(l, "limits", {"recovery_steps", "mission_steps", "trial_timeout_s"});
+      ExpectMap(l, "limits", {"recovery_steps", "mission_steps", "trial_timeout_s", "trial_memory_mb"});
       if (const YAML::Node v = l["recovery_steps"]) limits.recovery_steps = Integer(v, "limits.recovery_steps", 1, 1e8);
       if (const YAML::Node v = l["mission_steps"]) limits.mission_steps = Integer(v, "limits.mission_steps", 1, 1e8);
       if (const YAML::Node v = l["trial_timeout_s"])
         limits.trial_timeout_s = Number(v, "limits.trial_timeout_s", 0.01, 1e7);
+      if (const YAML::Node v = l["trial_memory_mb"])
+        limits.trial_memory_mb = Integer(v, "limits.trial_memory_mb", 1, 1 << 24);
     }
     p.limits = limits;
     if (limits.recovery_steps) common.emplace_back("execution.max_steps", std::to_string(*limits.recovery_steps));

@@ -39,6 +39,9 @@ struct StudyLimits {
   std::optional<int> recovery_steps;  ///< sets execution.max_steps
   std::optional<int> mission_steps;   ///< sets mission.max_steps
   double trial_timeout_s = 600.0;     ///< wall-clock safety net per trial (the trial becomes a `timeout` row)
+  /// The trial process's address space (setrlimit RLIMIT_AS), MiB; past it the trial becomes a
+  /// `memory` row. Unset: no limit.
+  std::optional<int> trial_memory_mb;
 };
 
 struct StudyProfile {

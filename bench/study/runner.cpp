@@ -13,6 +13,8 @@
 #include <cmath>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
+#include <new>
 #include <filesystem>
 #include <fstream>
 #include <map>
@@ -35,8 +37,26 @@ namespace {
 using Clock = std::chrono::steady_clock;
 using Json = nlohmann::json;
 
-volatile sig_atomic_t g_interrupted = 0;
-void OnInterrupt(int) { g_interrupted = 1; }
+volatile sig_atomic_t g_interrupted = 0;  // the signal that stopped the study, 0 while none did
+void OnInterrupt(int sig) { g_interrupted = sig; }
+
+// A child's exit code when the trial ran out of memory (std::bad_alloc under its memory limit): the
+// exit code alone says so, since nothing may allocate any more.
+constexpr int kExitOutOfMemory = 4;
+
+// std::terminate in a trial (an exception through a noexcept frame, or out of a worker thread):
+// out of memory when the exception is std::bad_alloc, otherwise abort() as by default.
+[[noreturn]] void OnTerminateInTrial() {
+  if (const std::exception_ptr e = std::current_exception()) {
+    try {
+      std::rethrow_exception(e);
+    } catch (const std::bad_alloc&) {
+      _exit(kExitOutOfMemory);
+    } catch (...) {
+    }
+  }
+  std::abort();
+}
 
 std::string SignalName(int sig) {
   const char* d = strsignal(sig);
@@ -80,9 +100,11 @@ struct Child {
 };
 
 // Forks a child that runs `work` (returning the payload to send) and exits. The child dies with the
-// parent (PR_SET_PDEATHSIG), so a killed study leaves no orphans.
+// parent (PR_SET_PDEATHSIG), so a killed study leaves no orphans. With `memory_mb`, the child's
+// address space is limited to it (RLIMIT_AS): an allocation past it throws std::bad_alloc, and the
+// child exits with kExitOutOfMemory.
 template <typename Work>
-Child Spawn(const TrialSpec& trial, Work&& work) {
+Child Spawn(const TrialSpec& trial, Work&& work, std::optional<int> memory_mb = std::nullopt) {
   int out[2], err[2];
   if (pipe2(out, O_CLOEXEC) != 0 || pipe2(err, O_CLOEXEC) != 0) throw std::runtime_error("pipe failed");
   std::fflush(nullptr);
@@ -90,7 +112,16 @@ Child Spawn(const TrialSpec& trial, Work&& work) {
   if (pid < 0) throw std::runtime_error(std::string("fork failed: ") + std::strerror(errno));
   if (pid == 0) {
     prctl(PR_SET_PDEATHSIG, SIGKILL);
+    // The parent's handlers are not the child's: a Ctrl-C (the terminal signals the whole process
+    // group) or a SIGTERM ends a trial at once, and the parent stores it as interrupted.
     signal(SIGINT, SIG_DFL);
+    signal(SIGTERM, SIG_DFL);
+    if (memory_mb) {
+      const rlim_t bytes = static_cast<rlim_t>(*memory_mb) << 20;
+      const rlimit limit{bytes, bytes};
+      setrlimit(RLIMIT_AS, &limit);
+      std::set_terminate(OnTerminateInTrial);
+    }
     close(out[0]);
     close(err[0]);
     dup2(err[1], STDERR_FILENO);
@@ -100,6 +131,8 @@ Child Spawn(const TrialSpec& trial, Work&& work) {
     int code = 0;
     try {
       payload = work();
+    } catch (const std::bad_alloc&) {
+      _exit(kExitOutOfMemory);
     } catch (const InputError& e) {
       payload = Json{{"status", "error"}, {"error", std::string("bad input: ") + e.what()}}.dump();
       code = 3;
@@ -211,7 +244,7 @@ std::string LastLines(const std::string& text, std::size_t max_chars = 600) {
 
 // The database row of a finished trial.
 store::TrialResult ToResult(const StudyProfile& profile, const Finished& f, int jobs, std::int64_t config_id,
-                            const std::string& host) {
+                            const std::string& host, std::optional<int> memory_mb) {
   const TrialSpec& t = f.child.trial;
   store::TrialResult r;
   r.key = t.key;
@@ -240,9 +273,19 @@ store::TrialResult ToResult(const StudyProfile& profile, const Finished& f, int 
     r.error = Format("killed after the trial timeout of %g s", profile.limits.trial_timeout_s);
     return r;
   }
+  if (memory_mb && WIFEXITED(f.status) && WEXITSTATUS(f.status) == kExitOutOfMemory) {
+    r.status = "memory";
+    r.error = Format("out of memory: an allocation failed under the trial memory limit of %d MiB (address space, "
+                     "RLIMIT_AS)",
+                     *memory_mb);
+    return r;
+  }
+  // Under a memory limit, a failed allocation in C code (or a stack that cannot grow) is a signal.
+  const std::string limit_note =
+      memory_mb ? Format(" (under the trial memory limit of %d MiB: it may have run out of memory)", *memory_mb) : "";
   if (WIFSIGNALED(f.status)) {
     r.status = "crash";
-    r.error = SignalName(WTERMSIG(f.status)) + (stderr_tail.empty() ? "" : ": " + stderr_tail);
+    r.error = SignalName(WTERMSIG(f.status)) + limit_note + (stderr_tail.empty() ? "" : ": " + stderr_tail);
     return r;
   }
   Json payload;
@@ -251,7 +294,7 @@ store::TrialResult ToResult(const StudyProfile& profile, const Finished& f, int 
   } catch (const std::exception&) {
     r.status = "crash";
     r.error = Format("exit code %d without a result", WIFEXITED(f.status) ? WEXITSTATUS(f.status) : -1) +
-              (stderr_tail.empty() ? "" : ": " + stderr_tail);
+              limit_note + (stderr_tail.empty() ? "" : ": " + stderr_tail);
     return r;
   }
   if (payload.value("status", "") != "ok") {
@@ -499,35 +542,71 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
   sigaction(SIGTERM, &sa, &old_term);
   g_interrupted = 0;
 
+  const std::optional<int> memory_mb = opt.trial_memory_mb ? opt.trial_memory_mb : profile.limits.trial_memory_mb;
   Progress progress(out, opt.progress_tty, opt.quiet, static_cast<int>(todo.size()));
   std::vector<Child> running;
   std::size_t next = 0;
-  while ((next < todo.size() && !g_interrupted) || !running.empty()) {
+  while (!summary.disk_full && ((next < todo.size() && !g_interrupted) || !running.empty())) {
     while (!g_interrupted && next < todo.size() && static_cast<int>(running.size()) < opt.jobs) {
       const TrialSpec& t = todo[next++];
-      running.push_back(Spawn(t, [&] {
-        Pose kidnap;
-        return RunTrialInProcess(profile, scenarios, t, &kidnap);
-      }));
+      running.push_back(Spawn(
+          t,
+          [&] {
+            Pose kidnap;
+            return RunTrialInProcess(profile, scenarios, t, &kidnap);
+          },
+          memory_mb));
       const int n = static_cast<int>(running.size());
       for (Child& c : running) c.concurrent_max = std::max(c.concurrent_max, n);
     }
     if (g_interrupted)
       for (Child& c : running) kill(c.pid, SIGKILL);
-    for (const Finished& f : Collect(&running, profile.limits.trial_timeout_s, 250)) {
-      if (g_interrupted && f.timed_out == false && WIFSIGNALED(f.status) && WTERMSIG(f.status) == SIGKILL)
-        continue;  // killed by us on interrupt: not a result
-      const store::TrialResult r = ToResult(profile, f, opt.jobs, config_ids[f.child.trial.planner], machine.host);
-      db.InsertTrial(summary.study_id, r);
+    const std::vector<Finished> finished = Collect(&running, profile.limits.trial_timeout_s, 250);
+    // Read after Collect: a signal that arrived while it waited (a Ctrl-C reaches the children too)
+    // has set the flag by the time a child killed by it is collected.
+    const int stopped_by = g_interrupted;
+    for (std::size_t i = 0; i < finished.size(); ++i) {
+      const Finished& f = finished[i];
+      store::TrialResult r = ToResult(profile, f, opt.jobs, config_ids[f.child.trial.planner], machine.host, memory_mb);
+      // A trial that ended by a signal once the study was told to stop was killed by that (by us, or
+      // by the terminal's Ctrl-C to the process group): a placeholder --resume re-runs, not a result.
+      // One that finished before keeps its result.
+      const bool interrupted = stopped_by && !f.timed_out && WIFSIGNALED(f.status);
+      if (interrupted) {
+        r.status = "interrupted";
+        r.error = Format("running when the study was stopped by %s (after %.1f s); m3p study --resume re-runs it",
+                         strsignal(stopped_by), f.wall_s);
+        r.record_json.clear();
+      }
+      try {
+        db.InsertTrial(summary.study_id, r);
+      } catch (const store::SqliteError& e) {
+        if (e.code() != SQLITE_FULL) throw;
+        // A full disk: this trial's transaction was rolled back, those committed before are intact.
+        summary.disk_full = true;
+        summary.disk_error = e.message();
+        summary.lost_in_flight = static_cast<int>(finished.size() - i + running.size());
+        break;
+      }
+      if (interrupted) {
+        ++summary.interrupted_rows;
+        continue;
+      }
       ++summary.run;
       progress.Finished(r, TrialLabel(profile, f.child.trial));
     }
   }
+  if (summary.disk_full) {
+    for (Child& c : running) kill(c.pid, SIGKILL);
+    while (!running.empty()) Collect(&running, profile.limits.trial_timeout_s, 250);
+  }
   progress.End();
   summary.failed = progress.failed();
+  summary.signal = g_interrupted;
   summary.interrupted = g_interrupted != 0;
   sigaction(SIGINT, &old_int, nullptr);
   sigaction(SIGTERM, &old_term, nullptr);
+  if (summary.disk_full) return summary;  // nothing more can be written (finished_at stays NULL)
   if (!summary.interrupted && opt.pictures && profile.pictures)
     StorePictures(profile, scenarios, mine, db, summary.study_id, profile_hash, git.commit, out, opt.quiet);
   db.FinishStudy(summary.study_id, store::UtcNow(), summary.run);

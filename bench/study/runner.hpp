@@ -8,6 +8,11 @@
 // is the only writer of the database and commits each finished trial in its own transaction.
 //
 // The parent stays single-threaded (no TBB before fork); children exit with _exit().
+//
+// Faults: a trial past its memory limit (RLIMIT_AS in the child) is a `memory` row. SIGINT or
+// SIGTERM stops the study: the trials in flight are killed and stored as `interrupted` rows (no
+// record), which --resume re-runs and replaces. A full disk (SQLITE_FULL on a trial's transaction)
+// stops the study with the trials committed before intact (RunSummary::disk_full).
 
 #include <cstdint>
 #include <iosfwd>
@@ -30,7 +35,8 @@ struct RunnerOptions {
   bool pictures = true;                      ///< store representative episode pictures (profile.pictures too)
   bool progress_tty = false;                 ///< a one-line progress bar instead of a line per trial
   bool quiet = false;
-  std::string command_line;  ///< stored in the studies table
+  std::string command_line;            ///< stored in the studies table
+  std::optional<int> trial_memory_mb;  ///< overrides the profile's limits.trial_memory_mb
 };
 
 struct RunSummary {
@@ -39,6 +45,11 @@ struct RunSummary {
   int run = 0;
   int failed = 0;  ///< status != ok
   bool interrupted = false;
+  int signal = 0;            ///< the signal that interrupted the study (SIGINT, SIGTERM)
+  int interrupted_rows = 0;  ///< trials in flight when it was interrupted, stored as `interrupted`
+  bool disk_full = false;    ///< a trial could not be stored (SQLITE_FULL); the study stopped
+  std::string disk_error;    ///< SQLite's message then
+  int lost_in_flight = 0;    ///< trials running (or finished but not stored) when the disk filled
   std::int64_t study_id = 0;
 };
 
