@@ -408,13 +408,20 @@ int RunStudyCommands(const StudyOptions& o) {
   CheckOutputDirectory(out_dir, "--out");
   // A study is resumed only into a results database that is whole: one that is not one, or is
   // damaged, is refused (exit 2, naming what is wrong) before anything is written, and left as it is.
-  if (o.resume && std::filesystem::is_regular_file(db)) {
-    if (std::filesystem::file_size(db) == 0)
-      throw InputError(db, "--db",
-                       "an empty file, not an m3p results database: nothing to resume (remove it, or pass --fresh)");
-    store::ResultsDb existing(db, false, store::ResultsDb::Open::kAsIs);
-    existing.CheckIntegrity();
-    existing.CheckReferences();
+  // An empty one (a file SQLite made and nothing was written to: a study stopped as it started)
+  // holds nothing, and the study starts in it.
+  if (o.resume && std::filesystem::is_regular_file(db) && std::filesystem::file_size(db) > 0) {
+    bool empty = false;
+    {
+      store::Database plain(db, false);
+      store::Statement st = plain.Prepare("SELECT count(*) FROM sqlite_master");
+      empty = st.Step() && st.Int(0) == 0;
+    }
+    if (!empty) {
+      store::ResultsDb existing(db, false, store::ResultsDb::Open::kAsIs);
+      existing.CheckIntegrity();
+      existing.CheckReferences();
+    }
   }
   std::filesystem::create_directories(out_dir);
   if (std::filesystem::exists(db)) {
@@ -461,10 +468,11 @@ int RunStudyCommands(const StudyOptions& o) {
   if (summary.disk_full) {
     // Exit code 2: the machine's problem, which the user fixes; the trials committed are intact.
     const int stored = StoredTrials(db, profile);
-    std::cerr << "m3p: disk full: " << summary.run << " trial(s) of this run saved in " << db
-              << (stored >= 0 ? Format(" (%d of the study's trials stored)", stored) : std::string())
+    std::cerr << "m3p: disk full (SQLite: " << summary.disk_error << "): " << summary.run
+              << " trial(s) of this run saved in " << db
+              << (stored >= 0 ? Format(", %d of the study's stored in all", stored) : std::string())
               << (summary.lost_in_flight > 0 ? Format(", %d in flight lost", summary.lost_in_flight) : std::string())
-              << " (" << summary.disk_error << "); free space and continue with: " << ResumeCommand(o, db) << '\n';
+              << "; free space and continue with: " << ResumeCommand(o, db) << '\n';
     return 2;
   }
   if (summary.interrupted) {

@@ -575,7 +575,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
       if (interrupted) {
         r.status = "interrupted";
         r.error = Format("running when the study was stopped by %s (after %.1f s); m3p study --resume re-runs it",
-                         strsignal(stopped_by), f.wall_s);
+                         stopped_by == SIGINT ? "SIGINT" : stopped_by == SIGTERM ? "SIGTERM" : "a signal", f.wall_s);
         r.record_json.clear();
       }
       try {
