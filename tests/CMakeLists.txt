@@ -59,7 +59,7 @@ target_link_libraries(hardening_test PRIVATE m3p_study)
 
 # Studies on Slurm: the scripts `m3p study --slurm` writes and its checks (always run), and a real
 # one-node Slurm cluster started by the test (skipped, saying why, only where its daemons cannot
-# start). Two CTest tests of one executable; the cluster's tests share one cluster and one study.
+# start, and failed instead in CI: CI=true, tests/ci_support.hpp). Two CTest tests of one executable; the cluster's tests share one cluster and one study.
 add_executable(slurm_test slurm_test.cpp)
 target_link_libraries(slurm_test PRIVATE m3p_study GTest::gtest_main SQLite::SQLite3)
 target_compile_definitions(slurm_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <string>
 
+#include "ci_support.hpp"
 #include "cli_support.hpp"
 
 namespace {
@@ -264,7 +265,7 @@ TEST_F(CliTest, OutputsAreCheckedBeforeAnyWork) {
 
 // Root may write into any directory, so the check of a read-only one runs the command as `nobody`.
 TEST_F(CliTest, AReadOnlyOutputDirectoryIsRefusedBeforeAnyWork) {
-  if (std::system("command -v setpriv >/dev/null 2>&1") != 0) GTEST_SKIP() << "setpriv is not installed";
+  if (std::system("command -v setpriv >/dev/null 2>&1") != 0) M3P_SKIP_UNLESS_CI("setpriv (util-linux) is not installed");
   const fs::path ro = dir_ / "read_only";
   fs::create_directories(ro);
   fs::permissions(ro, fs::perms::owner_read | fs::perms::owner_exec | fs::perms::group_read | fs::perms::group_exec |

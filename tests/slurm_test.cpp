@@ -10,7 +10,7 @@
 // exit 2 before anything is written.
 //
 // Skipped, with the reason and the daemons' logs, only where the daemons cannot start (Slurm not
-// installed, or not startable here). Normally the daemons are stopped by the pids in their pid files
+// installed, or not startable here), and never in CI (CI=true: it fails then, tests/ci_support.hpp). Normally the daemons are stopped by the pids in their pid files
 // once every job is gone; they also die with this process (PR_SET_PDEATHSIG) should it be killed.
 // When a test fails the temporary directory is kept and the logs' tails are printed. A guard process
 // ends what a test killed outright (CTest's timeout) would leave behind (see StartGuard).
@@ -43,6 +43,7 @@
 #include <thread>
 #include <vector>
 
+#include "ci_support.hpp"
 #include "results_db_support.hpp"
 
 namespace {
@@ -432,7 +433,9 @@ class SlurmCluster : public ::testing::Test {
   static void SetUpTestSuite() {
     cluster_ = std::make_unique<OneNodeSlurm>();
     skip_reason_ = cluster_->Start();
-    if (!skip_reason_.empty()) std::cout << "[slurm_test] skipping: " << skip_reason_ << '\n';
+    if (!skip_reason_.empty())
+      std::cout << "[slurm_test] " << (m3p::test::InCi() ? "failing (CI=true)" : "skipping") << ": " << skip_reason_
+                << '\n';
   }
 
   static void TearDownTestSuite() {
@@ -450,7 +453,7 @@ class SlurmCluster : public ::testing::Test {
   }
 
   void SetUp() override {
-    if (!skip_reason_.empty()) GTEST_SKIP() << skip_reason_;
+    if (!skip_reason_.empty()) M3P_SKIP_UNLESS_CI(skip_reason_);
   }
 
   static fs::path Work() { return cluster_->dir() / "work"; }

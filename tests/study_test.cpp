@@ -21,6 +21,7 @@
 #include <thread>
 #include <vector>
 
+#include "ci_support.hpp"
 #include "cli_support.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/geometry/collision_map.hpp"
@@ -355,7 +356,7 @@ TEST_F(StudyTest, ShardsMergedEqualTheWhole) {
 
 TEST_F(StudyTest, OmplExportLoadsInOmplsOwnImporter) {
   if (std::system("command -v ompl_benchmark_statistics >/dev/null 2>&1") != 0)
-    GTEST_SKIP() << "ompl_benchmark_statistics (Debian ompl-demos) is not installed";
+    M3P_SKIP_UNLESS_CI("ompl_benchmark_statistics (Debian ompl-demos) is not installed");
   const fs::path log = Dir() / "export.log";
   const Result r = Run("export " + Straight().string() + " --ompl-log " + log.string());
   ASSERT_EQ(r.code, 0) << r.err;
@@ -433,7 +434,7 @@ TEST_F(StudyTest, FailedTrialsAreRowsNotTheEndOfTheStudy) {
 
 TEST_F(StudyTest, ReportRendersInAHeadlessBrowser) {
   const char* chromium = "/usr/bin/chromium";
-  if (!fs::exists(chromium)) GTEST_SKIP() << "chromium (Debian package) is not installed";
+  if (!fs::exists(chromium)) M3P_SKIP_UNLESS_CI("chromium (Debian package) is not installed");
   const fs::path index = Straight().parent_path() / "report" / "index.html";
   ASSERT_TRUE(fs::exists(index));
   const fs::path profile_dir = Dir() / "chromium-profile";

@@ -11,7 +11,9 @@
 // random_seeing): the run is a function of its arguments. The step limit bounds each recovery (a pose
 // that cannot be disambiguated would otherwise run for minutes); memory, not success, is measured.
 // Output: one line per reported recovery (1, 10, 100, 200, ...), with the resident set (VmRSS), its peak
-// (VmHWM) and the terminations so far, then a summary line; exit status 0 when every recovery returned.
+// (VmHWM), the localizations so far told apart (correct: within the tolerances of the true pose; wrong:
+// one mode left, far from the truth, the worst failure) and the terminations, then a summary line that
+// names the seeds of the wrong ones; exit status 0 when every recovery returned.
 
 #include <CLI/CLI.hpp>
 #include <chrono>
@@ -20,6 +22,7 @@
 #include <fstream>
 #include <map>
 #include <string>
+#include <vector>
 
 #include "m3p/common/error.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
@@ -75,10 +78,14 @@ int main(int argc, char** argv) {
     std::printf("m3p_soak: %d recoveries on %s from %s kidnap poses, seed %llu, %d threads, step limit %d\n", count,
                 scenario.name.c_str(), kidnap.c_str(), static_cast<unsigned long long>(seed), threads,
                 config.execution.max_steps);
-    std::printf("%8s %10s %10s %10s %9s  %s\n", "recovery", "rss_MB", "peak_MB", "wall_s", "steps", "terminations");
-    std::printf("%8d %10.1f %10.1f %10.1f %9s  (world built)\n", 0, Mb(rss_start_kb), Mb(StatusKb("VmHWM")), 0.0, "-");
+    std::printf("%8s %10s %10s %10s %9s %8s %6s  %s\n", "recovery", "rss_MB", "peak_MB", "wall_s", "steps", "correct",
+                "wrong", "terminations");
+    std::printf("%8d %10.1f %10.1f %10.1f %9s %8s %6s  (world built)\n", 0, Mb(rss_start_kb), Mb(StatusKb("VmHWM")),
+                0.0, "-", "-", "-");
 
     std::map<std::string, int> terminations;
+    int correct = 0, wrong = 0, not_localized = 0;
+    std::vector<std::uint64_t> wrong_seeds;
     long long steps = 0;
     long rss_first_kb = 0;
     const auto t0 = std::chrono::steady_clock::now();
@@ -89,14 +96,20 @@ int main(int argc, char** argv) {
           m3p::Recover(world, config, episode_seed, executor, nullptr, &robot, config.execution.max_steps);
       ++terminations[record.termination];
       steps += record.steps;
+      if (record.correct) ++correct;
+      if (!record.localized) ++not_localized;
+      if (record.wrong_localization) {
+        ++wrong;
+        wrong_seeds.push_back(episode_seed);
+      }
       const int done = i + 1;
       if (done == 1) rss_first_kb = StatusKb("VmRSS");
       if (done == 1 || done == 10 || done % 100 == 0 || done == count) {
         std::string t;
         for (const auto& [name, n] : terminations) t += name + " " + std::to_string(n) + "  ";
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-        std::printf("%8d %10.1f %10.1f %10.1f %9lld  %s\n", done, Mb(StatusKb("VmRSS")), Mb(StatusKb("VmHWM")), wall,
-                    steps, t.c_str());
+        std::printf("%8d %10.1f %10.1f %10.1f %9lld %8d %6d  %s\n", done, Mb(StatusKb("VmRSS")), Mb(StatusKb("VmHWM")),
+                    wall, steps, correct, wrong, t.c_str());
         std::fflush(stdout);
       }
     }
@@ -106,6 +119,14 @@ int main(int argc, char** argv) {
         "(%+.1f MB since recovery 1); peak %.1f MB\n",
         Mb(rss_start_kb), Mb(rss_first_kb), Mb(rss_end_kb), count, Mb(rss_end_kb - rss_first_kb),
         Mb(StatusKb("VmHWM")));
+    std::string seeds;
+    for (std::size_t k = 0; k < wrong_seeds.size() && k < 20; ++k) seeds += (k ? ", " : "") + std::to_string(wrong_seeds[k]);
+    if (wrong_seeds.size() > 20) seeds += ", ...";
+    // Correct and wrong exclude each other; a recovery that localized after a collision is neither.
+    std::printf("m3p_soak: of %d recoveries, localized correctly %d, wrongly %d%s, after a collision %d, not "
+                "localized %d\n",
+                count, correct, wrong, wrong ? (" (seeds " + seeds + ")").c_str() : "",
+                count - correct - wrong - not_localized, not_localized);
     return 0;
   } catch (const m3p::InputError& e) {
     std::fprintf(stderr, "m3p_soak: %s\n", e.what());
