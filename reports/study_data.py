@@ -149,7 +149,7 @@ def load(db_path):
     except OSError as e:
         raise BadDatabase(f"{db_path}: cannot read: {e.strerror}") from None
     if head != b"SQLite format 3\x00":
-        what = "an empty file" if not head else "not a SQLite database"
+        what = "an empty file" if not head else "not an SQLite database"
         raise BadDatabase(f"{db_path}: {what} (expected an m3p results database)")
     try:
         con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)

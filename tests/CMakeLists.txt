@@ -100,3 +100,12 @@ foreach(name study_stats_test study_report_test)
 endforeach()
 # The active-localization baselines (issue 21) and their hypothesis-relative search.
 m3p_add_test(baselines_test baselines_test.cpp)
+# Damaged results databases and faults during a study (issue 23): each damaged file given to report,
+# export, merge and study --resume, a full disk, SIGTERM and Ctrl-C, a trial's memory limit, with the
+# real binary.
+add_executable(faults_test faults_test.cpp)
+target_link_libraries(faults_test PRIVATE m3p_study GTest::gtest_main SQLite::SQLite3)
+target_compile_definitions(faults_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
+add_dependencies(faults_test m3p)
+add_test(NAME faults_test COMMAND faults_test)
+set_tests_properties(faults_test PROPERTIES TIMEOUT 600 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")

@@ -375,8 +375,9 @@ def write_text(text):
 
 DAMAGE = {
     "empty_file": (truncate(0), "an empty file"),
-    "text_file": (write_text("name: not a database\n"), "not a SQLite database"),
+    "text_file": (write_text("name: not a database\n"), "not an SQLite database"),
     "truncated": (truncate(3000), "damaged database"),
+    "truncated_mid_trials": (truncate(20000), "sqlite3 "),  # the recovery recipe (reports/study_data.py)
     "garbled_trials_page": (garble_table("trials"), "damaged database"),
     "not_utf8_text": (sql("UPDATE trials SET error = CAST(x'ff00fe41' AS TEXT) WHERE id = 3"), "not UTF-8"),
     "no_trials_table": (sql("DROP TABLE trials"), "no table 'trials'"),

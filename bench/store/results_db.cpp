@@ -136,9 +136,9 @@ const std::set<std::string>& NonDeterministicTrialColumns() {
 }
 
 ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path, create) {
-  // WAL is a property of the file, set when m3p creates it; a database opened without `create` is
-  // only read (merge's inputs, export, the summary) or upgraded, and is not switched.
-  if (create) db_.Exec("PRAGMA journal_mode=WAL");
+  // WAL is a property of the file, set once the file is known to be m3p's (or empty) and only where
+  // m3p writes (`create`): a file that is refused is left as it was, and a database opened without
+  // `create` (merge's inputs, export, the summary) is not switched.
   db_.Exec("PRAGMA synchronous=NORMAL; PRAGMA foreign_keys=ON;");
   ApplyFaultInjection();
   std::set<std::string> tables;
@@ -147,8 +147,11 @@ ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path
     while (st.Step()) tables.insert(st.Text(0));
   }
   if (!tables.count("meta")) {
-    Statement st = db_.Prepare("SELECT count(*) FROM sqlite_master");
-    const bool empty = st.Step() && st.Int(0) == 0;
+    bool empty = false;
+    {
+      Statement st = db_.Prepare("SELECT count(*) FROM sqlite_master");
+      empty = st.Step() && st.Int(0) == 0;
+    }  // finalized: a statement still open would hold a read transaction
     if (!empty) throw NotAResultsDatabase(path, "not an m3p results database (no meta table)");
     // Nothing in it: an empty file (or an SQLite database without tables) is made a results
     // database only where m3p creates one; read as an input it is refused, never written.
@@ -156,6 +159,7 @@ ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path
       throw NotAResultsDatabase(path, std::filesystem::file_size(path) == 0
                                           ? "an empty file, not an m3p results database"
                                           : "an SQLite database without tables, not an m3p results database");
+    db_.Exec("PRAGMA journal_mode=WAL");
     CreateSchema();
     schema_version_ = kSchemaVersion;
     return;
@@ -176,6 +180,7 @@ ResultsDb::ResultsDb(const std::string& path, bool create, Open mode) : db_(path
   if (!missing.empty())
     throw NotAResultsDatabase(path, "not an m3p results database: no table(s) " + missing +
                                         " (expected the schema of profiles/STUDIES.md)");
+  if (create) db_.Exec("PRAGMA journal_mode=WAL");
   if (schema_version_ < kSchemaVersion && mode == Open::kUpgrade) Upgrade();
 }
 
