@@ -59,7 +59,7 @@ target_link_libraries(hardening_test PRIVATE m3p_study)
 
 # Studies on Slurm: the scripts `m3p study --slurm` writes and its checks (always run), and a real
 # one-node Slurm cluster started by the test (skipped, saying why, only where its daemons cannot
-# start). Two CTest tests of one executable; the cluster's tests share one cluster and one study.
+# start, and failed instead in CI: CI=true, tests/ci_support.hpp). Two CTest tests of one executable; the cluster's tests share one cluster and one study.
 add_executable(slurm_test slurm_test.cpp)
 target_link_libraries(slurm_test PRIVATE m3p_study GTest::gtest_main SQLite::SQLite3)
 target_compile_definitions(slurm_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
@@ -101,3 +101,12 @@ foreach(name study_stats_test study_report_test readme_example_test)
 endforeach()
 # The active-localization baselines (issue 21) and their hypothesis-relative search.
 m3p_add_test(baselines_test baselines_test.cpp)
+# Damaged results databases and faults during a study (issue 23): each damaged file given to report,
+# export, merge and study --resume, a full disk, SIGTERM and Ctrl-C, a trial's memory limit, with the
+# real binary.
+add_executable(faults_test faults_test.cpp)
+target_link_libraries(faults_test PRIVATE m3p_study GTest::gtest_main SQLite::SQLite3)
+target_compile_definitions(faults_test PRIVATE M3P_CLI="$<TARGET_FILE:m3p>")
+add_dependencies(faults_test m3p)
+add_test(NAME faults_test COMMAND faults_test)
+set_tests_properties(faults_test PROPERTIES TIMEOUT 600 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
