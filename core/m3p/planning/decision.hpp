@@ -12,6 +12,7 @@
 // of the record that apply to them.
 
 #include <optional>
+#include <stdexcept>
 #include <string>
 #include <utility>
 #include <vector>
@@ -102,6 +103,20 @@ class RecoveryPlanner {
  public:
   virtual ~RecoveryPlanner() = default;
   virtual Decision Decide(const Belief& belief, const PlanningContext& ctx, const DecisionState& state) const = 0;
+};
+
+/// The one exception to "never the truth": a planner that is told the true pose, the witness of the
+/// optimal bound (the `oracle` planner, planning/oracle_planner.hpp). It cheats by construction and is
+/// an evaluation tool, never a baseline to beat. The loop (sim/recovery.cpp) calls DecideKnowingTruth
+/// for it; every other planner gets Decide and never sees the truth.
+class TruthInformedPlanner : public RecoveryPlanner {
+ public:
+  Decision Decide(const Belief& /*belief*/, const PlanningContext& /*ctx*/,
+                  const DecisionState& /*state*/) const final {
+    throw std::logic_error("a truth-informed planner decides only when told the truth (DecideKnowingTruth)");
+  }
+  virtual Decision DecideKnowingTruth(const Belief& belief, const PlanningContext& ctx, const DecisionState& state,
+                                      const Pose& truth) const = 0;
 };
 
 }  // namespace m3p

@@ -67,6 +67,8 @@ std::vector<ParamInfo> MakeParams() {
   all.Mount(
       "entropy_greedy.", +[](C& c) -> EntropyGreedyParams& { return c.entropy_greedy; }, EntropyGreedyParamDecls());
   all.Mount(
+      "oracle.", +[](C& c) -> OracleParams& { return c.oracle; }, OracleParamDecls());
+  all.Mount(
       "execution.", +[](C& c) -> ExecutionParams& { return c.execution; }, ExecutionParamDecls());
   all.Mount(
       "lost_detector.", +[](C& c) -> LostDetectorParams& { return c.lost_detector; }, LostDetectorParamDecls());

@@ -1,5 +1,6 @@
 #include "m3p/sim/record_json.hpp"
 
+#include <cmath>
 #include <nlohmann/json.hpp>
 
 namespace m3p {
@@ -122,6 +123,16 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["required_risk"] = r.required_risk;
   j["true_mode_lost_step"] = r.true_mode_lost_step;
   j["true_mode_lost_cause"] = r.true_mode_lost_cause;
+  // The optimal bound (sim/oracle_bound.hpp): null where it was not computed or is not finite.
+  auto number = [](bool have, double v) { return have && std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(); };
+  j["oracle_status"] = r.oracle_computed ? r.oracle_status : std::string("disabled");
+  j["oracle_distance_m"] = number(r.oracle_computed, r.oracle_distance_m);
+  j["oracle_exact"] = r.oracle_computed ? nlohmann::json(r.oracle_exact) : nlohmann::json();
+  j["oracle_wrong_modes"] = r.oracle_computed ? nlohmann::json(r.oracle_wrong_modes) : nlohmann::json();
+  j["oracle_lattice_states"] = r.oracle_computed ? nlohmann::json(r.oracle_lattice_states) : nlohmann::json();
+  j["oracle_compute_s"] = r.oracle_compute_s;
+  j["competitive_ratio"] = number(r.competitive_ratio.has_value(), r.competitive_ratio.value_or(0.0));
+  j["competitive_ratio_dudek"] = number(r.competitive_ratio_dudek.has_value(), r.competitive_ratio_dudek.value_or(0.0));
   return j;
 }
 

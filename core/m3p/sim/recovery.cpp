@@ -12,6 +12,7 @@
 #include "m3p/common/format.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/planning/controls.hpp"
+#include "m3p/sim/oracle_bound.hpp"
 #include "m3p/sim/registry.hpp"
 #include "m3p/sim/replan_trigger.hpp"
 #include "m3p/sim/shadow_filter.hpp"
@@ -259,6 +260,10 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
   if (observer) observer->OnInitialBelief(belief.hypotheses(), truth);
   TruthMonitor monitor(world.motion(), world.sensor(), config.gmm.measurement, ep);
   monitor.Start(belief.hypotheses(), truth);
+  // The optimal bound from Algorithm 1's modes and the truth: evaluation, like the monitor (no planner reads it).
+  if (config.oracle.enabled) RecordOracle(models, config, belief.hypotheses(), truth, &rec);
+  // The bound's witness (the `oracle` planner) is the one planner told the truth.
+  const auto* truth_informed = dynamic_cast<const TruthInformedPlanner*>(&planner);
 
   PlanningContext ctx;
   ctx.models = models;
@@ -331,7 +336,8 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
       ctx.replan_index = static_cast<int>(rec.replans.size());
       state.step = step;
       t0 = Clock::now();
-      Decision d = planner.Decide(belief, ctx, state);
+      Decision d = truth_informed ? truth_informed->DecideKnowingTruth(belief, ctx, state, truth)
+                                  : planner.Decide(belief, ctx, state);
       ReplanRecord r = std::move(d.record);
       r.compute_s = Seconds(t0, Clock::now());
       planning_s += r.compute_s;
@@ -448,6 +454,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
   rec.true_mode_lost_step = monitor.lost_step();
   rec.true_mode_lost_cause = monitor.lost_cause();
   FinishVerdict(belief.hypotheses(), truth, ep, &rec);
+  FinishOracle(&rec);
   rec.wall_s = Seconds(t_episode, Clock::now());
   if (shadow) {
     rec.shadow_enabled = true;

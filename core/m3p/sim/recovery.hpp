@@ -12,6 +12,8 @@
 // Timing and observation live here, in the runner, not in the algorithms.
 
 #include <cstdint>
+#include <limits>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -115,6 +117,21 @@ struct RecoveryRecord {
   /// measurement removed it: its prediction did not explain the contact), "impossible" (its mean
   /// entered an obstacle), "diverged" (it survives, but no longer covers the truth).
   std::string true_mode_lost_cause;
+  // The optimal bound (evaluation only, oracle.enabled; sim/oracle_bound.hpp, planning/oracle.hpp): from
+  // the generated belief's modes and the true pose.
+  bool oracle_computed = false;
+  /// "exact", "bound", "truncated", "indistinguishable", "no_wrong_modes" (OracleResult::status)
+  std::string oracle_status;
+  bool oracle_exact = false;  ///< oracle_distance_m is the group Steiner path's (else a lower bound)
+  /// Least travel after which every wrong mode has been contradicted [m] (NaN: none is finite).
+  double oracle_distance_m = std::numeric_limits<double>::quiet_NaN();
+  int oracle_wrong_modes = 0;           ///< k - 1: the generated modes outside the correctness tolerances
+  std::size_t oracle_lattice_states = 0;  ///< states the bound's Dijkstra settled
+  double oracle_compute_s = 0.0;
+  /// distance_m / oracle_distance_m, for a correct localization with a positive finite bound.
+  std::optional<double> competitive_ratio;
+  /// distance_m / ((k - 1) oracle_distance_m): against Dudek, Romanik and Whitesides' (k - 1) x bound.
+  std::optional<double> competitive_ratio_dudek;
   bool shadow_enabled = false;  ///< shadow_pf.enabled: shadow_pf below was filled
   ShadowFilterRecord shadow_pf;
 };

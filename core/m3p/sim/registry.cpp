@@ -4,6 +4,8 @@
 #include "m3p/belief/particle_belief.hpp"
 #include "m3p/planning/greedy_localization.hpp"
 #include "m3p/planning/nbm3p_decision.hpp"
+#include "m3p/planning/oracle_planner.hpp"
+#include "m3p/sim/oracle_bound.hpp"
 #include "m3p/sim/recovery.hpp"
 
 namespace m3p {
@@ -138,6 +140,21 @@ std::vector<PlannerRegistration> MakePlanners() {
                [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
                  return std::make_unique<EntropyGreedyPlanner>(GreedyOf(c), c.entropy_greedy);
                }});
+  // The optimal bound's witness: it is told the truth (planning/oracle_planner.hpp). Not a baseline.
+  v.push_back({"oracle",
+               "CHEATS, knows the true pose: drives the shortest path that contradicts every wrong hypothesis (the "
+               "optimal bound's witness, planning/oracle.hpp)",
+               "Dudek, Romanik and Whitesides 1998 (the optimal verification tour)",
+               {"oracle.", "local_search.", "exploration.max_collision_risk"},
+               [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
+                 OraclePlannerParams p;
+                 p.oracle = c.oracle;
+                 p.rules = OracleRulesOf(c);
+                 p.correct_position_m = c.execution.correct_position_m;
+                 p.correct_heading_rad = c.execution.correct_heading_rad;
+                 p.fallback = GreedyOf(c);
+                 return std::make_unique<OraclePlanner>(std::move(p));
+               }});
   return v;
 }
 
@@ -216,7 +233,8 @@ const std::vector<std::string>& LoopReads() {
                                               "shadow_pf.",
                                               "lost_detector.",
                                               "firm.",
-                                              "mission."};
+                                              "mission.",
+                                              "oracle."};
   return reads;
 }
 

@@ -1,0 +1,115 @@
+#pragma once
+// The optimal bound of active localization (issue 21; profiles/ALGORITHMS.md, "The oracle"): the least
+// travel after which every wrong hypothesis has been contradicted, for a robot that knows the truth.
+//
+// The hypotheses of a kidnapped unicycle move rigidly with the truth under the same controls: mode j is
+// the truth composed with a fixed SE(2) transform T_j = mu_j (+) truth^-1, so when the true robot is at
+// truth (+) r (r: a pose relative to where it starts), mode j is at mu_j (+) r. A wrong mode j is
+// contradicted at r when
+//   - view: the truth's noise-free observation at truth (+) r, fitted to a point hypothesis at
+//     mu_j (+) r by the belief's own rules (ParticleLikelihood with a zero kernel: association by ID,
+//     the smallest visibility margins, S = R), costs at least one unexplained measurement
+//     (charged D^2 >= measurement.unmatched_mahalanobis_sq): a landmark seen that j cannot explain, one
+//     j is certain to see missed, or same-ID landmarks whose range and bearing differ by that much;
+//   - collision (rules.collisions_contradict: the free-space rule or the bumper's no-bump evidence):
+//     j's disk, shrunk by rules.bump_tolerance_m, is not free where the truth's is;
+//   - bump (rules.bump_sensing): the truth, driving one lattice move on, would bump (its disk would
+//     enter an obstacle) where j's disk, grown by the tolerance, stays free along the move; the robot
+//     stops at the contact, so this costs no travel.
+// The rule is the belief's at its most permissive (the smallest margins, no estimation error): a belief
+// needs at least this much evidence to prune a mode, so the distance is a lower bound for any planner on
+// this lattice.
+//
+// The travel is measured on an 8-connected lattice of cells of step_m relative to the truth's start
+// pose (as planning/local_search.hpp: a drive to a neighbouring cell costs step_m or step_m sqrt 2;
+// with a limited field of view the heading is part of the state, 8 headings, and a turn in place costs
+// nothing; with an omnidirectional sensor nothing depends on the heading and a cell is a state); the
+// truth's disk (the bare robot radius) must stay free, and the search stays within radius_m.
+//   1. The bound: one Dijkstra from the start settles the lattice in order of travel and tests, at each
+//      state, the modes not yet contradicted; d_j is the least travel to a state that contradicts j,
+//      and max_j d_j bounds the tour below. It stops when every mode is contradicted, when the radius
+//      is exhausted (a mode no reachable state contradicts: "indistinguishable", no finite bound), or
+//      when max_evaluations (mode x state tests) is spent ("truncated": the travel reached then bounds
+//      the modes still standing below, so the bound stays valid).
+//   2. Exact (at most max_exact_modes wrong modes): the group Steiner path, an A* over (state, set of
+//      contradicted modes as a bitmask) with the consistent heuristic max_{j not in set} (d_j - g(s)),
+//      g the lattice distance from the start; within max_states settled states, else the bound.
+// The result is a lattice distance: a continuous path can be shorter by the lattice's stretch (at most
+// sqrt(4 - 2 sqrt 2) = 1.082 for an 8-connected grid) and by up to a cell at its ends.
+//
+// Evaluation only: the recovery computes it from Algorithm 1's modes and the true pose after the belief
+// is generated (sim/recovery.cpp); no planner reads it but the `oracle` planner
+// (planning/oracle_planner.hpp), the bound's witness, which is told the truth. Pure and deterministic.
+
+#include <cstddef>
+#include <limits>
+#include <string>
+#include <vector>
+
+#include "m3p/belief/gaussian_mixture.hpp"
+#include "m3p/belief/measurement_update.hpp"
+#include "m3p/common/param_decl.hpp"
+#include "m3p/planning/models.hpp"
+
+namespace m3p {
+
+struct OracleParams {
+  /// Compute the bound in every recovery (record: oracle_*, competitive_ratio*). The `oracle` planner
+  /// computes its path whatever this says.
+  bool enabled = true;
+  double step_m = 0.25;      ///< lattice cell
+  double radius_m = 60.0;    ///< search no farther than this from the start (the worlds m3p ships fit)
+  int max_exact_modes = 12;  ///< exact group Steiner path up to this many wrong modes (bitmask A*)
+  std::size_t max_states = 1000000;       ///< (lattice state x set) states the exact search settles at most
+  std::size_t max_evaluations = 4000000;  ///< mode x lattice-state contradiction tests of the bound at most
+};
+
+/// The fields of OracleParams as parameters (sim/params.cpp mounts them as "oracle.*").
+const ParamDecls<OracleParams>& OracleParamDecls();
+
+/// What contradicts a mode, from the configuration (not parameters of the oracle's own).
+struct OracleRules {
+  MeasurementUpdateParams measurement;  ///< gmm.measurement: the belief's rules of association and charges
+  bool bump_sensing = false;            ///< execution.bump_sensing: bumps are measurements
+  bool collisions_contradict = true;    ///< a mode whose disk leaves free space is dropped (free-space rule)
+  double bump_tolerance_m = 0.05;       ///< execution.bump_tolerance_min_m: the smallest tolerance of both rules
+};
+
+/// One step of an oracle path, relative to the truth's pose where the path starts.
+struct OracleWaypoint {
+  Pose rel = Pose::Zero();  ///< where the truth drives to (heading: of the lattice state; omni: the drive's)
+  /// Drive toward rel expecting a bump: the robot stops at the contact and stays where it was.
+  bool bump = false;
+};
+
+struct OracleResult {
+  /// "exact" (the group Steiner path), "bound" (max_j d_j: too many modes, or the exact search's budget),
+  /// "truncated" (the bound's budget ended the search: the travel reached then, a lower bound),
+  /// "indistinguishable" (some wrong mode no reachable state within the radius contradicts: no finite
+  /// bound), "no_wrong_modes" (0).
+  std::string status;
+  bool exact = false;
+  double distance_m = std::numeric_limits<double>::quiet_NaN();  ///< NaN for "indistinguishable"
+  int wrong_modes = 0;
+  /// Per wrong mode: d_j, the least travel to a state that contradicts it (infinity: none was reached).
+  std::vector<double> mode_distance_m;
+  /// exact: the group Steiner path; otherwise the path to the nearest state that contradicts some mode
+  /// (not at the start). Empty when there is none.
+  std::vector<OracleWaypoint> path;
+  double path_length_m = 0.0;
+  std::size_t lattice_states = 0;  ///< settled by the bound's Dijkstra
+  std::size_t evaluations = 0;     ///< mode x state tests
+  std::size_t exact_states = 0;    ///< settled by the exact search
+};
+
+/// The oracle for the truth at `truth` and the wrong modes' means (see the header comment).
+OracleResult ComputeOracle(const Models& models, const OracleParams& params, const OracleRules& rules,
+                           const Pose& truth, const std::vector<Pose>& wrong_means);
+
+/// The modes of `belief` that are wrong for the truth: not within (position_m, heading_rad) of it, as
+/// the recovery's correctness tolerances judge a final estimate. *right: the index of the mode nearest
+/// the truth among the others (-1: none is within the tolerances).
+std::vector<int> WrongModes(const GaussianMixture& belief, const Pose& truth, double position_m, double heading_rad,
+                            int* right = nullptr);
+
+}  // namespace m3p
