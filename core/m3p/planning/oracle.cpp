@@ -106,14 +106,9 @@ class Lattice {
 // The contradiction tests of the header comment.
 class Contradictions {
  public:
-  Contradictions(const Models& models, const OracleRules& rules, const Pose& truth, const std::vector<Pose>& modes,
-                 Lattice* lattice)
-      : models_(models),
-        rules_(rules),
-        truth_(truth),
-        modes_(modes),
-        lattice_(lattice),
-        likelihood_(*models.sensor, rules.measurement, ParticleKernel{}) {}
+  Contradictions(const Models& models, const OracleRules& rules, const Pose& truth, const Gaussian& right,
+                 const std::vector<Gaussian>& modes, Lattice* lattice)
+      : models_(models), rules_(rules), truth_(truth), right_(right), modes_(modes), lattice_(lattice) {}
 
   // Tests the modes `which` at state s; contradicted[k] for which[k], and *bump_dir[k] the direction of
   // the bump that contradicts it (-1: the view or a collision does).
@@ -135,19 +130,33 @@ class Contradictions {
     }
     const double r = models_.robot_radius_m;
     const double shrunk = std::max(0.0, r - rules_.bump_tolerance_m);
+    // What the right mode makes of the same evidence: only evidence it explains contradicts another.
+    Gaussian right{Compose(right_.mean, rel), right_.cov};
+    const bool right_free = !rules_.collisions_contradict || models_.map->IsDiskFree(Position(right.mean), shrunk);
+    const MeasurementFit right_fit = UpdateWithObservations(*models_.sensor, z_, rules_.measurement, &right, false);
+    const bool right_explains_view = right_fit.n_unexpected + right_fit.n_missed == 0;
+    right_bumps_.clear();
+    for (int d : blocked_)
+      right_bumps_.push_back(!models_.map->IsCapsuleFree(
+          Position(right.mean), Position(Compose(right_.mean, lattice_->Ahead(s, d))), r + rules_.bump_tolerance_m));
     for (std::size_t k = 0; k < which.size(); ++k) {
-      const Pose& mu = modes_[which[k]];
-      const Pose xj = Compose(mu, rel);
-      if (rules_.collisions_contradict && !models_.map->IsDiskFree(Position(xj), shrunk)) {
+      const Pose& mu = modes_[which[k]].mean;
+      Gaussian gj{Compose(mu, rel), modes_[which[k]].cov};
+      const Pose& xj = gj.mean;
+      if (rules_.collisions_contradict && right_free && !models_.map->IsDiskFree(Position(xj), shrunk)) {
         (*contradicted)[k] = 1;
         continue;
       }
-      const MeasurementFit fit = likelihood_.Fit(z_, xj);
-      if (ChargedMahalanobisSq(fit, rules_.measurement) >= rules_.measurement.unmatched_mahalanobis_sq - 1e-9) {
-        (*contradicted)[k] = 1;
-        continue;
+      if (right_explains_view) {
+        const MeasurementFit fit = UpdateWithObservations(*models_.sensor, z_, rules_.measurement, &gj, false);
+        if (fit.n_unexpected + fit.n_missed > 0) {
+          (*contradicted)[k] = 1;
+          continue;
+        }
       }
-      for (int d : blocked_) {
+      for (std::size_t b = 0; b < blocked_.size(); ++b) {
+        const int d = blocked_[b];
+        if (!right_bumps_[b]) continue;
         const Pose ahead = Compose(mu, lattice_->Ahead(s, d));
         if (models_.map->IsCapsuleFree(Position(xj), Position(ahead), r + rules_.bump_tolerance_m)) {
           (*contradicted)[k] = 1;
@@ -162,9 +171,10 @@ class Contradictions {
   const Models& models_;
   const OracleRules& rules_;
   Pose truth_;
-  const std::vector<Pose>& modes_;
+  Gaussian right_;
+  const std::vector<Gaussian>& modes_;
   Lattice* lattice_;
-  ParticleLikelihood likelihood_;
+  std::vector<char> right_bumps_;
   std::vector<LandmarkObservation> z_;
   std::vector<int> dirs_, blocked_;
 };
@@ -261,9 +271,9 @@ std::vector<int> WrongModes(const GaussianMixture& belief, const Pose& truth, do
 }
 
 OracleResult ComputeOracle(const Models& models, const OracleParams& p, const OracleRules& rules, const Pose& truth,
-                           const std::vector<Pose>& wrong_means) {
+                           const std::vector<Gaussian>& wrong_modes, const Gaussian* right_mode) {
   OracleResult out;
-  const int m = static_cast<int>(wrong_means.size());
+  const int m = static_cast<int>(wrong_modes.size());
   out.wrong_modes = m;
   out.mode_distance_m.assign(m, kInf);
   if (m == 0) {
@@ -273,7 +283,10 @@ OracleResult ComputeOracle(const Models& models, const OracleParams& p, const Or
     return out;
   }
   Lattice lattice(models, p, truth);
-  Contradictions test(models, rules, truth, wrong_means, &lattice);
+  // Without a right mode (Algorithm 1 has none at the truth), a hypothesis at the truth itself with the
+  // first wrong mode's covariance stands in for it.
+  const Gaussian right = right_mode ? *right_mode : Gaussian{truth, wrong_modes.front().cov};
+  Contradictions test(models, rules, truth, right, wrong_modes, &lattice);
   const std::size_t n = lattice.size();
 
   // --- 1. The bound: Dijkstra from the start, each mode tested until contradicted ---

@@ -5,20 +5,28 @@
 // The hypotheses of a kidnapped unicycle move rigidly with the truth under the same controls: mode j is
 // the truth composed with a fixed SE(2) transform T_j = mu_j (+) truth^-1, so when the true robot is at
 // truth (+) r (r: a pose relative to where it starts), mode j is at mu_j (+) r. A wrong mode j is
-// contradicted at r when
-//   - view: the truth's noise-free observation at truth (+) r, fitted to a point hypothesis at
-//     mu_j (+) r by the belief's own rules (ParticleLikelihood with a zero kernel: association by ID,
-//     the smallest visibility margins, S = R), costs at least one unexplained measurement
-//     (charged D^2 >= measurement.unmatched_mahalanobis_sq): a landmark seen that j cannot explain, one
-//     j is certain to see missed, or same-ID landmarks whose range and bearing differ by that much;
+// contradicted at r by evidence that the right mode (the belief's mode at the truth, moved the same way,
+// to mu_right (+) r; it carries the belief's estimation error, which matters near a landmark, where a
+// centimetre turns a bearing) explains and j does not:
+//   - view: the truth's noise-free observation at truth (+) r, fitted to mode j moved to mu_j (+) r with
+//     its covariance P_j by the belief's own update (UpdateWithObservations without changing the state:
+//     association by ID within the gate, the visibility margins of P_j, S = H P_j H^T + R), leaves a
+//     measurement unexplained: a landmark seen that j cannot explain (no same-ID prediction, or none
+//     within the gate), or one j is certain to see missed. A view that j explains, however badly
+//     (a large matched NIS), does not count: the EKF absorbs such an offset into j's mean, and m3p's
+//     prune rule (gmm.prune_rule = unexplained) removes only modes that failed to explain a measurement;
 //   - collision (rules.collisions_contradict: the free-space rule or the bumper's no-bump evidence):
-//     j's disk, shrunk by rules.bump_tolerance_m, is not free where the truth's is;
+//     j's disk, shrunk by rules.bump_tolerance_m, is not free where the right mode's is;
 //   - bump (rules.bump_sensing): the truth, driving one lattice move on, would bump (its disk would
-//     enter an obstacle) where j's disk, grown by the tolerance, stays free along the move; the robot
+//     enter an obstacle) where j's disk, grown by the tolerance, stays free along the move (and the right
+//     mode's does not); the robot
 //     stops at the contact, so this costs no travel.
-// The rule is the belief's at its most permissive (the smallest margins, no estimation error): a belief
-// needs at least this much evidence to prune a mode, so the distance is a lower bound for any planner on
-// this lattice.
+// The rule is the belief's own, on noise-free data, at the mode's covariance when the oracle is asked
+// (Algorithm 1's, for the bound): a view that leaves nothing unexplained does not make the belief drop
+// the mode, so a planner needs at least this much evidence.
+// The covariance is held fixed along the path (the belief's grows with odometry and shrinks with
+// updates): the rule is consistent with the belief's, not identical to it, and the bound is the
+// lattice's (see the test's tolerance, tests/oracle_test.cpp).
 //
 // The travel is measured on an 8-connected lattice of cells of step_m relative to the truth's start
 // pose (as planning/local_search.hpp: a drive to a neighbouring cell costs step_m or step_m sqrt 2;
@@ -102,9 +110,12 @@ struct OracleResult {
   std::size_t exact_states = 0;    ///< settled by the exact search
 };
 
-/// The oracle for the truth at `truth` and the wrong modes' means (see the header comment).
+/// The oracle for the truth at `truth` and the wrong modes (their means move; their covariances set the
+/// margins and the innovation covariance of the view test; see the header comment). `right_mode`: the
+/// belief's mode at the truth (null: none; a hypothesis at the truth stands in for it).
 OracleResult ComputeOracle(const Models& models, const OracleParams& params, const OracleRules& rules,
-                           const Pose& truth, const std::vector<Pose>& wrong_means);
+                           const Pose& truth, const std::vector<Gaussian>& wrong_modes,
+                           const Gaussian* right_mode);
 
 /// The modes of `belief` that are wrong for the truth: not within (position_m, heading_rad) of it, as
 /// the recovery's correctness tolerances judge a final estimate. *right: the index of the mode nearest

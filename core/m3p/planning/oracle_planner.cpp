@@ -1,7 +1,9 @@
 #include "m3p/planning/oracle_planner.hpp"
 
 #include <chrono>
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "m3p/common/format.hpp"
 #include "m3p/planning/controls.hpp"
@@ -52,9 +54,10 @@ Decision OraclePlanner::DecideKnowingTruth(const Belief& beliefs, const Planning
   const Clock::time_point t0 = Clock::now();
   int right = -1;
   const std::vector<int> wrong = WrongModes(belief, truth, p_.correct_position_m, p_.correct_heading_rad, &right);
-  std::vector<Pose> means;
-  for (int i : wrong) means.push_back(belief[i].g.mean);
-  const OracleResult r = ComputeOracle(ctx.models, p_.oracle, p_.rules, truth, means);
+  std::vector<Gaussian> modes;
+  for (int i : wrong) modes.push_back(belief[i].g);
+  const OracleResult r =
+      ComputeOracle(ctx.models, p_.oracle, p_.rules, truth, modes, right >= 0 ? &belief[right].g : nullptr);
   std::vector<Control> controls;
   if (!r.path.empty()) controls = OraclePathControls(truth, r.path, ctx.models.motion->params());
   if (controls.empty()) {

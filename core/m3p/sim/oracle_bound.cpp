@@ -19,11 +19,13 @@ OracleRules OracleRulesOf(const PlannerConfig& config) {
 void RecordOracle(const Models& models, const PlannerConfig& config, const GaussianMixture& belief, const Pose& truth,
                   RecoveryRecord* rec) {
   const std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  int right = -1;
   const std::vector<int> wrong =
-      WrongModes(belief, truth, config.execution.correct_position_m, config.execution.correct_heading_rad);
-  std::vector<Pose> means;
-  for (int i : wrong) means.push_back(belief[i].g.mean);
-  const OracleResult r = ComputeOracle(models, config.oracle, OracleRulesOf(config), truth, means);
+      WrongModes(belief, truth, config.execution.correct_position_m, config.execution.correct_heading_rad, &right);
+  std::vector<Gaussian> modes;
+  for (int i : wrong) modes.push_back(belief[i].g);
+  const OracleResult r = ComputeOracle(models, config.oracle, OracleRulesOf(config), truth, modes,
+                                       right >= 0 ? &belief[right].g : nullptr);
   rec->oracle_computed = true;
   rec->oracle_status = r.status;
   rec->oracle_exact = r.exact;
