@@ -14,8 +14,9 @@ import os
 import sqlite3
 from collections import defaultdict
 
-SCHEMA_VERSIONS = ("1", "2", "3")  # version 1: no particle-filter columns (the comparison section is left out);
-# version 3: the trial_columns table (every column's type, unit and doc: bench/store/trial_columns.cpp)
+SCHEMA_VERSIONS = ("1", "2", "3", "4")  # version 1: no particle-filter columns (the comparison section is left out);
+# version 3: the trial_columns table (every column's type, unit and doc: bench/store/trial_columns.cpp);
+# version 4: the optimal bound's columns (oracle_*, competitive_ratio*)
 STATUSES = ("ok", "error", "crash", "timeout")
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -33,9 +33,10 @@ namespace m3p::store {
 
 /// Version 2 (issue 7) added the belief's update cost, the particle belief's counts and the shadow
 /// particle filter's columns to `trials`; version 3 (issue 22) the `trial_columns` table (every column's
-/// type, unit and doc, from store/trial_columns.hpp) and the columns declared since. Older databases
+/// type, unit and doc, from store/trial_columns.hpp) and the columns declared since; version 4 (issue 21)
+/// the optimal bound's columns (oracle_*, competitive_ratio*). Older databases
 /// stay readable and mergeable.
-inline constexpr int kSchemaVersion = 3;
+inline constexpr int kSchemaVersion = 4;
 
 using Blob = std::vector<unsigned char>;
 using Value = std::variant<std::monostate, std::int64_t, double, std::string, Blob>;

@@ -11,8 +11,12 @@ namespace m3p {
 namespace {
 
 constexpr int kHeadings = 8;
-constexpr int kDx[kHeadings] = {1, 1, 0, -1, -1, -1, 0, 1};
-constexpr int kDy[kHeadings] = {0, 1, 1, 1, 0, -1, -1, -1};
+// The drives: the 8 neighbours in heading order (k pi / 4), then the 8 knight's moves that an
+// omnidirectional lattice adds (16-connected: a path is at most 1.0275 times a straight line, against
+// 1.0824 for 8-connected).
+constexpr int kDirections = 16;
+constexpr int kDx[kDirections] = {1, 1, 0, -1, -1, -1, 0, 1, 2, 1, -1, -2, -2, -1, 1, 2};
+constexpr int kDy[kDirections] = {0, 1, 1, 1, 0, -1, -1, -1, 1, 2, 2, 1, -1, -2, -2, -1};
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 Pose Compose(const Pose& origin, const Pose& rel) {
@@ -20,8 +24,17 @@ Pose Compose(const Pose& origin, const Pose& rel) {
   return Pose(origin[0] + c * rel[0] - s * rel[1], origin[1] + s * rel[0] + c * rel[1], WrapAngle(origin[2] + rel[2]));
 }
 
-// The lattice of truth poses relative to the start (see the header comment): a state is a cell and,
-// with a limited field of view, one of 8 headings.
+// origin^-1 (+) x: x seen from origin.
+Pose Between(const Pose& origin, const Pose& x) {
+  const double c = std::cos(origin[2]), s = std::sin(origin[2]);
+  const double dx = x[0] - origin[0], dy = x[1] - origin[1];
+  return Pose(c * dx + s * dy, -s * dx + c * dy, WrapAngle(x[2] - origin[2]));
+}
+
+// The lattice of truth poses about the start (see the header comment): a state is a cell and, with a
+// limited field of view, one of 8 headings. With a limited field of view the lattice is the truth's own
+// frame (its start heading is a lattice heading); with an omnidirectional sensor it is aligned with the
+// world's axes at the truth's position (most worlds' walls are, so straight runs stay straight).
 class Lattice {
  public:
   Lattice(const Models& models, const OracleParams& p, const Pose& truth)
@@ -30,6 +43,7 @@ class Lattice {
     n_ = 2 * half_ + 1;
     omni_ = models.sensor->params().half_fov_rad >= kPi - 1e-12;
     headings_ = omni_ ? 1 : kHeadings;
+    frame_ = omni_ ? Pose(truth[0], truth[1], 0.0) : truth;
     free_.assign(static_cast<std::size_t>(n_) * n_, -1);
   }
   bool omni() const { return omni_; }
@@ -42,10 +56,14 @@ class Lattice {
     *ix = c % n_ - half_;
     *iy = c / n_ - half_;
   }
+  // The state's pose relative to the truth's start pose.
   Pose Rel(int s) const {
     int ix, iy, h;
     Cell(s, &ix, &iy, &h);
-    return Pose(ix * p_.step_m, iy * p_.step_m, WrapAngle(h * kPi / 4.0));
+    return Between(truth_, World(ix, iy, h * kPi / 4.0));
+  }
+  Pose World(int ix, int iy, double heading = 0.0) const {
+    return Compose(frame_, Pose(ix * p_.step_m, iy * p_.step_m, heading));
   }
   bool InRadius(int ix, int iy) const {
     return std::abs(ix) <= half_ && std::abs(iy) <= half_ && std::hypot(ix * p_.step_m, iy * p_.step_m) <= p_.radius_m;
@@ -54,7 +72,7 @@ class Lattice {
   bool CellFree(int ix, int iy) {
     if (ix == 0 && iy == 0) return true;
     signed char& f = free_[static_cast<std::size_t>(iy + half_) * n_ + (ix + half_)];
-    if (f < 0) f = models_.IsFree(Compose(truth_, Pose(ix * p_.step_m, iy * p_.step_m, 0.0))) ? 1 : 0;
+    if (f < 0) f = models_.IsFree(World(ix, iy)) ? 1 : 0;
     return f == 1;
   }
   // A drive of the truth from (ix, iy) in direction d: the neighbour's state, or -1 when the move is
@@ -65,8 +83,8 @@ class Lattice {
     *blocked = false;
     const int jx = ix + kDx[d], jy = iy + kDy[d];
     if (!InRadius(jx, jy)) return -1;
-    const Vec2 a = Position(Compose(truth_, Pose(ix * p_.step_m, iy * p_.step_m, 0.0)));
-    const Vec2 b = Position(Compose(truth_, Pose(jx * p_.step_m, jy * p_.step_m, 0.0)));
+    const Vec2 a = Position(World(ix, iy));
+    const Vec2 b = Position(World(jx, jy));
     if (!CellFree(jx, jy) || !models_.map->IsCapsuleFree(a, b, models_.robot_radius_m)) {
       *blocked = true;
       return -1;
@@ -77,7 +95,7 @@ class Lattice {
   void Directions(int s, std::vector<int>* out) const {
     out->clear();
     if (omni_) {
-      for (int d = 0; d < kHeadings; ++d) out->push_back(d);
+      for (int d = 0; d < kDirections; ++d) out->push_back(d);
     } else {
       out->push_back(s % headings_);
     }
@@ -86,18 +104,19 @@ class Lattice {
     const int h = s % headings_;
     return s - h + (h + by + kHeadings) % kHeadings;
   }
-  double StepLength(int d) const { return p_.step_m * ((kDx[d] != 0 && kDy[d] != 0) ? std::sqrt(2.0) : 1.0); }
+  double StepLength(int d) const { return p_.step_m * std::hypot(kDx[d], kDy[d]); }
   // The relative pose one drive on from s in direction d (where a bump would be).
   Pose Ahead(int s, int d) const {
     int ix, iy, h;
     Cell(s, &ix, &iy, &h);
-    return Pose((ix + kDx[d]) * p_.step_m, (iy + kDy[d]) * p_.step_m, WrapAngle(d * kPi / 4.0));
+    return Between(truth_, World(ix + kDx[d], iy + kDy[d], std::atan2(kDy[d], kDx[d])));
   }
 
  private:
   const Models& models_;
   const OracleParams& p_;
   Pose truth_;
+  Pose frame_;  // the lattice's axes (see the class comment)
   int half_ = 1, n_ = 3, headings_ = 1;
   bool omni_ = true;
   std::vector<signed char> free_;  // per cell: -1 unknown, 0 blocked, 1 free

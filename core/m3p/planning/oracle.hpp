@@ -28,11 +28,13 @@
 // updates): the rule is consistent with the belief's, not identical to it, and the bound is the
 // lattice's (see the test's tolerance, tests/oracle_test.cpp).
 //
-// The travel is measured on an 8-connected lattice of cells of step_m relative to the truth's start
-// pose (as planning/local_search.hpp: a drive to a neighbouring cell costs step_m or step_m sqrt 2;
-// with a limited field of view the heading is part of the state, 8 headings, and a turn in place costs
-// nothing; with an omnidirectional sensor nothing depends on the heading and a cell is a state); the
-// truth's disk (the bare robot radius) must stay free, and the search stays within radius_m.
+// The travel is measured on a lattice of cells of step_m about the truth's start position, a drive
+// costing its length. With an omnidirectional sensor nothing depends on the heading: a cell is a state,
+// the lattice is aligned with the world's axes and 16-connected (the 8 neighbours and the 8 knight's
+// moves). With a limited field of view the heading is part of the state (8 headings, the lattice in
+// the truth's frame as planning/local_search.hpp's), a turn in place costs nothing and a drive goes to
+// the neighbour along the heading (8-connected). The truth's disk (the bare robot radius) must stay
+// free, and the search stays within radius_m.
 //   1. The bound: one Dijkstra from the start settles the lattice in order of travel and tests, at each
 //      state, the modes not yet contradicted; d_j is the least travel to a state that contradicts j,
 //      and max_j d_j bounds the tour below. It stops when every mode is contradicted, when the radius
@@ -43,7 +45,8 @@
 //      contradicted modes as a bitmask) with the consistent heuristic max_{j not in set} (d_j - g(s)),
 //      g the lattice distance from the start; within max_states settled states, else the bound.
 // The result is a lattice distance: a continuous path can be shorter by the lattice's stretch (at most
-// sqrt(4 - 2 sqrt 2) = 1.082 for an 8-connected grid) and by up to a cell at its ends.
+// 1.0275 for the 16-connected lattice, 1.0824 for the 8-connected one) and by up to a cell at its ends
+// (the contradicting region's boundary is sampled at the cells).
 //
 // Evaluation only: the recovery computes it from Algorithm 1's modes and the true pose after the belief
 // is generated (sim/recovery.cpp); no planner reads it but the `oracle` planner
