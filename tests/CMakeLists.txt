@@ -100,3 +100,4 @@ foreach(name study_stats_test study_report_test)
 endforeach()
 # The active-localization baselines (issue 21) and their hypothesis-relative search.
 m3p_add_test(baselines_test baselines_test.cpp)
+m3p_add_test(oracle_test oracle_test.cpp)
