@@ -6,10 +6,13 @@
 #   nearest_informative  greedy localization (Mudgal, Tovey and Koenig 2004)
 #   entropy_greedy       active Markov localization (Burgard, Fox and Thrun 1997)
 # and every trial's distance against the optimal verification tour computed with the truth known
-# (oracle_distance_m, competitive_ratio). Seeds 5001-5050: no default was tuned on them
+# (oracle_distance_m, competitive_ratio), and that tour's witness:
+#   oracle        CHEATS, told the true pose: drives the tour (planning/oracle_planner.hpp); it checks that
+#                 the bound and the sensor model agree and is no baseline to beat.
+# Seeds 5001-5050: no default was tuned on them
 # (profiles/ALGORITHMS.md, "Tuning and evaluation seeds"). Run it with --jobs 2 (or on Slurm).
 name: baselines
-description: NBM3P vs the field's active-localization baselines (random, random walk, MLH, nearest informative, entropy greedy) and the optimal bound; six_corridor paper and random poses, rooms:8, rooms:32; seeds 5001-5050
+description: NBM3P vs the field's active-localization baselines (random, random walk, MLH, nearest informative, entropy greedy) and the optimal bound with its witness (oracle); six_corridor paper and random poses, rooms:8, rooms:32; seeds 5001-5050
 scenarios:
   - six_corridor
   - {name: "rooms:8", kidnaps: [paper]}
@@ -23,6 +26,7 @@ planners:
   - mlh
   - nearest_informative
   - entropy_greedy
+  - oracle
 seeds: {first: 5001, count: 50}
 threads: 1
 limits:

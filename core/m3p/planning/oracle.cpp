@@ -139,7 +139,7 @@ class Contradictions {
     models_.sensor->Observe(x, &z_);
     // The blocked drives (bump sensing).
     blocked_.clear();
-    if (rules_.bump_sensing) {
+    if (rules_.bump_sensing && !(rules_.bumped_at_start && s == lattice_->start())) {
       lattice_->Directions(s, &dirs_);
       for (int d : dirs_) {
         bool blocked = false;
@@ -148,21 +148,27 @@ class Contradictions {
       }
     }
     const double r = models_.robot_radius_m;
-    const double shrunk = std::max(0.0, r - rules_.bump_tolerance_m);
+    auto tolerance = [&](const Mat3& cov) {
+      return std::clamp(rules_.bump_tolerance_sigmas * std::sqrt(std::max(0.0, MaxPositionVariance(cov))),
+                        rules_.bump_tolerance_m, std::max(rules_.bump_tolerance_m, 0.5));
+    };
     // What the right mode makes of the same evidence: only evidence it explains contradicts another.
     Gaussian right{Compose(right_.mean, rel), right_.cov};
-    const bool right_free = !rules_.collisions_contradict || models_.map->IsDiskFree(Position(right.mean), shrunk);
+    const double right_tol = tolerance(right_.cov);
+    const bool right_free =
+        !rules_.collisions_contradict || models_.map->IsDiskFree(Position(right.mean), std::max(0.0, r - right_tol));
     const MeasurementFit right_fit = UpdateWithObservations(*models_.sensor, z_, rules_.measurement, &right, false);
     const bool right_explains_view = right_fit.n_unexpected + right_fit.n_missed == 0;
     right_bumps_.clear();
     for (int d : blocked_)
       right_bumps_.push_back(!models_.map->IsCapsuleFree(
-          Position(right.mean), Position(Compose(right_.mean, lattice_->Ahead(s, d))), r + rules_.bump_tolerance_m));
+          Position(right.mean), Position(Compose(right_.mean, lattice_->Ahead(s, d))), r + right_tol));
     for (std::size_t k = 0; k < which.size(); ++k) {
       const Pose& mu = modes_[which[k]].mean;
       Gaussian gj{Compose(mu, rel), modes_[which[k]].cov};
       const Pose& xj = gj.mean;
-      if (rules_.collisions_contradict && right_free && !models_.map->IsDiskFree(Position(xj), shrunk)) {
+      const double tol = tolerance(gj.cov);
+      if (rules_.collisions_contradict && right_free && !models_.map->IsDiskFree(Position(xj), std::max(0.0, r - tol))) {
         (*contradicted)[k] = 1;
         continue;
       }
@@ -177,7 +183,7 @@ class Contradictions {
         const int d = blocked_[b];
         if (!right_bumps_[b]) continue;
         const Pose ahead = Compose(mu, lattice_->Ahead(s, d));
-        if (models_.map->IsCapsuleFree(Position(xj), Position(ahead), r + rules_.bump_tolerance_m)) {
+        if (models_.map->IsCapsuleFree(Position(xj), Position(ahead), r + tol)) {
           (*contradicted)[k] = 1;
           (*bump_dir)[k] = d;
           break;

@@ -16,7 +16,7 @@
 //     (a large matched NIS), does not count: the EKF absorbs such an offset into j's mean, and m3p's
 //     prune rule (gmm.prune_rule = unexplained) removes only modes that failed to explain a measurement;
 //   - collision (rules.collisions_contradict: the free-space rule or the bumper's no-bump evidence):
-//     j's disk, shrunk by rules.bump_tolerance_m, is not free where the right mode's is;
+//     j's disk, shrunk by its bump tolerance (OracleRules), is not free where the right mode's is;
 //   - bump (rules.bump_sensing): the truth, driving one lattice move on, would bump (its disk would
 //     enter an obstacle) where j's disk, grown by the tolerance, stays free along the move (and the right
 //     mode's does not); the robot
@@ -83,7 +83,14 @@ struct OracleRules {
   MeasurementUpdateParams measurement;  ///< gmm.measurement: the belief's rules of association and charges
   bool bump_sensing = false;            ///< execution.bump_sensing: bumps are measurements
   bool collisions_contradict = true;    ///< a mode whose disk leaves free space is dropped (free-space rule)
-  double bump_tolerance_m = 0.05;       ///< execution.bump_tolerance_min_m: the smallest tolerance of both rules
+  /// The tolerance of both rules, per mode as the belief's bump evidence sets it: bump_tolerance_sigmas
+  /// standard deviations of its position (execution.bump_tolerance_sigmas), at least bump_tolerance_m
+  /// (execution.bump_tolerance_min_m), at most 0.5 m.
+  double bump_tolerance_sigmas = 3.0;
+  double bump_tolerance_m = 0.05;
+  /// The robot has just bumped here (DecisionState::last_step_bumped): a bump at the start is what it
+  /// has already learnt, not new evidence.
+  bool bumped_at_start = false;
 };
 
 /// One step of an oracle path, relative to the truth's pose where the path starts.

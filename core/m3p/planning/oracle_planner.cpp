@@ -56,8 +56,10 @@ Decision OraclePlanner::DecideKnowingTruth(const Belief& beliefs, const Planning
   const std::vector<int> wrong = WrongModes(belief, truth, p_.correct_position_m, p_.correct_heading_rad, &right);
   std::vector<Gaussian> modes;
   for (int i : wrong) modes.push_back(belief[i].g);
+  OracleRules rules = p_.rules;
+  rules.bumped_at_start = state.last_step_bumped;
   const OracleResult r =
-      ComputeOracle(ctx.models, p_.oracle, p_.rules, truth, modes, right >= 0 ? &belief[right].g : nullptr);
+      ComputeOracle(ctx.models, p_.oracle, rules, truth, modes, right >= 0 ? &belief[right].g : nullptr);
   std::vector<Control> controls;
   if (!r.path.empty()) controls = OraclePathControls(truth, r.path, ctx.models.motion->params());
   if (controls.empty()) {

@@ -13,8 +13,8 @@
 // The wrong modes' foreseen collisions are accepted (Decision::accepted): the path means to contradict
 // them by the constraint. When the oracle finds no path (every contradiction is here, yet the belief
 // kept the modes: the bound's rule is more permissive than the belief's margins and estimation
-// errors), it decides as nearest_informative does (planning/greedy_localization.hpp), and says so in
-// the record (kind "oracle_fallback").
+// errors), it decides as nearest_informative does (planning/greedy_localization.hpp) with the default
+// local search, and says so in the record (kind "oracle_fallback").
 
 #include "m3p/planning/decision.hpp"
 #include "m3p/planning/greedy_localization.hpp"

@@ -12,6 +12,7 @@ OracleRules OracleRulesOf(const PlannerConfig& config) {
   r.measurement = config.gmm.measurement;
   r.bump_sensing = config.execution.bump_sensing;
   r.collisions_contradict = config.execution.remove_impossible_modes || config.execution.bump_sensing;
+  r.bump_tolerance_sigmas = config.execution.bump_tolerance_sigmas;
   r.bump_tolerance_m = config.execution.bump_tolerance_min_m;
   return r;
 }

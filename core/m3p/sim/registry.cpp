@@ -145,14 +145,19 @@ std::vector<PlannerRegistration> MakePlanners() {
                "CHEATS, knows the true pose: drives the shortest path that contradicts every wrong hypothesis (the "
                "optimal bound's witness, planning/oracle.hpp)",
                "Dudek, Romanik and Whitesides 1998 (the optimal verification tour)",
-               {"oracle.", "local_search.", "exploration.max_collision_risk"},
+               {"oracle."},
                [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
                  OraclePlannerParams p;
                  p.oracle = c.oracle;
                  p.rules = OracleRulesOf(c);
                  p.correct_position_m = c.execution.correct_position_m;
                  p.correct_heading_rad = c.execution.correct_heading_rad;
-                 p.fallback = GreedyOf(c);
+                 // The rare fallback decides as nearest_informative with m3p's default search (the oracle
+                 // reads only oracle.*), on this robot's bumper and filter margins.
+                 PlannerConfig defaults;
+                 defaults.gmm.measurement = c.gmm.measurement;
+                 defaults.execution.bump_sensing = c.execution.bump_sensing;
+                 p.fallback = GreedyOf(defaults);
                  return std::make_unique<OraclePlanner>(std::move(p));
                }});
   return v;
