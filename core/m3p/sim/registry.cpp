@@ -4,6 +4,8 @@
 #include "m3p/belief/particle_belief.hpp"
 #include "m3p/planning/greedy_localization.hpp"
 #include "m3p/planning/nbm3p_decision.hpp"
+#include "m3p/planning/oracle_planner.hpp"
+#include "m3p/sim/oracle_bound.hpp"
 #include "m3p/sim/recovery.hpp"
 
 namespace m3p {
@@ -138,6 +140,26 @@ std::vector<PlannerRegistration> MakePlanners() {
                [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
                  return std::make_unique<EntropyGreedyPlanner>(GreedyOf(c), c.entropy_greedy);
                }});
+  // The optimal bound's witness: it is told the truth (planning/oracle_planner.hpp). Not a baseline.
+  v.push_back({"oracle",
+               "CHEATS, knows the true pose: drives the shortest path that contradicts every wrong hypothesis (the "
+               "optimal bound's witness, planning/oracle.hpp)",
+               "Dudek, Romanik and Whitesides 1998 (the optimal verification tour)",
+               {"oracle."},
+               [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
+                 OraclePlannerParams p;
+                 p.oracle = c.oracle;
+                 p.rules = OracleRulesOf(c);
+                 p.correct_position_m = c.execution.correct_position_m;
+                 p.correct_heading_rad = c.execution.correct_heading_rad;
+                 // The rare fallback decides as nearest_informative with m3p's default search (the oracle
+                 // reads only oracle.*), on this robot's bumper and filter margins.
+                 PlannerConfig defaults;
+                 defaults.gmm.measurement = c.gmm.measurement;
+                 defaults.execution.bump_sensing = c.execution.bump_sensing;
+                 p.fallback = GreedyOf(defaults);
+                 return std::make_unique<OraclePlanner>(std::move(p));
+               }});
   return v;
 }
 
@@ -216,7 +238,8 @@ const std::vector<std::string>& LoopReads() {
                                               "shadow_pf.",
                                               "lost_detector.",
                                               "firm.",
-                                              "mission."};
+                                              "mission.",
+                                              "oracle."};
   return reads;
 }
 
