@@ -13,6 +13,7 @@
 // (ParamEnablers).
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <iostream>
 #include <map>
 #include <nlohmann/json.hpp>
@@ -224,8 +225,9 @@ const std::map<std::string, std::string>& BeyondTheCorpus() {
       {"exploration.max_uninformative_motions", "that many exploratory motions in a row expected to learn nothing"},
       {"exploration.bump_max_uninformative_motions", "... with the bumper's rules"},
       {"execution.lookahead_skips_accepted_modes", "a look-ahead collision of a mode whose risk the policy accepted"},
-      {"execution.replan_every_change_up_to_modes", "replan trigger rule (recovery_loop_test, rule by rule)"},
-      {"execution.replan_drop_fraction", "replan trigger rule (recovery_loop_test, rule by rule)"},
+      // On the mixture (the particle belief's clusters change count on the probe corpus, and these act there).
+      {"execution.replan_every_change_up_to_modes", "gmm: replan trigger rule (recovery_loop_test, rule by rule)"},
+      {"execution.replan_drop_fraction", "gmm: replan trigger rule (recovery_loop_test, rule by rule)"},
       {"execution.fallback_targets_per_mode", "a decision where no candidate of the primary targets is informative"},
       {"firm.stabilizer_timeout", "a FIRM stabilizer that times out (none does on six_corridor)"},
       {"tracking.end_tolerance_m", "a tracked path whose noise-free end misses its target (1e-6 to 10 m: no change)"},
@@ -245,6 +247,9 @@ TEST(ParamRegistry, TheListBeyondTheCorpusNamesParameters) {
 class ParamEffect : public ::testing::TestWithParam<std::string> {};
 
 TEST_P(ParamEffect, EveryClaimedParameterChangesTheProbeCorpus) {
+  // The sanitizer build (M3P_SANITIZED=1) checks memory and undefined behaviour on the end-to-end
+  // tests; this one is the release suite's (its hundreds of full episodes would take an hour there).
+  if (std::getenv("M3P_SANITIZED")) GTEST_SKIP() << "the release suite probes the registry";
   std::map<std::string, std::string> baseline;  // (enablers + probe episode) -> record
   std::vector<std::string> failures;
   int probed = 0;
@@ -276,7 +281,10 @@ TEST_P(ParamEffect, EveryClaimedParameterChangesTheProbeCorpus) {
         }
       }
       ++probed;
-      const auto beyond = BeyondTheCorpus().find(p.name);
+      auto beyond = BeyondTheCorpus().find(p.name);
+      // An entry that starts with "gmm:" is the mixture's alone.
+      if (beyond != BeyondTheCorpus().end() && beyond->second.rfind("gmm:", 0) == 0 && combo.belief != "gmm")
+        beyond = BeyondTheCorpus().end();
       if (p.changes_results && beyond != BeyondTheCorpus().end()) {
         if (changed)
           failures.push_back(p.name + " changed a record: remove it from BeyondTheCorpus");

@@ -158,7 +158,7 @@ const std::vector<TrialColumn> kColumns = {
            v.full ? J(Member(Top(v), "roadmap"), "nodes") : Value{}),
     RECORD("roadmap_edges", "INTEGER", "", true, 1, "FIRM roadmap edges",
            v.full ? J(Member(Top(v), "roadmap"), "edges") : Value{}),
-    RECORD("roadmap_mean_edge_success", "REAL", "", true, 3, "FIRM edges' Monte Carlo success fractions, mean",
+    RECORD("roadmap_mean_edge_success", "REAL", "", true, 4, "FIRM edges' Monte Carlo success fractions, mean",
            v.full ? J(Member(Top(v), "roadmap"), "mean_edge_success") : Value{}),
     RECORD("roadmap_build_s", "REAL", "s", false, 1, "", FullJ(v, "roadmap_build_s")),
     RECORD("policy_solve_s", "REAL", "s", false, 1, "dynamic programming, all solves", FullJ(v, "policy_solve_s")),

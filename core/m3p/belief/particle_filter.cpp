@@ -722,9 +722,9 @@ const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls() {
     d.Real("min_cluster_weight", "", 0, 0.999999, "lighter clusters are not hypotheses (modes)",
            &ParticleFilterParams::min_cluster_weight);
     d.Real("converged_radius_m", "m", 1e-6, 1e6, "converged: every hypothesis particle this close ...",
-           &ParticleFilterParams::converged_radius_m);
+           &ParticleFilterParams::converged_radius_m).Probe("0.05");
     d.Real("converged_heading_rad", "rad", 1e-6, kPi, "... and within this heading of their mean",
-           &ParticleFilterParams::converged_heading_rad);
+           &ParticleFilterParams::converged_heading_rad).Probe("0.01");
     return d;
   }();
   return decls;

@@ -168,7 +168,9 @@ std::vector<BeliefRegistration> MakeBeliefs() {
   v.push_back(
       {"gmm",
        "the Gaussian mixture, one EKF per mode (Algorithms 1-2; belief/mixture_belief.hpp)",
+       // A mode's bump tolerance grows with its covariance (sigmas); a particle has none (bump_tolerance_min_m).
        {"gmm.", "measurement.", "initial_belief.", "execution.remove_impossible_modes", "execution.bump_contact_update",
+        "execution.bump_tolerance_sigmas",
         "exploration.max_planning_modes", "exploration.clearance_m", "exploration.constraint_margin_m"},
        [](const RecoveryWorld& w, const PlannerConfig& c, std::uint64_t seed) -> std::unique_ptr<Belief> {
          return std::make_unique<MixtureBelief>(w.map(), w.motion(), w.sensor(), w.scenario().robot_radius_m, c.gmm,
@@ -227,7 +229,6 @@ const std::vector<std::string>& LoopReads() {
                                               "execution.lookahead_steps",
                                               "execution.min_steps_between_lookahead_replans",
                                               "execution.bumper",
-                                              "execution.bump_tolerance_sigmas",
                                               "execution.bump_tolerance_min_m",
                                               "execution.replan_every_change_up_to_modes",
                                               "execution.replan_drop_fraction",
