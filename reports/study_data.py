@@ -23,7 +23,11 @@ PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
 
 class BadDatabase(Exception):
-    """A database the report cannot read: str() is the one line to print."""
+    """A database the report cannot read: str() is the one line to print (SQLite's messages can quote
+    a damaged file's bytes: what is not printable is escaped, so that the line stays one line)."""
+
+    def __init__(self, message):
+        super().__init__("".join(c if c.isprintable() else ascii(c)[1:-1] for c in str(message)))
 
 
 def recover_hint(db):

@@ -58,6 +58,7 @@ struct Episode {
   std::uint64_t seed;
   Overrides limits;  // cut the episode short
   bool drop_trigger = false;  // the scenario without its kidnap trigger (the mission kidnaps by step)
+  Overrides particle_limits = {};  // cut shorter on the particle belief (its replans cost more)
 };
 
 KidnapSpec Random() {
@@ -81,7 +82,8 @@ const std::vector<Episode>& RecoverProbes() {
   static const std::vector<Episode> probes = {
       {"paper pose", MissionKind::kRecover, KidnapSpec{}, 7, {}},
       {"blind pose", MissionKind::kRecover, Random(), 4, {{"execution.max_steps", "400"}}},
-      {"top hall", MissionKind::kRecover, At(Pose(10.0, 29.0, 0.0)), 3, {}},
+      // On particles this pose replans at every step until the compute budget (71 s): cut at 250 steps.
+      {"top hall", MissionKind::kRecover, At(Pose(10.0, 29.0, 0.0)), 3, {}, false, {{"execution.max_steps", "250"}}},
   };
   return probes;
 }
@@ -100,6 +102,8 @@ bool MissionParam(const std::string& name) {
 // Runs the episode under (preset nbm3p + overrides); the timing-free record, or the error it threw.
 std::string RunProbe(const Overrides& overrides, const Episode& e) {
   Overrides all = e.limits;
+  for (const auto& [k, v] : overrides)
+    if (k == "belief" && v == "particles") all.insert(all.end(), e.particle_limits.begin(), e.particle_limits.end());
   all.insert(all.end(), overrides.begin(), overrides.end());
   try {
     const PlannerConfig config = MakePlannerConfig("nbm3p", all, "param_registry_test");
@@ -211,35 +215,47 @@ TEST(ParamRegistry, PresetsSetOnlyWhatTheirPartsRead) {
     EXPECT_NO_THROW((void)MakePlannerConfig(preset.name, {}, "test")) << preset.name;
 }
 
-// Parameters that act only in situations no probe episode reaches (each found by probing, every value
-// tried leaving the corpus's records unchanged), with where they act. The test still probes them: one
+// Parameters that act only in situations no probe episode reaches, per (planner/belief) combination
+// (each found by probing: every value tried left the corpus's records unchanged), with where they act. The test still probes them: one
 // that starts to change a record must leave this list (it fails), so the list never hides a parameter
 // the corpus exercises. Each is a follow-up for a probe episode of its own.
-const std::map<std::string, std::string>& BeyondTheCorpus() {
-  static const std::map<std::string, std::string> beyond = {
-      {"gmm.impossible_margin_sigmas", "robot_disk removals of modes grazing a wall (no probe mode grazes one)"},
-      {"gmm.impossible_min_margin_m", "robot_disk removals of modes grazing a wall (no probe mode grazes one)"},
-      {"measurement.margin_min_rad", "association of a bearing within the smallest heading margin"},
-      {"nbm3p.skip_visited_targets", "a mode that reaches its target with no mode removed"},
-      {"distinguish.max_replay_error_m", "the indistinguishable verdict (twin rooms: robust_recovery_test)"},
-      {"exploration.max_uninformative_motions", "that many exploratory motions in a row expected to learn nothing"},
-      {"exploration.bump_max_uninformative_motions", "... with the bumper's rules"},
-      {"execution.lookahead_skips_accepted_modes", "a look-ahead collision of a mode whose risk the policy accepted"},
-      // On the mixture (the particle belief's clusters change count on the probe corpus, and these act there).
-      {"execution.replan_every_change_up_to_modes", "gmm: replan trigger rule (recovery_loop_test, rule by rule)"},
-      {"execution.replan_drop_fraction", "gmm: replan trigger rule (recovery_loop_test, rule by rule)"},
-      {"execution.fallback_targets_per_mode", "a decision where no candidate of the primary targets is informative"},
-      {"firm.stabilizer_timeout", "a FIRM stabilizer that times out (none does on six_corridor)"},
-      {"tracking.end_tolerance_m", "a tracked path whose noise-free end misses its target (1e-6 to 10 m: no change)"},
+struct Beyond {
+  std::string param;
+  std::set<std::string> combos;  // the (planner/belief) combinations it is beyond the corpus for
+  std::string where;             // where it acts
+};
+const std::vector<Beyond>& BeyondTheCorpus() {
+  static const std::vector<Beyond> beyond = {
+      {"gmm.impossible_margin_sigmas", {"nbm3p/gmm"}, "robot_disk removals of modes grazing a wall (no probe mode grazes one)"},
+      {"gmm.impossible_min_margin_m", {"nbm3p/gmm"}, "robot_disk removals of modes grazing a wall (no probe mode grazes one)"},
+      {"measurement.margin_min_rad", {"nbm3p/gmm", "nbm3p/particles"}, "association of a bearing within the smallest heading margin"},
+      {"nbm3p.skip_visited_targets", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "a mode that reaches its target with no mode removed"},
+      {"distinguish.max_replay_error_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "the indistinguishable verdict (twin rooms: robust_recovery_test)"},
+      {"tracking.end_tolerance_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "a tracked path whose noise-free end misses its target (1e-6 to 10 m: no change)"},
+      {"exploration.max_uninformative_motions", {"nbm3p/particles"}, "that many exploratory motions in a row expected to learn nothing"},
+      {"exploration.bump_max_uninformative_motions", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "... with the bumper's rules"},
+      {"exploration.info_tolerance", {"random/gmm"}, "the random policy's exploratory motions that tie in expected information"},
+      {"execution.lookahead_skips_accepted_modes", {"nbm3p/gmm"}, "a look-ahead collision of a mode whose risk the policy accepted"},
+      {"execution.replan_every_change_up_to_modes", {"nbm3p/gmm"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
+      {"execution.replan_drop_fraction", {"nbm3p/gmm"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
+      {"execution.fallback_targets_per_mode", {"random/gmm", "nbm3p/particles"}, "a decision where no candidate of the primary targets is informative"},
+      {"firm.stabilizer_timeout", {"nbm3p/gmm", "nbm3p/particles"}, "a FIRM stabilizer that times out (none does on six_corridor)"},
   };
   return beyond;
 }
 
+const Beyond* FindBeyond(const std::string& param, const std::string& combo) {
+  for (const Beyond& b : BeyondTheCorpus())
+    if (b.param == param && b.combos.count(combo)) return &b;
+  return nullptr;
+}
+
 TEST(ParamRegistry, TheListBeyondTheCorpusNamesParameters) {
-  for (const auto& [name, where] : BeyondTheCorpus()) {
+  for (const Beyond& b : BeyondTheCorpus()) {
     bool found = false;
-    for (const ParamInfo& p : PlannerParams()) found = found || p.name == name;
-    EXPECT_TRUE(found) << name << " (" << where << ") is not a parameter";
+    for (const ParamInfo& p : PlannerParams()) found = found || p.name == b.param;
+    EXPECT_TRUE(found) << b.param << " (" << b.where << ") is not a parameter";
+    EXPECT_FALSE(b.combos.empty()) << b.param;
   }
 }
 
@@ -281,15 +297,11 @@ TEST_P(ParamEffect, EveryClaimedParameterChangesTheProbeCorpus) {
         }
       }
       ++probed;
-      auto beyond = BeyondTheCorpus().find(p.name);
-      // An entry that starts with "gmm:" is the mixture's alone.
-      if (beyond != BeyondTheCorpus().end() && beyond->second.rfind("gmm:", 0) == 0 && combo.belief != "gmm")
-        beyond = BeyondTheCorpus().end();
-      if (p.changes_results && beyond != BeyondTheCorpus().end()) {
+      if (const Beyond* beyond = FindBeyond(p.name, combo.Name()); beyond && p.changes_results) {
         if (changed)
-          failures.push_back(p.name + " changed a record: remove it from BeyondTheCorpus");
+          failures.push_back(p.name + " changed a record: remove " + combo.Name() + " from its BeyondTheCorpus entry");
         else
-          std::cout << "  not reached by the corpus: " << p.name << " (acts on " << beyond->second << ")\n";
+          std::cout << "  not reached by the corpus: " << p.name << " (acts on " << beyond->where << ")\n";
         continue;
       }
       if (p.changes_results && !changed)
