@@ -237,7 +237,8 @@ const std::vector<Beyond>& BeyondTheCorpus() {
       {"exploration.info_tolerance", {"random/gmm"}, "the random policy's exploratory motions that tie in expected information"},
       {"execution.lookahead_skips_accepted_modes", {"nbm3p/gmm"}, "a look-ahead collision of a mode whose risk the policy accepted"},
       {"execution.replan_every_change_up_to_modes", {"nbm3p/gmm"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
-      {"execution.replan_drop_fraction", {"nbm3p/gmm"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
+      {"execution.replan_drop_fraction", {"nbm3p/gmm", "nbm3p/particles"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
+      {"execution.bump_tolerance_min_m", {"nbm3p/particles"}, "a particle's bump evidence (the top hall, the corpus's bumping episode, is cut at 250 steps on particles, before its first bump)"},
       {"execution.fallback_targets_per_mode", {"random/gmm", "nbm3p/particles"}, "a decision where no candidate of the primary targets is informative"},
       {"firm.stabilizer_timeout", {"nbm3p/gmm", "nbm3p/particles"}, "a FIRM stabilizer that times out (none does on six_corridor)"},
   };
