@@ -273,12 +273,13 @@ Scenario LoadScenario(const std::string& name_or_path) {
   for (const auto& [name, text] : detail::BuiltinScenarioTexts())
     if (name == name_or_path) return ParseScenarioYaml(std::string(text), "builtin:" + std::string(name));
   if (name_or_path.rfind("rooms:", 0) == 0) return GenerateRoomsScenario(ParseRoomsSpec(name_or_path));
+  if (name_or_path.rfind("office:", 0) == 0) return GenerateOfficeScenario(ParseOfficeSpec(name_or_path));
 
   std::error_code ec;
   if (!std::filesystem::is_regular_file(name_or_path, ec))
     throw InputError(name_or_path, "",
                      "expected a built-in scenario name (" + BuiltinNameList() +
-                         "), a generated world (rooms:K[,key=value...]) or an existing scenario file");
+                         "), a generated world (rooms:K[,key=value...] or office:SEED[,bumper=0|1]) or an existing scenario file");
   std::string ext = std::filesystem::path(name_or_path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return std::tolower(c); });
   if (ext == ".yaml" || ext == ".yml") return LoadScenarioYamlFile(name_or_path);
