@@ -15,6 +15,7 @@
 #include "m3p/common/error.hpp"
 #include "m3p/geometry/collision_map.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
+#include "m3p/scenario/office.hpp"
 #include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/recovery.hpp"
 
@@ -144,10 +145,10 @@ TEST(OfficeWorld, BadSpecsAreInputErrors) {
   }
 }
 
-// One world end to end: NBM3P localizes the robot kidnapped to office:2's pose (it needs to move:
+// One world end to end: NBM3P localizes the robot kidnapped to office:6's pose (it needs to move:
 // Algorithm 1 leaves several modes there).
-TEST(OfficeWorld, RecoveryLocalizesInOfficeTwo) {
-  const Scenario s = LoadScenario("office:2");
+TEST(OfficeWorld, RecoveryLocalizesInOfficeSix) {
+  const Scenario s = LoadScenario("office:6");
   const PlannerConfig config;
   const TbbExecutor executor(2);
   const RecoveryRecord r = RunRecovery(s, config, 1, executor);

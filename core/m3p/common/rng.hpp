@@ -26,7 +26,6 @@ enum class StreamPurpose : std::uint64_t {
   kMonteCarlo = 7,      ///< Monte Carlo simulations (FIRM edges, studies)
   kBaseline = 8,        ///< baselines (random policy)
   kParticleFilter = 9,  ///< the particle filter: initial, motion, resampling and injected draws
-  kWorld = 10,          ///< generated worlds (office:SEED)
 };
 
 /// SplitMix64 finaliser: a bijective 64-bit mixer.

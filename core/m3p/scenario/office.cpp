@@ -24,7 +24,7 @@
 #include "m3p/common/error.hpp"
 #include "m3p/common/format.hpp"
 #include "m3p/common/rng.hpp"
-#include "m3p/scenario/scenario.hpp"
+#include "m3p/scenario/office.hpp"
 
 namespace m3p {
 
@@ -103,7 +103,10 @@ std::string OfficeSpec(const OfficeParams& p) {
 
 Scenario GenerateOfficeScenario(const OfficeParams& p) {
   const std::string spec = OfficeSpec(p);
-  Rng rng(p.seed, StreamPurpose::kWorld, {0});
+  // The world's own stream: the seed mixed with a tag no episode stream uses (episode streams are keyed
+  // by StreamKey(seed, purpose, ...), common/rng.hpp), so a world never shares draws with an episode.
+  constexpr std::uint64_t kWorldStreamTag = 0x0FF1CE5EEDull;
+  Rng rng(Mix64(Mix64(p.seed) ^ kWorldStreamTag));
   auto uniform_int = [&](int lo, int hi) { return lo + static_cast<int>(rng.UniformInt(static_cast<std::uint64_t>(hi - lo + 1))); };
   auto half_metres = [&](double lo, double hi) { return 0.5 * std::round(2.0 * rng.Uniform(lo, hi)); };
 

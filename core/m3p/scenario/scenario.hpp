@@ -3,7 +3,6 @@
 // needs that is a fact of the world rather than a choice of the planner (planner choices live in
 // sim/planner_config.hpp). The YAML format is documented in profiles/SCENARIOS.md.
 
-#include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
@@ -50,7 +49,7 @@ struct Scenario {
 std::vector<std::string> BuiltinScenarioNames();
 
 /// Loads a scenario by built-in name, by generator spec (`rooms:K[,key=value...]`, see
-/// GenerateRoomsScenario; `office:SEED[,bumper=0|1]`, see GenerateOfficeScenario), or from a path: *.yaml / *.yml (m3p format) or *.xml (the authors' FIRM
+/// GenerateRoomsScenario), or from a path: *.yaml / *.yml (m3p format) or *.xml (the authors' FIRM
 /// setup file, with the OBJ world it names). Throws InputError naming the file, the field and what
 /// was expected.
 Scenario LoadScenario(const std::string& name_or_path);
@@ -97,22 +96,6 @@ struct RoomsLayout {
 /// when the parameters cannot give a look-alike world (a unique landmark within sensor range plus
 /// the largest visibility margin of a room's door, a door the planner cannot pass).
 Scenario GenerateRoomsScenario(const RoomsParams& params, RoomsLayout* layout = nullptr);
-
-/// The generated office worlds (profiles/SCENARIOS.md, "Generated worlds: offices"): worlds drawn from
-/// a seed, for evaluation on worlds no default was tuned on (issue 23). Corridors with rows of rooms of
-/// random sizes, doors of random widths and places, landmark templates sharing a small ID pool
-/// (look-alike groups of random size), corridor landmarks at random intervals, a random sensor range.
-/// The world is a function of the spec.
-struct OfficeParams {
-  std::uint64_t seed = 0;
-  bool bumper = true;  ///< the robot has a bumper (as six_corridor's robot)
-};
-/// Reads `office:SEED[,bumper=0|1]`. Throws InputError naming the spec and the key.
-OfficeParams ParseOfficeSpec(const std::string& spec);
-/// The canonical spec: `office:SEED`, then `,bumper=0` for a robot without a bumper.
-std::string OfficeSpec(const OfficeParams& params);
-/// Builds and validates the world (ValidateScenario with require_kidnap = true).
-Scenario GenerateOfficeScenario(const OfficeParams& params);
 
 /// World pose of a room-local pose in the room with frame `frame` (RoomsLayout::room_frames).
 Pose RoomToWorld(const Pose& frame, const Pose& local);

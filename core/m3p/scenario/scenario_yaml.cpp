@@ -23,6 +23,7 @@
 #include "m3p/common/yaml_paths.hpp"
 #include "m3p/common/limits.hpp"
 #include "m3p/common/tolerant_xml.hpp"
+#include "m3p/scenario/office.hpp"
 #include "m3p/scenario/scenario.hpp"
 
 namespace m3p {
