@@ -268,7 +268,8 @@ def ecdf_figure(groups, planners, title):
         ax.set_ylabel("fraction of trials")
         ax.set_ylim(0, 1.02)
         ax.grid(alpha=0.3)
-        ax.legend(fontsize=8, loc="lower right")
+        if ax.get_legend_handles_labels()[0]:  # no curve where no trial of the setting succeeded
+            ax.legend(fontsize=8, loc="lower right")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     return fig
