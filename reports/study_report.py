@@ -102,6 +102,12 @@ def fmt_p(p):
     return f"{p:.2g}" if p >= 0.0001 else "< 0.0001"
 
 
+def p_equals(p):
+    """The p-value after "p": "p = 0.012", or "p < 0.0001" rather than "p = < 0.0001"."""
+    text = fmt_p(p)
+    return "p " + text if text.startswith("<") else "p = " + text
+
+
 def fmt_corrected(c):
     """The corrected p-value of a comparison as a table shows it: "0.012 *" when significant, "-"
     outside the family."""
@@ -498,10 +504,10 @@ def summary_section(doc, groups, family):
                 if not any(cmp.succeeded(t) for t in by_planner[p]):
                     return f"{p} (no successful trial)"
                 return p
-            best = [f"{name(p)}: better than " + ", ".join(f"{q} ({effect_text(c, True)}p = {fmt_p(c.corrected_p)})"
+            best = [f"{name(p)}: better than " + ", ".join(f"{q} ({effect_text(c, True)}{p_equals(c.corrected_p)})"
                                                            for q, c in v[p].beats) + tied(p)
                     for p in planners if v[p].verdict == "best"]
-            worse = [f"{name(p)}: worse than " + ", ".join(f"{q} ({effect_text(c, False)}p = {fmt_p(c.corrected_p)})"
+            worse = [f"{name(p)}: worse than " + ", ".join(f"{q} ({effect_text(c, False)}{p_equals(c.corrected_p)})"
                                                            for q, c in v[p].beaten_by) + tied(p)
                      for p in planners if v[p].verdict == "worse"]
             unsure = [name(p) + tied(p) for p in planners if v[p].verdict == "cannot tell"]
@@ -513,7 +519,7 @@ def summary_section(doc, groups, family):
                     why = "identical on every paired seed"
                 elif tested:
                     raw = min(c.raw_p for c in mine if c.corrected_p is not None)
-                    why = f"smallest corrected p = {fmt_p(min(tested))}, its raw p = {fmt_p(raw)}"
+                    why = f"smallest corrected {p_equals(min(tested))}, its raw {p_equals(raw)}"
                 else:
                     why = f"no comparison had {cmp.MIN_INFORMATIVE} informative pairs"
                 unsure = [f"all {len(planners)} ({why}): " + "; ".join(unsure)]

@@ -15,10 +15,22 @@ if(M3P_SANITIZE)
       "M3P_SANITIZED=1")
 endif()
 
+# gtest_discover_tests passes PROPERTIES on as one flat list, so an ENVIRONMENT of several variables
+# would give the tests only the first (the others are read as property names: CMake issues 17812 and
+# 23120). Its tests get one variable, LeakSanitizer's suppressions; M3P_SANITIZED and UBSan's options are
+# compiled into every test instead (the definition below, tests/sanitizer_options.cpp).
+set(M3P_DISCOVERED_TEST_ENVIRONMENT)
+set(M3P_SANITIZER_OPTIONS_SOURCE)
+if(M3P_SANITIZE)
+  list(GET M3P_TEST_ENVIRONMENT 0 M3P_DISCOVERED_TEST_ENVIRONMENT)
+  add_compile_definitions(M3P_SANITIZED=1)
+  set(M3P_SANITIZER_OPTIONS_SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/sanitizer_options.cpp)
+endif()
+
 function(m3p_add_test name)
-  add_executable(${name} ${ARGN})
+  add_executable(${name} ${ARGN} ${M3P_SANITIZER_OPTIONS_SOURCE})
   target_link_libraries(${name} PRIVATE m3p_core m3p_parallel GTest::gtest_main)
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ENVIRONMENT "${M3P_DISCOVERED_TEST_ENVIRONMENT}")
 endfunction()
 
 m3p_add_test(scenario_test scenario_test.cpp)
@@ -77,10 +89,10 @@ m3p_add_test(layers_test layers_test.cpp)
 m3p_add_test(belief_test belief_test.cpp)
 # Every parameter against the parts that read it: refused where nothing reads it, changing a record of
 # the probe corpus where something does (one CTest test per part combination, each a few minutes).
-add_executable(param_registry_test param_registry_test.cpp)
+add_executable(param_registry_test param_registry_test.cpp ${M3P_SANITIZER_OPTIONS_SOURCE})
 target_link_libraries(param_registry_test PRIVATE m3p_core m3p_parallel GTest::gtest_main nlohmann_json::nlohmann_json)
 gtest_discover_tests(param_registry_test DISCOVERY_TIMEOUT 60
-                     PROPERTIES TIMEOUT 1800 ENVIRONMENT "${M3P_TEST_ENVIRONMENT}")
+                     PROPERTIES TIMEOUT 1800 ENVIRONMENT "${M3P_DISCOVERED_TEST_ENVIRONMENT}")
 # Algorithm 3's replan trigger, rule by rule.
 m3p_add_test(recovery_loop_test recovery_loop_test.cpp)
 

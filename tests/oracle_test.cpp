@@ -2,6 +2,8 @@
 // witness, the `oracle` planner (planning/oracle_planner.hpp).
 #include <gtest/gtest.h>
 
+#include "sanitized.hpp"
+
 #include <cmath>
 #include <cstdlib>
 #include <string>
@@ -166,7 +168,7 @@ TEST(Oracle, TheExactTourIsAtLeastTheBound) {
 // 1.0275) and by up to a cell where it meets the contradicting region (the region's boundary is
 // sampled at the cells); hence the tolerance.
 TEST(Oracle, NoPlannerLocalizesCorrectlyInLessThanTheBound) {
-  const bool sanitized = std::getenv("M3P_SANITIZED") != nullptr;
+  const bool sanitized = SanitizedBuild();
   const std::uint64_t seeds = sanitized ? 2 : 10;
   int checked = 0;
   for (const char* planner : {"nbm3p", "nearest_informative", "random"}) {

@@ -13,6 +13,8 @@
 // (ParamEnablers).
 #include <gtest/gtest.h>
 
+#include "sanitized.hpp"
+
 #include <cstdlib>
 #include <iostream>
 #include <map>
@@ -266,7 +268,7 @@ class ParamEffect : public ::testing::TestWithParam<std::string> {};
 TEST_P(ParamEffect, EveryClaimedParameterChangesTheProbeCorpus) {
   // The sanitizer build (M3P_SANITIZED=1) checks memory and undefined behaviour on the end-to-end
   // tests; this one is the release suite's (its hundreds of full episodes would take an hour there).
-  if (std::getenv("M3P_SANITIZED")) GTEST_SKIP() << "the release suite probes the registry";
+  if (SanitizedBuild()) GTEST_SKIP() << "the release suite probes the registry";
   std::map<std::string, std::string> baseline;  // (enablers + probe episode) -> record
   std::vector<std::string> failures;
   int probed = 0;

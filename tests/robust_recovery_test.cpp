@@ -5,6 +5,8 @@
 
 #include <gtest/gtest.h>
 
+#include "sanitized.hpp"
+
 #include <cstdio>
 #include <functional>
 #include <cstdlib>
@@ -59,7 +61,7 @@ InitialBeliefResult AlgorithmOne(const RecoveryWorld& world, const PlannerConfig
 
 // The sanitizer build (M3P_SANITIZED=1 from tests/CMakeLists.txt) runs the long end-to-end loops on a
 // few seeds: it checks memory and undefined behaviour, the release suite checks the rates.
-int Seeds(int full, int sanitized) { return std::getenv("M3P_SANITIZED") ? sanitized : full; }
+int Seeds(int full, int sanitized) { return SanitizedBuild() ? sanitized : full; }
 
 void Print(const std::string& what, const RecoveryRecord& r) {
   std::cout << what << " seed " << r.seed << ": " << r.termination

@@ -6,7 +6,7 @@
 # localization to the nearest informative place, and the naive random walk. Every planner on the same
 # seeds, robot (with six_corridor's bumper), sensors and step limits. 40 evaluation seeds per setting
 # (no default was tuned on seeds 1001-; ALGORITHMS.md, "Tuning and evaluation seeds"): 400 trials, about
-# 3 minutes on 2 cores with the default --jobs. The whole mission (FIRM, kidnapping, recovery, FIRM to
+# a minute on 2 cores with the default --jobs (60 s measured). The whole mission (FIRM, kidnapping, recovery, FIRM to
 # the goal) is `m3p run`; the other planners and variants (Ceres, the particle filter, the shadow filter,
 # the paper's rules as printed, entropy_greedy) have studies of their own: `m3p studies`. Scale it up
 # with `m3p study paper --trials 100`. Format: profiles/STUDIES.md.
