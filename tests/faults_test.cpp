@@ -27,6 +27,7 @@
 
 #include "cli_support.hpp"
 #include "results_db_support.hpp"
+#include "sanitized.hpp"
 
 namespace {
 
@@ -375,6 +376,10 @@ TEST_F(FaultsTest, SigtermAndCtrlCStoreTheTrialsInFlightAsInterruptedAndResumeCo
 }
 
 TEST_F(FaultsTest, ATrialPastItsMemoryLimitIsAMemoryRowAndTheStudyGoesOn) {
+  // AddressSanitizer reserves terabytes of address space for its shadow memory at start-up, so a trial
+  // of the sanitizer build's m3p cannot run under an address-space limit at all (it exits 1 before
+  // its first step): the limit is the release suite's to test.
+  if (m3p::SanitizedBuild()) GTEST_SKIP() << "RLIMIT_AS and AddressSanitizer's shadow memory do not mix";
   // An absurd limit (1 MiB of address space): every trial's first allocation fails.
   const CliResult tiny = Run("study " + Profile().string() + " --db tiny.db --out tiny --trial-memory-mb 1 --no-report");
   ASSERT_EQ(tiny.code, 0) << tiny.out << tiny.err;
