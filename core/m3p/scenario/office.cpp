@@ -24,6 +24,7 @@
 #include "m3p/common/error.hpp"
 #include "m3p/common/format.hpp"
 #include "m3p/common/rng.hpp"
+#include "m3p/scenario/generated_world.hpp"
 #include "m3p/scenario/office.hpp"
 
 namespace m3p {
@@ -31,19 +32,12 @@ namespace m3p {
 namespace {
 
 constexpr std::string_view kPrefix = "office:";
-constexpr double kRobotRadiusM = 0.46;
+using generated::kMinDoorM;
+using generated::Rect;
+
 constexpr double kWallM = 0.2;
-// RRT* plans for the robot radius plus RrtStarParams::clearance_m (0.15 m) and must pass the doors.
-constexpr double kMinDoorM = 2.0 * (kRobotRadiusM + 0.15) + 0.08;
 constexpr int kCorridorPoolBase = 500;  // corridor look-alike IDs 501, 502, ...
 constexpr int kUniqueIdBase = 1000;     // unique corridor IDs 1001, 1002, ...
-
-Polygon Rect(std::string name, double x0, double y0, double x1, double y1) {
-  Polygon p;
-  p.name = std::move(name);
-  p.vertices = {Vec2(x0, y0), Vec2(x1, y0), Vec2(x1, y1), Vec2(x0, y1)};
-  return p;
-}
 
 struct Template {
   std::vector<std::pair<int, Vec2>> landmarks;  // (ID, room-local position in fractions of width, depth)
@@ -61,17 +55,7 @@ OfficeParams ParseOfficeSpec(const std::string& spec) {
     throw InputError(spec, field, expected);
   };
   if (spec.rfind(kPrefix, 0) != 0) fail("", "expected office:SEED[,bumper=0|1]");
-  std::vector<std::string> parts;
-  {
-    const std::string rest = spec.substr(kPrefix.size());
-    std::size_t pos = 0;
-    for (;;) {
-      const std::size_t comma = rest.find(',', pos);
-      parts.push_back(rest.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos));
-      if (comma == std::string::npos) break;
-      pos = comma + 1;
-    }
-  }
+  const std::vector<std::string> parts = generated::SplitSpec(spec.substr(kPrefix.size()));
   OfficeParams p;
   {
     const std::string& text = parts[0];
@@ -127,23 +111,7 @@ Scenario GenerateOfficeScenario(const OfficeParams& p) {
   Scenario s;
   s.name = spec;
   s.source = "generated:" + spec;
-  s.robot_radius_m = kRobotRadiusM;
-  s.robot_bumper = p.bumper;
-  s.motion = UnicycleParams{};
-  s.motion.dt_s = 0.1;
-  s.motion.v_max_mps = 0.5;
-  s.motion.omega_max_radps = 0.6;
-  s.motion.sigma_v_mps = 0.006;
-  s.motion.eta_v = 0.01;
-  s.motion.sigma_omega_radps = 0.005;
-  s.motion.eta_omega = 0.01;
-  s.sensor = SensorParams{};
-  s.sensor.range_m = range;
-  s.sensor.half_fov_rad = kPi;
-  s.sensor.sigma_range_m = 0.05;
-  s.sensor.sigma_bearing_rad = DegToRad(1.0);
-  s.sensor.eta_range = 0.0;
-  s.sensor.eta_bearing = 0.0;
+  generated::UseSixCorridorModels(&s, p.bumper, range);
 
   // Rows: 2 per corridor. Widths first (the world's width is the widest row's).
   const int rows = 2 * corridors;

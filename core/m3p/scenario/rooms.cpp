@@ -26,22 +26,23 @@
 
 #include "m3p/common/error.hpp"
 #include "m3p/common/format.hpp"
+#include "m3p/scenario/generated_world.hpp"
 #include "m3p/scenario/scenario.hpp"
 
 namespace m3p {
 
 namespace {
 
+using generated::kMinDoorM;
+using generated::Rect;
+
 constexpr std::string_view kPrefix = "rooms:";
 
-// The sensor, motion and robot of six_corridor (the paper's models), so that only the world differs.
-constexpr double kRobotRadiusM = 0.46;
+// six_corridor's sensor range (its robot, motion and sensor noise: generated::UseSixCorridorModels).
 constexpr double kRangeM = 2.0;
 // MeasurementUpdateParams::margin_max_m: a mode may count a landmark this far beyond the range as
 // maybe visible. The look-alike checks use range + this margin.
 constexpr double kLargestMarginM = 0.5;
-// RRT* plans for the robot radius plus RrtStarParams::clearance_m (0.15 m) and must pass the doors.
-constexpr double kMinDoorM = 2.0 * (kRobotRadiusM + 0.15) + 0.08;
 
 // The room's landmark layout in fractions of room_m, room-local (door in the wall v = room_m, centred).
 // IDs are 1, 2, ... in this order. Nine landmarks so that most in-room poses see at least two.
@@ -55,13 +56,6 @@ constexpr double kUniqueOffsetM = 0.3;  // corridor landmarks sit this far north
 constexpr double kKidnapLocal[3] = {0.25, 0.25, 0.8};
 constexpr double kStartLocal[3] = {0.75, 0.25, 1.5707963267948966};
 constexpr double kGoalLocal[3] = {0.50, 0.50, 0.0};
-
-Polygon Rect(std::string name, double x0, double y0, double x1, double y1) {
-  Polygon p;
-  p.name = std::move(name);
-  p.vertices = {Vec2(x0, y0), Vec2(x1, y0), Vec2(x1, y1), Vec2(x0, y1)};
-  return p;
-}
 
 // Distance from point p to the axis-aligned rectangle [lo, hi] (0 inside).
 double RectDistance(const Vec2& p, const Vec2& lo, const Vec2& hi) {
@@ -95,17 +89,7 @@ RoomsParams ParseRoomsSpec(const std::string& spec) {
     throw InputError(spec, field, expected);
   };
   if (spec.rfind(kPrefix, 0) != 0) fail("", "expected rooms:K[,key=value...]");
-  std::vector<std::string> parts;
-  {
-    std::string rest = spec.substr(kPrefix.size());
-    std::size_t pos = 0;
-    for (;;) {
-      const std::size_t comma = rest.find(',', pos);
-      parts.push_back(rest.substr(pos, comma == std::string::npos ? std::string::npos : comma - pos));
-      if (comma == std::string::npos) break;
-      pos = comma + 1;
-    }
-  }
+  const std::vector<std::string> parts = generated::SplitSpec(spec.substr(kPrefix.size()));
   auto parse_int = [&](const std::string& text, const std::string& field) {
     int v = 0;
     const char* end = text.data() + text.size();
@@ -213,23 +197,7 @@ Scenario GenerateRoomsScenario(const RoomsParams& p, RoomsLayout* layout_out) {
   s.source = source;
   s.description = std::to_string(k) + " look-alike rooms in " + std::to_string(rows) + " rows of " +
                   std::to_string(cols) + ", doors onto shared corridors, unique landmarks in the corridors";
-  s.robot_radius_m = kRobotRadiusM;
-  s.robot_bumper = p.bumper;
-  s.motion = UnicycleParams{};
-  s.motion.dt_s = 0.1;
-  s.motion.v_max_mps = 0.5;
-  s.motion.omega_max_radps = 0.6;
-  s.motion.sigma_v_mps = 0.006;
-  s.motion.eta_v = 0.01;
-  s.motion.sigma_omega_radps = 0.005;
-  s.motion.eta_omega = 0.01;
-  s.sensor = SensorParams{};
-  s.sensor.range_m = kRangeM;
-  s.sensor.half_fov_rad = kPi;
-  s.sensor.sigma_range_m = 0.05;
-  s.sensor.sigma_bearing_rad = DegToRad(1.0);
-  s.sensor.eta_range = 0.0;
-  s.sensor.eta_bearing = 0.0;
+  generated::UseSixCorridorModels(&s, p.bumper, kRangeM);
 
   RoomsLayout layout;
   layout.rows = rows;
