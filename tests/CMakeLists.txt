@@ -8,8 +8,9 @@ include(GoogleTest)
 # under --render; .ci/lsan-suppressions.txt) and UBSan prints stacks.
 set(M3P_TEST_ENVIRONMENT)
 if(M3P_SANITIZE)
+  set(M3P_LSAN_OPTIONS "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/.ci/lsan-suppressions.txt:print_suppressions=0")
   set(M3P_TEST_ENVIRONMENT
-      "LSAN_OPTIONS=suppressions=${PROJECT_SOURCE_DIR}/.ci/lsan-suppressions.txt:print_suppressions=0"
+      "${M3P_LSAN_OPTIONS}"
       "UBSAN_OPTIONS=print_stacktrace=1"
       # the long end-to-end loops run on a few seeds (robust_recovery_test: Seeds)
       "M3P_SANITIZED=1")
@@ -22,7 +23,7 @@ endif()
 set(M3P_DISCOVERED_TEST_ENVIRONMENT)
 set(M3P_SANITIZER_OPTIONS_SOURCE)
 if(M3P_SANITIZE)
-  list(GET M3P_TEST_ENVIRONMENT 0 M3P_DISCOVERED_TEST_ENVIRONMENT)
+  set(M3P_DISCOVERED_TEST_ENVIRONMENT "${M3P_LSAN_OPTIONS}")
   add_compile_definitions(M3P_SANITIZED=1)
   set(M3P_SANITIZER_OPTIONS_SOURCE ${CMAKE_CURRENT_SOURCE_DIR}/sanitizer_options.cpp)
 endif()
