@@ -690,6 +690,82 @@ def results_section(doc, groups, family, modes, shared, contents=None):
             doc.figure(mf, f"Mode count over the recovery: {label}.")
 
 
+def per_decision(t):
+    """Planning compute per decision of a trial (seconds), or None."""
+    if t["planning_compute_s"] is None:
+        return None
+    return t["planning_compute_s"] / max(1, t["replans"] or 0)
+
+
+def optimality_section(doc, groups, family):
+    """How far each planner is from the optimal bound (issue 21): the competitive ratio per setting,
+    with the fairness statement; nothing when no trial has the bound's columns."""
+    have = [t for by_planner in groups.values() for ts in by_planner.values() for t in ts
+            if t.get("oracle_status") is not None]
+    if not have:
+        return
+    doc.h(2, "Distance from optimal: the competitive ratio")
+    doc.p("Fairness: every planner ran on the same robot, sensors, filter, step limits, collision-risk bound and "
+          "kidnap poses, on the same seeds (paired trials; Algorithm 1 gives every planner the same initial modes on "
+          "a seed); what each decision cost is given beside every result (planning compute per decision, one "
+          "thread per trial unless Provenance says otherwise). The optimal bound (`oracle_distance_m`) is the "
+          "least travel after which every wrong initial mode has been contradicted, computed with the truth "
+          "known (exact on a 0.25 m lattice up to 12 wrong modes, a lower bound above: `exact` counts the "
+          "trials where it is exact). The competitive ratio is the distance travelled to localize over that "
+          "bound, for correct localizations; the Dudek ratio divides by (k \u2212 1) times the bound for k "
+          "initial modes (no strategy can guarantee better than k \u2212 1; Dudek, Romanik and Whitesides "
+          "1998). `oracle` CHEATS (it is told the truth): it is the bound's witness, not a baseline; a "
+          "ratio near 1 for it checks that the bound and the sensor model agree.")
+    rows = []
+    verdict_lines = []
+    for key, by_planner in groups.items():
+        label = cmp.setting_label(key)
+        med_ratio = {}
+        for pl, ts in by_planner.items():
+            ok = [t for t in ts if t["status"] == "ok"]
+            succ = [t for t in ok if cmp.succeeded(t)]
+            ratios = [t["competitive_ratio"] for t in succ if t.get("competitive_ratio") is not None]
+            dudek = [t["competitive_ratio_dudek"] for t in succ if t.get("competitive_ratio_dudek") is not None]
+            bounds = [t["oracle_distance_m"] for t in ts if t.get("oracle_distance_m") is not None]
+            exact = sum(1 for t in ts if t.get("oracle_exact"))
+            if ratios:
+                med_ratio[pl] = float(np.median(ratios))
+            rows.append([label, pl, rate_cell(len(succ), len(ts)), sum(1 for t in ok if t["wrong_localization"]),
+                         fmt_median([t["recovery_distance_m"] for t in succ], lambda x: fmt_num(x, 1)),
+                         fmt_median(ratios, lambda x: fmt_num(x, 2)),
+                         fmt_median(dudek, lambda x: fmt_num(x, 2)),
+                         (fmt_num(float(np.median(bounds)), 1) + f" ({exact}/{len(ts)} exact)") if bounds else "n/a",
+                         fmt_median([per_decision(t) for t in ok], seconds)])
+        fair = {pl: r for pl, r in med_ratio.items() if pl != "oracle"}
+        if not fair:
+            verdict_lines.append(f"{label}: no planner localized with a bound to compare against.")
+            continue
+        lowest = min(fair.values())
+        leaders = sorted(pl for pl, r in fair.items() if r <= lowest + 1e-9)
+        # The verdict among the planners that do not know the truth (the witness beats them all).
+        honest = [pl for pl in by_planner if pl != "oracle"]
+        v = cmp.verdicts(honest, [c for c in family.main.get(key, []) if "oracle" not in (c.a, c.b)], "distance_m")
+        best = [pl for pl in honest if v[pl].verdict == "best"]
+        text = f"{label}: the lowest median ratio is {', '.join(leaders)}'s ({fmt_num(lowest, 2)})"
+        if best:
+            beats = sorted({q for pl in best for q, _ in v[pl].beats})
+            text += (f"; the paired distance comparisons (Holm-corrected) call {', '.join(best)} best, "
+                     f"significantly shorter than {', '.join(beats)}")
+            others = [pl for pl in fair if pl not in best and pl not in beats]
+            if others:
+                text += f", and cannot tell it from {', '.join(others)}"
+        else:
+            text += "; the paired distance comparisons cannot tell the planners apart (none is significantly best)"
+        verdict_lines.append(text + ".")
+    doc.table(["setting", "planner", "success [95% CI]", "wrong", "distance m (median [95% CI])",
+               "competitive ratio (median [95% CI])", "Dudek ratio (median [95% CI])", "bound m (median)",
+               "compute per decision (median [95% CI])"], rows)
+    doc.p("Which planner is closest to optimal, per setting, in words (median ratios, and what the paired tests "
+          "of the distance to localize can tell):")
+    for line in verdict_lines:
+        doc.p(line)
+
+
 def particle_filter_section(doc, contents, shadows, family):
     """The paper's claim about particles (issue 7), from the shadow rows and the particle-belief
     planners; nothing when the study has neither."""
@@ -883,6 +959,7 @@ def build(contents, db_path, out_dir):
           "lists the defaults.")
 
     results_section(doc, groups, family, contents.modes, shared, contents)
+    optimality_section(doc, groups, family)
     particle_filter_section(doc, contents, shadows, family)
 
     if contents.pictures:

@@ -106,7 +106,7 @@ TEST(LocalSearch, CollisionsAreRisksWithoutABumperAndOutcomesWithOne) {
 
 // Every baseline is a function of the seed, whatever the threads; each localizes at the paper's pose.
 TEST(Baselines, LocalizeAtThePaperPoseAndAreDeterministic) {
-  for (const char* planner : {"mlh", "nearest_informative", "entropy_greedy"}) {
+  for (const char* planner : {"mlh", "nearest_informative", "entropy_greedy", "pomcp"}) {
     const PlannerConfig config = MakePlannerConfig(planner, {}, "test");
     const RecoveryWorld world(test::SixCorridor(), config, 2);
     const TbbExecutor two(2);
@@ -138,6 +138,41 @@ TEST(Baselines, TheRandomWalkIsRandomButRepeatable) {
     EXPECT_LE(r.chosen_risk, config.exploration.max_collision_risk + 1e-12);
   }
   EXPECT_GT(a.exploration_motions, 1);
+}
+
+// POMCP (planning/pomcp.hpp) on the two look-alike corridors: the only place that tells them apart is
+// 12 m east (the oracle's known answer, oracle_test); POMCP gets there by its macro-action and
+// localizes correctly, in at most a third more than the bound. With its macro-actions off, a goal-only
+// reward and a tree of 2 primitives (at most 8 m), no simulation reaches a reward: every root action's
+// value is its cost alone, and the choice is the cheapest primitive, which cannot be informative yet.
+TEST(Pomcp, TellsTheLookAlikeCorridorsApartByTheirUniqueLandmark) {
+  const Scenario sc = TwoCorridors();
+  for (bool bumper : {false, true}) {
+    const PlannerConfig config =
+        MakePlannerConfig("pomcp", {{"execution.bumper", bumper ? "true" : "false"}}, "test");
+    const RecoveryWorld world(sc, config, 1);
+    const GaussianMixture belief = TwoHypotheses();
+    RobotState robot{Pose(2.0, 2.0, 0.0), 0};
+    const RecoveryRecord r = Recover(world, config, 1, Serial(), nullptr, &robot, 2000, nullptr, &belief);
+    EXPECT_TRUE(r.correct) << r.termination;
+    EXPECT_FALSE(r.collided);
+    EXPECT_GE(r.distance_m, 11.5);
+    EXPECT_LE(r.distance_m, 16.0);
+    ASSERT_FALSE(r.replans.empty());
+    EXPECT_EQ(r.replans[0].kind, "pomcp");
+  }
+  const PlannerConfig myopic = MakePlannerConfig(
+      "pomcp",
+      {{"pomcp.macro_actions", "0"}, {"pomcp.elimination_reward", "0"}, {"pomcp.max_depth", "2"},
+       {"execution.max_steps", "1"}},
+      "test");
+  const RecoveryWorld world(sc, myopic, 1);
+  const GaussianMixture belief = TwoHypotheses();
+  RobotState robot{Pose(2.0, 2.0, 0.0), 0};
+  const RecoveryRecord r = Recover(world, myopic, 1, Serial(), nullptr, &robot, 1, nullptr, &belief);
+  ASSERT_EQ(r.replans.size(), 1u);
+  EXPECT_LT(r.replans[0].best_score, 0.0);  // the cost alone: nothing within reach localizes
+  EXPECT_FALSE(r.localized);
 }
 
 TEST(Baselines, EveryRegisteredPlannerRunsFromTheCommandLineName) {

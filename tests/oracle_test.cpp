@@ -171,7 +171,7 @@ TEST(Oracle, NoPlannerLocalizesCorrectlyInLessThanTheBound) {
   const bool sanitized = SanitizedBuild();
   const std::uint64_t seeds = sanitized ? 2 : 10;
   int checked = 0;
-  for (const char* planner : {"nbm3p", "nearest_informative", "random"}) {
+  for (const char* planner : {"nbm3p", "nearest_informative", "random", "pomcp", "mlh", "entropy_greedy"}) {
     for (std::uint64_t seed = 1; seed <= seeds; ++seed) {
       for (bool paper : {true, false}) {
         const PlannerConfig config = MakePlannerConfig(planner, {{"execution.max_steps", "2500"}}, "test");
@@ -187,7 +187,7 @@ TEST(Oracle, NoPlannerLocalizesCorrectlyInLessThanTheBound) {
       }
     }
   }
-  EXPECT_GE(checked, static_cast<int>(seeds) * 3);
+  EXPECT_GE(checked, static_cast<int>(seeds) * 6);
 }
 
 }  // namespace

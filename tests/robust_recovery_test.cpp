@@ -147,16 +147,24 @@ TEST(RobustRecovery, MissionWithABlindKidnapEndsHonestly) {
 }
 
 // With a collision-risk bound that admits exploration (30%), the east-hall kidnap explores first and
-// localizes to the truth; whatever happens, never to a wrong pose.
+// localizes to the truth, or collides (the risk it was allowed to take: no bumper here); whatever
+// happens, never to a wrong pose. Seeds 1-8: 4 correct and 4 collisions at main's Algorithm 1 (3
+// collisions before its near-wall samples, issue 23); a collision-free run on every seed would need a
+// bound the blind hall does not admit.
 TEST(RobustRecovery, EastHallLocalizesByExploringFirst) {
   const Scenario scenario = KidnappedAt(Pose(25.0, 28.5, 3.14));
   const PlannerConfig config =
       Preset("nbm3p", {{"exploration.max_collision_risk", "0.3"}, {"nbm3p.max_collision_risk", "0.3"}});
-  const RecoveryRecord r = RunRecovery(scenario, config, 4, Serial());
-  Print("east hall (risk 0.3)", r);
-  EXPECT_FALSE(r.wrong_localization);
-  EXPECT_GT(r.exploration_motions, 0);
-  EXPECT_TRUE(r.correct);
+  int correct = 0;
+  for (std::uint64_t seed = 1; seed <= 8; ++seed) {
+    const RecoveryRecord r = RunRecovery(scenario, config, seed, Serial());
+    Print("east hall (risk 0.3) seed " + std::to_string(seed), r);
+    EXPECT_FALSE(r.wrong_localization) << seed;
+    EXPECT_GT(r.exploration_motions, 0) << seed;
+    EXPECT_TRUE(r.correct || r.collided) << seed << ": " << r.termination;
+    correct += r.correct ? 1 : 0;
+  }
+  EXPECT_GE(correct, 3);
 }
 
 // The paper's pose, seed 22, as issue 8 found it: two twin modes (the true corridor and its image under
@@ -423,7 +431,9 @@ TEST(BumpSensing, RandomKidnapPosesLocalize) {
   std::cout << "random kidnap poses with a bumper: " << correct << " correct of " << n << "\n";
   // The rate is the release suite's (20 seeds). The sanitizer build's 3 seeds check memory, undefined
   // behaviour, no wrong localization and no collision; seed 1's pose ends honestly (unsolvable).
-  if (!SanitizedBuild()) EXPECT_GE(correct, n - n / 20) << "of " << n;
+  if (!SanitizedBuild()) {
+    EXPECT_GE(correct, n - n / 20) << "of " << n;
+  }
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #   mlh           the most-likely-hypothesis heuristic (Cassandra, Kaelbling and Kurien 1996)
 #   nearest_informative  greedy localization (Mudgal, Tovey and Koenig 2004)
 #   entropy_greedy       active Markov localization (Burgard, Fox and Thrun 1997)
+#   pomcp         POMCP (Silver and Veness 2010) over the hypotheses, with macro-actions
 # and every trial's distance against the optimal verification tour computed with the truth known
 # (oracle_distance_m, competitive_ratio), and that tour's witness:
 #   oracle        CHEATS, told the true pose: drives the tour (planning/oracle_planner.hpp); it checks that
@@ -12,7 +13,7 @@
 # Seeds 5001-5050: no default was tuned on them
 # (profiles/ALGORITHMS.md, "Tuning and evaluation seeds"). Run it with --jobs 2 (or on Slurm).
 name: baselines
-description: NBM3P vs the field's active-localization baselines (random, random walk, MLH, nearest informative, entropy greedy) and the optimal bound with its witness (oracle); six_corridor paper and random poses, rooms:8, rooms:32; seeds 5001-5050
+description: NBM3P vs the field's active-localization baselines (random, random walk, MLH, nearest informative, entropy greedy, POMCP) and the optimal bound with its witness (oracle); six_corridor paper and random poses, rooms:8, rooms:32; seeds 5001-5050
 scenarios:
   - six_corridor
   - {name: "rooms:8", kidnaps: [paper]}
@@ -26,6 +27,7 @@ planners:
   - mlh
   - nearest_informative
   - entropy_greedy
+  - pomcp
   - oracle
 seeds: {first: 5001, count: 50}
 threads: 1

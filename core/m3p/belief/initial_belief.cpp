@@ -8,6 +8,34 @@
 
 namespace m3p {
 
+namespace {
+
+// A lattice point whose robot disk collides may still own free poses in its cell (a pose hard by a
+// wall). The free point of the cell's sub-lattice (wall_subcells x wall_subcells points, the cell
+// being [c - s/2, c + s/2)^2) nearest to the cell's centre stands in for it, so that a pose near a
+// wall has a sample in its own cell, not only in the next free cell inward.
+bool FreePointInCell(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params, Vec2* c) {
+  const int n = params.wall_subcells;
+  const double h = params.spacing_m / n;
+  double best_d2 = std::numeric_limits<double>::infinity();
+  Vec2 best = *c;
+  for (int j = 0; j < n; ++j) {
+    for (int i = 0; i < n; ++i) {
+      const Vec2 q((*c)[0] - 0.5 * params.spacing_m + (i + 0.5) * h, (*c)[1] - 0.5 * params.spacing_m + (j + 0.5) * h);
+      const double d2 = (q - *c).squaredNorm();
+      if (d2 >= best_d2) continue;
+      if (!map.IsDiskFree(q, robot_radius_m)) continue;
+      best_d2 = d2;
+      best = q;
+    }
+  }
+  if (!std::isfinite(best_d2)) return false;
+  *c = best;
+  return true;
+}
+
+}  // namespace
+
 std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
                                      std::uint64_t seed, std::size_t* lattice_poses) {
   Rng rng(seed, StreamPurpose::kLattice);
@@ -21,8 +49,11 @@ std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radiu
   for (double y = b.y_min + oy; y <= b.y_max; y += params.spacing_m) {
     for (double x = b.x_min + ox; x <= b.x_max; x += params.spacing_m) {
       count += nh;
-      if (!map.IsDiskFree(Vec2(x, y), robot_radius_m)) continue;
-      for (int k = 0; k < nh; ++k) out.emplace_back(x, y, WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
+      Vec2 c(x, y);
+      if (!map.IsDiskFree(c, robot_radius_m)) {
+        if (params.wall_subcells <= 0 || !FreePointInCell(map, robot_radius_m, params, &c)) continue;
+      }
+      for (int k = 0; k < nh; ++k) out.emplace_back(c[0], c[1], WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
     }
   }
   if (lattice_poses) *lattice_poses = count;
@@ -110,6 +141,10 @@ const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
            &InitialBeliefParams::sigma_position_m);
     d.Real("sigma_heading_rad", "rad", 1e-4, 2 * kPi, "Sigma_0 heading standard deviation",
            &InitialBeliefParams::sigma_heading_rad);
+    d.Int("wall_subcells", "", 0, 64,
+          "a lattice point whose robot disk collides is replaced by the free point of its cell nearest to it, "
+          "searched on this n x n sub-lattice (0: the point is dropped)",
+          &InitialBeliefParams::wall_subcells);
     d.Real("prefilter_log_ratio", "", 0, 1e9, "drop samples whose log-likelihood is this far below the best",
            &InitialBeliefParams::prefilter_log_ratio);
     d.Real("relative_delta_w", "", 0, 1, "while thousands of modes remain, prune below this fraction of the heaviest",

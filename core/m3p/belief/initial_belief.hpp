@@ -44,6 +44,7 @@ struct InitialBeliefParams {
   int iekf_iterations = 5;
   int max_iterations = 40;
   int stable_iterations = 3;
+  int wall_subcells = 4;  ///< a colliding lattice point's cell is searched on this n x n sub-lattice (0: dropped)
   std::size_t parallel_grain = 256;  ///< samples per task in the prefilter
 };
 

@@ -34,12 +34,6 @@ std::vector<double> ExplorationDrives(const ExplorationParams& params) {
 
 namespace {
 
-// What one mode does under one primitive.
-struct ModeOutcome {
-  bool collides = false;
-  std::uint64_t signature = 0;
-};
-
 // Folds the IDs the mode is certain to see (the filter's own test: PredictVisible with the mode's
 // margins; a "maybe" landmark tells nothing either way) into the signature.
 std::uint64_t HashIds(std::uint64_t h, const std::vector<PredictedLandmark>& predicted, std::vector<int>* ids) {
@@ -53,6 +47,54 @@ std::uint64_t HashIds(std::uint64_t h, const std::vector<PredictedLandmark>& pre
 }
 
 }  // namespace
+
+std::vector<int> PrimitiveCheckSteps(const std::vector<Control>& controls, double drive_m, const UnicycleParams& up,
+                                     const std::vector<double>& checkpoints) {
+  const int total = static_cast<int>(controls.size());
+  const int drive_steps = drive_m > 1e-9 ? std::min(total, static_cast<int>(std::ceil(drive_m / (up.v_max_mps * up.dt_s) - 1e-9))) : 0;
+  const int turn_steps = total - drive_steps;
+  std::vector<int> checks;
+  for (double f : checkpoints)
+    checks.push_back(turn_steps + std::clamp(static_cast<int>(std::lround(f * drive_steps)), 0, drive_steps));
+  if (checks.empty() || checks.back() != total) checks.push_back(total);
+  std::sort(checks.begin(), checks.end());
+  return checks;
+}
+
+PrimitiveOutcome FollowPrimitive(const Models& models, const Pose& start, const VisibilityMargins& margins,
+                                 const std::vector<Control>& controls, const std::vector<int>& checks, double radius,
+                                 bool bump_sensing) {
+  thread_local std::vector<PredictedLandmark> visible;
+  thread_local std::vector<int> ids;
+  PrimitiveOutcome out;
+  Pose x = start;
+  std::uint64_t h = 0;
+  std::size_t next_check = 0;
+  while (next_check < checks.size() && checks[next_check] == 0) {
+    models.sensor->PredictVisible(x, margins.position_m, margins.heading_rad, &visible);
+    h = HashIds(h, visible, &ids);
+    ++next_check;
+  }
+  for (std::size_t k = 0; k < controls.size(); ++k) {
+    const Pose next = models.motion->Propagate(x, controls[k]);
+    if (!models.map->IsDiskFree(Position(next), radius)) {
+      out.collides = true;
+      out.contact_step = static_cast<int>(k);
+      // With a bumper, where the mode bumps is what the robot will sense.
+      if (bump_sensing) h = Mix64(h ^ (0xb0b0ull + static_cast<std::uint64_t>(k)));
+      break;
+    }
+    x = next;
+    while (next_check < checks.size() && checks[next_check] == static_cast<int>(k + 1)) {
+      models.sensor->PredictVisible(x, margins.position_m, margins.heading_rad, &visible);
+      h = HashIds(h, visible, &ids);
+      ++next_check;
+    }
+  }
+  out.signature = h;
+  out.end = x;
+  return out;
+}
 
 ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const Models& models,
                                           const ExplorationParams& params, const MeasurementUpdateParams& mp,
@@ -72,52 +114,16 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
   if (np == 0 || nm == 0) return choice;
 
   // outcome[i * np + p]: mode i under primitive p.
-  std::vector<ModeOutcome> outcome(nm * np);
+  std::vector<PrimitiveOutcome> outcome(nm * np);
+  std::vector<std::vector<int>> checks(np);
+  for (std::size_t p = 0; p < np; ++p)
+    checks[p] = PrimitiveCheckSteps(choice.motions[p].controls, choice.motions[p].drive_m, up, params.checkpoints);
   const double radius = models.robot_radius_m + params.clearance_m;
   ex.ForEach(nm, params.parallel_grain, [&](std::size_t i) {
-    thread_local std::vector<PredictedLandmark> visible;
-    thread_local std::vector<int> ids;
-    const Mat3& cov = belief[i].g.cov;
-    const double margin_m = std::clamp(mp.margin_sigmas * std::sqrt(std::max(0.0, MaxPositionVariance(cov))),
-                                       mp.margin_min_m, mp.margin_max_m);
-    const double margin_rad = std::max(mp.margin_min_rad, mp.margin_sigmas * std::sqrt(std::max(0.0, cov(2, 2))));
-    for (std::size_t p = 0; p < np; ++p) {
-      const ExplorationMotion& motion = choice.motions[p];
-      const int turn_steps = static_cast<int>(motion.controls.size()) -
-                             static_cast<int>(std::ceil(motion.drive_m / (up.v_max_mps * up.dt_s) - 1e-9));
-      const int drive_steps = static_cast<int>(motion.controls.size()) - turn_steps;
-      // Checkpoint steps (1-based control counts) along the drive, ascending.
-      std::vector<int> checks;
-      for (double f : params.checkpoints)
-        checks.push_back(turn_steps + std::clamp(static_cast<int>(std::lround(f * drive_steps)), 0, drive_steps));
-      if (checks.empty() || checks.back() != static_cast<int>(motion.controls.size()))
-        checks.push_back(static_cast<int>(motion.controls.size()));
-      std::sort(checks.begin(), checks.end());
-      ModeOutcome& out = outcome[i * np + p];
-      Pose x = belief[i].g.mean;
-      std::uint64_t h = 0;
-      std::size_t next_check = 0;
-      while (next_check < checks.size() && checks[next_check] == 0) {
-        models.sensor->PredictVisible(x, margin_m, margin_rad, &visible);
-        h = HashIds(h, visible, &ids);
-        ++next_check;
-      }
-      for (std::size_t k = 0; k < motion.controls.size() && !out.collides; ++k) {
-        x = models.motion->Propagate(x, motion.controls[k]);
-        if (!models.map->IsDiskFree(Position(x), radius)) {
-          out.collides = true;
-          // With a bumper, where the mode bumps is what the robot will sense.
-          if (params.bump_sensing) h = Mix64(h ^ (0xb0b0ull + static_cast<std::uint64_t>(k)));
-          break;
-        }
-        while (next_check < checks.size() && checks[next_check] == static_cast<int>(k + 1)) {
-          models.sensor->PredictVisible(x, margin_m, margin_rad, &visible);
-          h = HashIds(h, visible, &ids);
-          ++next_check;
-        }
-      }
-      out.signature = h;
-    }
+    const VisibilityMargins margins = MarginsFor(belief[i].g.cov, mp);
+    for (std::size_t p = 0; p < np; ++p)
+      outcome[i * np + p] = FollowPrimitive(models, belief[i].g.mean, margins, choice.motions[p].controls, checks[p],
+                                            radius, params.bump_sensing);
   });
 
   // Reductions in mode order.
@@ -130,7 +136,7 @@ ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const M
     double risk = 0.0;
     double bump = 0.0;
     for (std::size_t i = 0; i < nm; ++i) {
-      const ModeOutcome& o = outcome[i * np + p];
+      const PrimitiveOutcome& o = outcome[i * np + p];
       const double w = belief[i].weight / total;
       if (o.collides && !params.bump_sensing) {
         risk += w;

@@ -115,6 +115,22 @@ std::vector<Control> PrimitiveControls(double turn_rad, double drive_m, const Un
 /// The drive lengths of `params` (drives_m within max_drive_m, the longest doubled up to it).
 std::vector<double> ExplorationDrives(const ExplorationParams& params);
 
+/// The signature checkpoints of a primitive (turn, then drive_m): 1-based control counts along the
+/// drive at the fractions `checkpoints`, ascending, the last control always one.
+std::vector<int> PrimitiveCheckSteps(const std::vector<Control>& controls, double drive_m, const UnicycleParams& up,
+                                     const std::vector<double>& checkpoints);
+
+/// What a hypothesis does under a primitive, moved noise-free from `start`.
+struct PrimitiveOutcome {
+  bool collides = false;    ///< its disk (radius) collides on the way
+  int contact_step = -1;    ///< the control at which it collides (it stays where it was before it)
+  std::uint64_t signature = 0;  ///< the IDs it is certain to see at the checkpoints (and, with a bumper, where it bumps)
+  Pose end = Pose::Zero();  ///< where it ends: after the last control, or before the contact
+};
+PrimitiveOutcome FollowPrimitive(const Models& models, const Pose& start, const VisibilityMargins& margins,
+                                 const std::vector<Control>& controls, const std::vector<int>& checks, double radius,
+                                 bool bump_sensing);
+
 /// Evaluates every primitive of `params` on `belief` and chooses one (see the header comment).
 /// `measurement`: the filter's association parameters (the visibility margins of its predictions).
 ExplorationChoice ChooseExplorationMotion(const GaussianMixture& belief, const Models& models,

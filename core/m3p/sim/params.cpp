@@ -67,6 +67,8 @@ std::vector<ParamInfo> MakeParams() {
   all.Mount(
       "entropy_greedy.", +[](C& c) -> EntropyGreedyParams& { return c.entropy_greedy; }, EntropyGreedyParamDecls());
   all.Mount(
+      "pomcp.", +[](C& c) -> PomcpParams& { return c.pomcp; }, PomcpParamDecls());
+  all.Mount(
       "oracle.", +[](C& c) -> OracleParams& { return c.oracle; }, OracleParamDecls());
   all.Mount(
       "execution.", +[](C& c) -> ExecutionParams& { return c.execution; }, ExecutionParamDecls());

@@ -17,6 +17,7 @@
 #include "m3p/planning/local_search.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/oracle.hpp"
+#include "m3p/planning/pomcp.hpp"
 #include "m3p/planning/roadmap_nodes.hpp"
 #include "m3p/planning/uniqueness_graph.hpp"
 
@@ -105,6 +106,7 @@ struct PlannerConfig {
   ExplorationParams exploration;
   LocalSearchParams local_search;         ///< nearest_informative and entropy_greedy (planning/local_search.hpp)
   EntropyGreedyParams entropy_greedy;
+  PomcpParams pomcp;                      ///< the pomcp baseline (planning/pomcp.hpp)
   OracleParams oracle;                    ///< the optimal bound (evaluation) and the `oracle` planner (planning/oracle.hpp)
   ExecutionParams execution;
   LostDetectorParams lost_detector;

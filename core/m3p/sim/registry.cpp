@@ -5,6 +5,7 @@
 #include "m3p/planning/greedy_localization.hpp"
 #include "m3p/planning/nbm3p_decision.hpp"
 #include "m3p/planning/oracle_planner.hpp"
+#include "m3p/planning/pomcp.hpp"
 #include "m3p/sim/oracle_bound.hpp"
 #include "m3p/sim/recovery.hpp"
 
@@ -139,6 +140,17 @@ std::vector<PlannerRegistration> MakePlanners() {
                {"local_search.", "entropy_greedy.", "exploration.max_collision_risk"},
                [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
                  return std::make_unique<EntropyGreedyPlanner>(GreedyOf(c), c.entropy_greedy);
+               }});
+  v.push_back({"pomcp",
+               "POMCP: Monte-Carlo tree search over histories of exploratory motions and what the robot would "
+               "see, UCB1 in the tree, random rollouts, a reward at localization, root-parallel trees",
+               "Silver and Veness 2010",
+               {"pomcp.", "local_search.", "exploration.max_collision_risk"},
+               [](const PlannerConfig& c) -> std::unique_ptr<RecoveryPlanner> {
+                 ExplorationParams xp = c.exploration;
+                 xp.bump_sensing = c.execution.bump_sensing;
+                 xp.max_drive_m = c.pomcp.max_drive_m;
+                 return std::make_unique<PomcpPlanner>(c.pomcp, xp, c.gmm.measurement, c.local_search);
                }});
   // The optimal bound's witness: it is told the truth (planning/oracle_planner.hpp). Not a baseline.
   v.push_back({"oracle",
