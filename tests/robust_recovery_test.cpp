@@ -292,6 +292,29 @@ TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
   EXPECT_GE(correct, 14);
 }
 
+// Issue 23's step-0 wrong localizations (held-out seeds): the truth hard by a wall, 0.08 m from the
+// east wall at seed 535. Algorithm 1's lattice kept only colliding points' neighbours inward, too far
+// from the truth for its sample to survive the prefilter, while the truth's half-turn image had a close
+// sample: one mode, 35 m away, "localized" without a step. With a sample in every free cell near walls
+// (initial_belief.wall_subcells, the default 4) both seeds keep the truth's mode and localize correctly;
+// with the old rule (0) seed 535 is wrong again, which is what this test guards against.
+TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
+  const TbbExecutor ex(2);
+  for (std::uint64_t seed : {535u, 2043u}) {
+    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, seed, ex);
+    Print("near a wall", r);
+    EXPECT_GE(r.initial_modes, 2) << seed;
+    EXPECT_TRUE(r.correct) << seed << ": " << r.termination;
+    EXPECT_FALSE(r.wrong_localization) << seed;
+  }
+  const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 535);
+  const PlannerConfig old = MakePlannerConfig("nbm3p", {{"initial_belief.wall_subcells", "0"}}, "test");
+  const RecoveryRecord r = RunRecovery(scenario, old, 535, ex);
+  EXPECT_EQ(r.initial_modes, 1);
+  EXPECT_TRUE(r.wrong_localization);
+}
+
 }  // namespace
 
 namespace {
