@@ -752,8 +752,15 @@ def optimality_section(doc, groups, family):
             text += (f"; the paired distance comparisons (Holm-corrected) call {', '.join(best)} best, "
                      f"significantly shorter than {', '.join(beats)}")
             others = [pl for pl in fair if pl not in best and pl not in beats]
+            rare = [pl for pl in honest if pl not in best and pl not in beats and pl not in others]
+            rare += [pl for pl in others
+                     if sum(1 for t in by_planner[pl] if cmp.succeeded(t)) < cmp.MIN_INFORMATIVE]
+            others = [pl for pl in others if pl not in rare]
             if others:
                 text += f", and cannot tell it from {', '.join(others)}"
+            if rare:
+                text += (f"; {', '.join(sorted(rare))} localized too rarely (fewer than {cmp.MIN_INFORMATIVE} "
+                         "successes) to be compared")
         else:
             text += "; the paired distance comparisons cannot tell the planners apart (none is significantly best)"
         verdict_lines.append(text + ".")

@@ -115,6 +115,9 @@ foreach(name study_stats_test study_report_test readme_example_test)
 endforeach()
 # The active-localization baselines (issue 21) and their hypothesis-relative search.
 m3p_add_test(baselines_test baselines_test.cpp)
+# Task traces (issue 18).
+m3p_add_test(trace_test trace_test.cpp)
+target_link_libraries(trace_test PRIVATE nlohmann_json::nlohmann_json)
 # Damaged results databases and faults during a study (issue 23): each damaged file given to report,
 # export, merge and study --resume, a full disk, SIGTERM and Ctrl-C, a trial's memory limit, with the
 # real binary.

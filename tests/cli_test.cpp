@@ -369,3 +369,26 @@ TEST_F(CliTest, ParametersNothingReadsAreRefused) {
 }
 
 }  // namespace
+
+// `m3p run --trace` writes the Chrome trace-event document; `m3p profile` runs the episode on 1 and on
+// T threads and prints per phase its work, span and parallelism; a trace it cannot write is refused
+// before any work (issue 18).
+TEST_F(CliTest, TraceAndProfile) {
+  const fs::path trace = dir_ / "trace.json";
+  const Result run = Run("run --mission recover --threads 2 --quiet --trace " + trace.string());
+  ASSERT_EQ(run.code, 0) << run.err;
+  const nlohmann::json doc = nlohmann::json::parse(ReadFile(trace));
+  EXPECT_EQ(doc["otherData"]["threads"], 2);
+  EXPECT_GT(doc["traceEvents"].size(), 10u);
+
+  const Result p = Run("profile --mission recover --threads 2 --top 3");
+  ASSERT_EQ(p.code, 0) << p.err;
+  EXPECT_NE(p.out.find("the same result on both: yes"), std::string::npos) << p.out;
+  for (const char* phase : {"episode", "replan", "nbm3p.candidates_and_rollouts", "algorithm1.prefilter"})
+    EXPECT_NE(p.out.find(phase), std::string::npos) << phase;
+  EXPECT_NE(p.out.find("Hottest spans on 2 thread(s)"), std::string::npos);
+
+  const Result bad = Run("run --mission recover --trace " + (dir_ / "missing" / "t.json").string());
+  EXPECT_EQ(bad.code, 2);
+  EXPECT_NE(bad.err.find("--trace"), std::string::npos) << bad.err;
+}

@@ -1,5 +1,6 @@
 // m3p: the command line.
 //   m3p run        one episode (the paper's full mission, or with --mission recover one recovery)
+//   m3p profile    one episode traced on 1 and on T threads: work, span and parallelism per phase
 //   m3p study      seeded trials of every planner into a results database, with a report
 //   m3p studies    the built-in study profiles
 //   m3p merge / export / report    results databases: join shards, OMPL's benchmark log, the report
@@ -30,6 +31,7 @@ int main(int argc, char** argv) {
   app.require_subcommand(1);
 
   const auto run = m3p::cli::AddRunCommand(&app);
+  const auto profile = m3p::cli::AddProfileCommand(&app);
   const auto study = m3p::cli::AddStudyCommands(&app);
   const auto db = m3p::cli::AddDbCommands(&app);
   CLI::App* scenarios = app.add_subcommand("scenarios", "List the built-in scenarios");
@@ -93,6 +95,7 @@ int main(int argc, char** argv) {
     }
     if (m3p::cli::StudyCommandParsed(*study)) return m3p::cli::RunStudyCommands(*study);
     if (m3p::cli::DbCommandParsed(*db)) return m3p::cli::RunDbCommands(*db);
+    if (m3p::cli::RunCommandParsed(*profile)) return m3p::cli::RunRunCommand(*profile);
     return m3p::cli::RunRunCommand(*run);
   } catch (const m3p::InputError& e) {
     std::cerr << "m3p: " << e.what() << '\n';

@@ -4,6 +4,8 @@
 
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+
 #include <algorithm>
 #include <charconv>
 #include <filesystem>
@@ -16,9 +18,11 @@
 #include <vector>
 
 #include "cli/commands.hpp"
+#include "cli/profile.hpp"
 #include "cli/report_text.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/common/output_file.hpp"
+#include "m3p/common/trace.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/render/episode_renderer.hpp"
@@ -44,7 +48,10 @@ struct RunOptions {
   std::string render_dir;
   std::string roadmap_path;
   std::string save_roadmap_path;
+  std::string trace_path;
   bool quiet = false;
+  bool profile = false;  ///< `m3p profile`: the episode on 1 and on T threads, traced, and its phases
+  int top_spans = 10;
 };
 
 std::string CommandLine(int argc, char** argv) {
@@ -53,9 +60,9 @@ std::string CommandLine(int argc, char** argv) {
   return s;
 }
 
-std::shared_ptr<RunOptions> AddRunCommand(CLI::App* app) {
-  auto o = std::make_shared<RunOptions>();
-  CLI::App* run = app->add_subcommand("run", "Run the mission (or, with --mission recover, one recovery)");
+namespace {
+
+void DeclareRunOptions(CLI::App* run, RunOptions* o) {
   o->command = run;
   run->add_option("--scenario", o->scenario,
                   "Built-in scenario name, generated world, or path (.yaml, or the authors' .xml)")
@@ -83,9 +90,35 @@ std::shared_ptr<RunOptions> AddRunCommand(CLI::App* app) {
                   "Load the FIRM roadmap instead of building it: a file saved with --save-roadmap, or the authors' "
                   "FIRMRoadMap_*.xml");
   run->add_option("--save-roadmap", o->save_roadmap_path, "Save the FIRM roadmap (with edge statistics) to this file");
+  run->add_option("--trace", o->trace_path,
+                  "Write a task trace of the episode to this file: Chrome trace-event JSON (chrome://tracing, "
+                  "Perfetto, speedscope), one span per phase and per task on the thread that ran it");
   run->add_flag("--quiet", o->quiet, "Print only the one-line result");
+}
+
+}  // namespace
+
+std::shared_ptr<RunOptions> AddRunCommand(CLI::App* app) {
+  auto o = std::make_shared<RunOptions>();
+  DeclareRunOptions(app->add_subcommand("run", "Run the mission (or, with --mission recover, one recovery)"), o.get());
   return o;
 }
+
+std::shared_ptr<RunOptions> AddProfileCommand(CLI::App* app) {
+  auto o = std::make_shared<RunOptions>();
+  o->profile = true;
+  CLI::App* cmd = app->add_subcommand(
+      "profile",
+      "Profile an episode (the options of run): it runs traced on 1 thread and on --threads T, then prints per "
+      "phase its work (the 1-thread time), span (critical path of its tasks), parallelism (work / span), the "
+      "speed-up achieved on T threads and the bound min(P, parallelism), and the hottest spans; --trace writes "
+      "the T-thread trace");
+  DeclareRunOptions(cmd, o.get());
+  cmd->add_option("--top", o->top_spans, "Hottest spans to list")->capture_default_str();
+  return o;
+}
+
+bool RunCommandParsed(const RunOptions& o) { return o.command && o.command->parsed(); }
 
 std::uint64_t ParseSeed(const std::string& text, const std::string& option) {
   std::uint64_t seed = 0;
@@ -102,6 +135,44 @@ std::uint64_t ParseSeed(const std::string& text, const std::string& option) {
   return seed;
 }
 
+namespace {
+
+// The record without what measures time (keys ending in _s) or where it ran.
+std::string TimingFree(const std::string& record) {
+  nlohmann::json j = nlohmann::json::parse(record);
+  std::function<void(nlohmann::json*)> strip = [&](nlohmann::json* x) {
+    if (x->is_object()) {
+      for (auto it = x->begin(); it != x->end();) {
+        const std::string& k = it.key();
+        if ((k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0) || k == "threads") {
+          it = x->erase(it);
+        } else {
+          strip(&it.value());
+          ++it;
+        }
+      }
+    } else if (x->is_array()) {
+      for (nlohmann::json& y : *x) strip(&y);
+    }
+  };
+  strip(&j);
+  return j.dump();
+}
+
+void WriteTrace(const std::string& path, const std::vector<trace::Event>& events, const std::string& scenario,
+                const std::string& planner, std::uint64_t seed, int threads) {
+  std::string meta = "{\"scenario\":\"";
+  for (char c : scenario) {
+    if (c == '"' || c == '\\') meta += '\\';
+    meta += c;
+  }
+  meta += "\",\"planner\":\"" + planner + "\",\"seed\":" + std::to_string(seed) +
+          ",\"threads\":" + std::to_string(threads) + ",\"command\":\"m3p\"}";
+  WriteFileAtomically(path, trace::ToChromeJson(events, meta), "--trace");
+}
+
+}  // namespace
+
 int RunRunCommand(const RunOptions& o) {
   const std::uint64_t seed = ParseSeed(o.seed, "--seed");
   // Refused rather than capped: a thread count is part of what a run reports, so it is never changed
@@ -112,6 +183,7 @@ int RunRunCommand(const RunOptions& o) {
                          std::to_string(o.threads));
   // Every output is checked before any work, so that a run is never lost to a path it cannot write.
   if (!o.json_path.empty()) CheckOutputFile(o.json_path, "--json");
+  if (!o.trace_path.empty()) CheckOutputFile(o.trace_path, "--trace");
   if (!o.save_roadmap_path.empty()) CheckOutputFile(o.save_roadmap_path, "--save-roadmap");
   if (!o.render_dir.empty()) CheckOutputDirectory(o.render_dir, "--render");
   const MissionKind mission = ParseMissionKind(o.mission, "command line", "--mission");
@@ -152,7 +224,37 @@ int RunRunCommand(const RunOptions& o) {
   options.roadmap = roadmap ? &*roadmap : nullptr;
   options.offline_roadmap = &offline;
   options.final_belief = &belief;
+  std::vector<trace::Event> one_thread;
+  std::string reference_json;
+  if (o.profile) {
+    // The reference: the same episode on one thread, traced (no observer: pictures are the T-thread run's).
+    const std::unique_ptr<Executor> serial = MakeChunkedSerialExecutor();
+    EpisodeOptions quiet = options;
+    quiet.observer = nullptr;
+    FirmRoadmap unused;
+    GaussianMixture unused_belief;
+    quiet.offline_roadmap = &unused;
+    quiet.final_belief = &unused_belief;
+    trace::Start();
+    const EpisodeResult reference = RunEpisode(world, config, mission, seed, *serial, quiet);
+    one_thread = trace::Stop();
+    reference_json = TimingFree(EpisodeResultToJson(reference, -1));
+  }
+  if (!o.trace_path.empty() || o.profile) trace::Start();
   const EpisodeResult result = RunEpisode(world, config, mission, seed, *executor, options);
+  std::vector<trace::Event> events;
+  if (!o.trace_path.empty() || o.profile) events = trace::Stop();
+  if (o.profile) {
+    std::cout << "m3p profile: " << scenario.name << ", planner " << config.planner << ", seed " << seed << ", "
+              << executor->NumThreads() << " thread(s) against 1, " << one_thread.size() << " and " << events.size()
+              << " spans; the same result on both: "
+              << (TimingFree(EpisodeResultToJson(result, -1)) == reference_json ? "yes" : "NO (a determinism bug)")
+              << "\n\n"
+              << ProfileTable(ProfilePhases(one_thread, events), executor->NumThreads(), o.top_spans, events);
+    if (!o.json_path.empty()) WriteFileAtomically(o.json_path, EpisodeResultToJson(result) + "\n", "--json");
+    if (!o.trace_path.empty()) WriteTrace(o.trace_path, events, scenario.name, config.planner, seed, executor->NumThreads());
+    return 0;
+  }
   if (mission == MissionKind::kFull) {
     std::cout << (o.quiet ? OneLineSummary(result.full) + "\n" : MissionSummary(result.full, scenario));
     if (!o.save_roadmap_path.empty()) SaveFirmRoadmap(offline, o.save_roadmap_path, scenario);
@@ -166,6 +268,7 @@ int RunRunCommand(const RunOptions& o) {
     std::cout << '\n';
   }
   if (!o.json_path.empty()) WriteFileAtomically(o.json_path, EpisodeResultToJson(result) + "\n", "--json");
+  if (!o.trace_path.empty()) WriteTrace(o.trace_path, events, scenario.name, config.planner, seed, executor->NumThreads());
   return 0;
 }
 

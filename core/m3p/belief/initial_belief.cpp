@@ -1,4 +1,5 @@
 #include "m3p/belief/initial_belief.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -77,10 +78,14 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
 
   // Prefilter: the likelihood at each sample's prior, without updating it.
   std::vector<double> score(samples.size());
-  ex.ForEach(samples.size(), params.parallel_grain, [&](std::size_t i) {
-    Gaussian g{samples[i], sigma0};
-    score[i] = -0.5 * UpdateWithObservations(sensor, z, gmm.measurement, &g, /*update_state=*/false).mahalanobis_sq;
-  });
+  {
+    trace::Span prefilter_span("algorithm1.prefilter");
+    prefilter_span.Arg("samples", static_cast<long long>(samples.size()));
+    ex.ForEach(samples.size(), params.parallel_grain, [&](std::size_t i) {
+      Gaussian g{samples[i], sigma0};
+      score[i] = -0.5 * UpdateWithObservations(sensor, z, gmm.measurement, &g, /*update_state=*/false).mahalanobis_sq;
+    });
+  }
   double best = -std::numeric_limits<double>::infinity();
   for (double s : score) best = std::max(best, s);
   std::vector<Mode> modes;
@@ -101,6 +106,8 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
   int stable = 0;
   int last_count = -1;
   for (int it = 0; it < params.max_iterations; ++it) {
+    trace::Span update_span("algorithm1.update");
+    update_span.Arg("iteration", it).Arg("modes", static_cast<long long>(belief.size()));
     if (it > 0) {
       sense(it, &z);
       belief.Predict(motion, stay, ex);

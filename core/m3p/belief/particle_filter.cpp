@@ -1,4 +1,5 @@
 #include "m3p/belief/particle_filter.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <algorithm>
 #include <boost/container/small_vector.hpp>
@@ -422,6 +423,7 @@ void ParticleFilter::NormalizeLogWeights(const Executor& ex, double* log_total, 
 }
 
 void ParticleFilter::Predict(const Control& u, const Executor& ex) {
+  trace::Span span("pf.predict");
   const std::uint64_t step = motion_steps_++;
   const std::size_t n = poses_.size();
   const std::size_t blocks = NumBlocks(n);
@@ -482,6 +484,8 @@ void ParticleFilter::ApplyBump(const Control& u, double tolerance_m, const Execu
 
 ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation>& z,
                                            const MeasurementUpdateParams& rules, const Executor& ex) {
+  trace::Span span("pf.update");
+  span.Arg("particles", static_cast<long long>(poses_.size()));
   ParticleUpdateStats st;
   const std::uint64_t update = updates_++;
   st.particles_before = poses_.size();
@@ -543,6 +547,7 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
 }
 
 std::size_t ParticleFilter::Resample(const Executor& ex) {
+  trace::Span span("pf.resample");
   std::size_t occupied = 0, injected = 0;
   double log_total = 0.0, ess = 0.0;
   NormalizeLogWeights(ex, &log_total, &ess);

@@ -12,6 +12,8 @@
 #include <functional>
 #include <vector>
 
+#include "m3p/common/trace.hpp"
+
 namespace m3p {
 
 /// What Executor::Pipeline measured: per item, the seconds of its first stage and of each of its
@@ -56,16 +58,26 @@ class Executor {
       times->second_s.assign(n, {});
     }
     using Clock = std::chrono::steady_clock;
+    const char* phase = trace::Enabled() ? trace::CurrentPhase() : "";
     for (std::size_t j = 0; j < n; ++j) {
       const Clock::time_point t0 = Clock::now();
-      const std::size_t tasks = first(j);
+      std::size_t tasks = 0;
+      {
+        trace::Span span(phase, "task");
+        span.Arg("item", static_cast<long long>(j));
+        tasks = first(j);
+      }
       if (times) {
         times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
         times->second_s[j].assign(tasks, 0.0);
       }
       for (std::size_t t = 0; t < tasks; ++t) {
         const Clock::time_point t1 = Clock::now();
-        second(j, t);
+        {
+          trace::Span span(phase, "task");
+          span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
+          second(j, t);
+        }
         if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
       }
     }
@@ -85,7 +97,10 @@ class SerialExecutor final : public Executor {
  public:
   int NumThreads() const override { return 1; }
   void ForRange(std::size_t n, std::size_t /*grain*/, const RangeBody& body) const override {
-    if (n > 0) body(0, n);
+    if (n == 0) return;
+    trace::Span span(trace::Enabled() ? trace::CurrentPhase() : "", "task");
+    span.Arg("begin", 0).Arg("end", static_cast<long long>(n));
+    body(0, n);
   }
 };
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "m3p/common/error.hpp"
+#include "m3p/common/trace.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/firm/firm.hpp"
 #include "m3p/planning/controls.hpp"
@@ -126,6 +127,8 @@ std::uint64_t EdgeKey(int from, int to) {
 void EvaluateEdges(const Models& models, FirmRoadmap* roadmap, std::size_t first, const FirmParams& params,
                    std::uint64_t seed, const Executor& ex) {
   const FirmRoadmap& rm = *roadmap;
+  trace::Span span("firm.edges");
+  span.Arg("edges", static_cast<long long>(roadmap->edges.size() - first));
   ex.ForEach(roadmap->edges.size() - first, 1, [&](std::size_t i) {
     FirmEdge& edge = roadmap->edges[first + i];
     EvaluateEdgeMonteCarlo(models, rm, params, seed, EdgeKey(edge.from, edge.to), &edge);

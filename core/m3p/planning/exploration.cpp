@@ -6,6 +6,7 @@
 #include <utility>
 
 #include "m3p/common/rng.hpp"
+#include "m3p/common/trace.hpp"
 
 namespace m3p {
 

@@ -1,4 +1,5 @@
 #include "m3p/planning/local_search.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <algorithm>
 #include <cmath>
@@ -84,6 +85,8 @@ std::vector<int> LocalSearchResult::CollidingLabels(const GaussianMixture& belie
 LocalSearchResult SearchLocalPaths(const GaussianMixture& belief, const Models& models, const LocalSearchParams& p,
                                    const MeasurementUpdateParams& mp, double max_collision_risk, bool bump_sensing,
                                    const Executor& ex) {
+  trace::Span span("local_search");
+  span.Arg("hypotheses", static_cast<long long>(belief.size()));
   LocalSearchResult out;
   const std::size_t nm = belief.size();
   if (nm == 0) return out;

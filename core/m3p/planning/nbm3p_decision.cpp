@@ -1,4 +1,5 @@
 #include "m3p/planning/nbm3p_decision.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -25,12 +26,17 @@ Decision CandidatePolicyPlanner::Decide(const Belief& beliefs, const PlanningCon
   if (!explore) {
     const Clock::time_point t0 = Clock::now();
     ctx.targets_per_mode = 0;
-    d.targets = planner_->SelectTargets(belief, ctx);
+    {
+      trace::Span span("nbm3p.targets");
+      d.targets = planner_->SelectTargets(belief, ctx);
+    }
     r.targets_s = Seconds(t0, Clock::now());
     // Candidates and rollouts as one pipelined step (no barrier between them); the record keeps each
     // phase's work (summed over threads), the pipeline's wall time and its critical path.
     auto plan = [&] {
       const Clock::time_point p0 = Clock::now();
+      trace::Span span("nbm3p.candidates_and_rollouts");
+      span.Arg("targets", static_cast<long long>(d.targets.size()));
       PlanResult planned = planner_->PlanAndChoose(belief, d.targets, ctx);
       r.pipeline_s += Seconds(p0, Clock::now());
       r.candidates_s += planned.candidates_work_s;
@@ -65,6 +71,7 @@ Decision CandidatePolicyPlanner::Decide(const Belief& beliefs, const PlanningCon
     const Clock::time_point t1 = Clock::now();
     ExplorationParams here = xp;
     here.blocked_ahead = state.last_step_bumped;
+    trace::Span span("exploration.choose");
     const ExplorationChoice xc = ChooseExplorationMotion(belief, ctx.models, here, p_.measurement, *ctx.executor);
     r.rollouts_s += Seconds(t1, Clock::now());
     r.kind = "exploration";

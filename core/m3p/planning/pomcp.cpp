@@ -1,4 +1,5 @@
 #include "m3p/planning/pomcp.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -402,6 +403,8 @@ Decision PomcpPlanner::Decide(const Belief& beliefs, const PlanningContext& ctx,
   const int trees = std::max(1, p_.trees);
   std::vector<std::vector<std::pair<int, double>>> stats(trees);
   std::vector<std::size_t> sizes(trees, 0);
+  trace::Span span("pomcp.trees");
+  span.Arg("trees", trees).Arg("states", static_cast<long long>(pb.start.size()));
   ctx.executor->ForEach(static_cast<std::size_t>(trees), 1, [&](std::size_t t) {
     const int sims = p_.simulations / trees + (static_cast<int>(t) < p_.simulations % trees ? 1 : 0);
     Tree tree(pb, Rng(ctx.seed, StreamPurpose::kBaseline,

@@ -1,4 +1,5 @@
 #include "m3p/sim/episode.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <cmath>
 #include <sstream>
@@ -116,6 +117,8 @@ Scenario WithKidnap(const Scenario& scenario, const KidnapSpec& spec, std::uint6
 
 EpisodeResult RunEpisode(const RecoveryWorld& world, const PlannerConfig& config, MissionKind mission,
                          std::uint64_t seed, const Executor& executor, const EpisodeOptions& options) {
+  trace::Span span("episode");
+  span.Arg("seed", static_cast<long long>(seed)).Arg("threads", executor.NumThreads());
   EpisodeResult result;
   result.mission = mission;
   const Scenario& sc = world.scenario();

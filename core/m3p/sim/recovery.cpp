@@ -1,4 +1,5 @@
 #include "m3p/sim/recovery.hpp"
+#include "m3p/common/trace.hpp"
 
 #include <algorithm>
 #include <chrono>
@@ -248,6 +249,7 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
   };
   Clock::time_point t0 = Clock::now();
   if (!start_belief) {
+    trace::Span span("belief.generate");
     const BeliefGenerationStats generated = belief.Generate(sense, executor);
     rec.initial_samples = generated.samples;
     rec.initial_prefilter_survivors = generated.prefilter_survivors;
@@ -261,7 +263,10 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
   TruthMonitor monitor(world.motion(), world.sensor(), config.gmm.measurement, ep);
   monitor.Start(belief.hypotheses(), truth);
   // The optimal bound from Algorithm 1's modes and the truth: evaluation, like the monitor (no planner reads it).
-  if (config.oracle.enabled) RecordOracle(models, config, belief.hypotheses(), truth, &rec);
+  if (config.oracle.enabled) {
+    trace::Span span("oracle.bound");
+    RecordOracle(models, config, belief.hypotheses(), truth, &rec);
+  }
   // The bound's witness (the `oracle` planner) is the one planner told the truth.
   const auto* truth_informed = dynamic_cast<const TruthInformedPlanner*>(&planner);
 
@@ -336,6 +341,8 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
       ctx.replan_index = static_cast<int>(rec.replans.size());
       state.step = step;
       t0 = Clock::now();
+      trace::Span replan_span("replan");
+      replan_span.Arg("replan", ctx.replan_index).Arg("step", step).Arg("modes", static_cast<long long>(belief.size()));
       Decision d = truth_informed ? truth_informed->DecideKnowingTruth(belief, ctx, state, truth)
                                   : planner.Decide(belief, ctx, state);
       ReplanRecord r = std::move(d.record);
@@ -396,6 +403,8 @@ RecoveryRecord Recover(const RecoveryWorld& world, const PlannerConfig& given_co
     const std::size_t alive_before = alive;
     monitor.BeforeStep(belief.hypotheses(), u, bumped, z);
     const Clock::time_point t_update = Clock::now();
+    trace::Span update_span("belief.update");
+    update_span.Arg("step", step).Arg("modes", static_cast<long long>(belief.size()));
     if (bumped) {
       // The bump is a measurement: only the hypotheses where u drives into an obstacle explain it.
       belief.Bump(u, bump, executor);

@@ -10,6 +10,8 @@
 #include <algorithm>
 #include <chrono>
 
+#include "m3p/common/trace.hpp"
+
 namespace m3p {
 
 struct TbbExecutor::Impl {
@@ -34,14 +36,22 @@ TbbExecutor::~TbbExecutor() = default;
 void TbbExecutor::ForRange(std::size_t n, std::size_t grain, const RangeBody& body) const {
   if (n == 0) return;
   grain = std::max<std::size_t>(1, grain);
+  const char* phase = trace::Enabled() ? trace::CurrentPhase() : "";
   if (threads_ == 1 || n <= grain) {
+    trace::Span span(phase, "task");
+    span.Arg("begin", 0).Arg("end", static_cast<long long>(n));
     body(0, n);
     return;
   }
   impl_->arena.execute([&] {
     tbb::parallel_for(
         tbb::blocked_range<std::size_t>(0, n, grain),
-        [&](const tbb::blocked_range<std::size_t>& r) { body(r.begin(), r.end()); }, tbb::simple_partitioner());
+        [&](const tbb::blocked_range<std::size_t>& r) {
+          trace::Span span(phase, "task");
+          span.Arg("begin", static_cast<long long>(r.begin())).Arg("end", static_cast<long long>(r.end()));
+          body(r.begin(), r.end());
+        },
+        tbb::simple_partitioner());
   });
 }
 
@@ -56,12 +66,18 @@ void TbbExecutor::Pipeline(std::size_t n, const FirstStage& first, const SecondS
     times->second_s.assign(n, {});
   }
   using Clock = std::chrono::steady_clock;
+  const char* phase = trace::Enabled() ? trace::CurrentPhase() : "";
   impl_->arena.execute([&] {
     tbb::task_group group;
     for (std::size_t j = 0; j < n; ++j) {
       group.run([&, j] {
         const Clock::time_point t0 = Clock::now();
-        const std::size_t tasks = first(j);
+        std::size_t tasks = 0;
+        {
+          trace::Span span(phase, "task");
+          span.Arg("item", static_cast<long long>(j));
+          tasks = first(j);
+        }
         if (times) {
           times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
           times->second_s[j].assign(tasks, 0.0);  // item j's own slots, before its tasks exist
@@ -69,6 +85,8 @@ void TbbExecutor::Pipeline(std::size_t n, const FirstStage& first, const SecondS
         for (std::size_t t = 0; t < tasks; ++t) {
           group.run([&, j, t] {
             const Clock::time_point t1 = Clock::now();
+            trace::Span span(phase, "task");
+            span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
             second(j, t);
             if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
           });
