@@ -113,7 +113,8 @@ bool ViewsDiffer(const LandmarkSensor& sensor, const Pose& a, const Pose& b, con
 std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& belief, const UniquenessGraph& graph,
                                                         const Models& models, const TargetSelectionParams& targets,
                                                         const DistinguishParams& params, int count,
-                                                        const std::vector<std::vector<int>>* excluded) {
+                                                        const std::vector<std::vector<int>>* excluded,
+                                                        const Executor& ex) {
   const std::size_t m = belief.size();
   const std::size_t n = graph.size();
   double total = 0.0;
@@ -124,9 +125,9 @@ std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& b
     double d2;
     int node;
   };
-  std::vector<int> order(n);
-  std::vector<Scored> scored;
-  for (std::size_t i = 0; i < m; ++i) {
+  ex.ForEach(m, 1, [&](std::size_t i) {
+    std::vector<int> order(n);
+    std::vector<Scored> scored;
     const Pose& mu = belief[i].g.mean;
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
@@ -163,7 +164,7 @@ std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& b
       return a.d2 < b.d2;
     });
     for (std::size_t k = 0; k < scored.size() && static_cast<int>(k) < count; ++k) ranked[i].push_back(scored[k].node);
-  }
+  });
   return ranked;
 }
 

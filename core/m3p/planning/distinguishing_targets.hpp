@@ -32,6 +32,7 @@
 
 #include <vector>
 
+#include "m3p/common/executor.hpp"
 #include "m3p/belief/gaussian_mixture.hpp"
 #include "m3p/common/param_decl.hpp"
 #include "m3p/planning/models.hpp"
@@ -66,11 +67,13 @@ bool ViewsDiffer(const LandmarkSensor& sensor, const Pose& a, const Pose& b, con
                  double extra_m = 0.0, double extra_rad = 0.0);
 
 /// For every mode, up to `count` nodes that distinguish it from the other modes, best first, skipping
-/// excluded[i] (sorted; may be null).
+/// excluded[i] (sorted; may be null). The modes are ranked independently, in parallel through `ex`
+/// (each writes its own row: the same result at any thread count).
 std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& belief, const UniquenessGraph& graph,
                                                         const Models& models, const TargetSelectionParams& targets,
                                                         const DistinguishParams& params, int count,
-                                                        const std::vector<std::vector<int>>* excluded = nullptr);
+                                                        const std::vector<std::vector<int>>* excluded = nullptr,
+                                                        const Executor& ex = Serial());
 
 /// No node of the graph tells modes a and b apart (see the header comment). The modes are estimates, so
 /// a node at distance rho is replayed with an error of up to 3 (sigma_p + rho sigma_theta) (the larger of

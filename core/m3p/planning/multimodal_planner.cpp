@@ -151,7 +151,8 @@ std::vector<std::vector<int>> RankTargets(const GaussianMixture& belief, const P
     return RankTargetNodes(means, *ctx.graph, params.targets, count, skip);
   }
   std::vector<std::vector<int>> ranked =
-      RankDistinguishingTargets(belief, *ctx.graph, ctx.models, params.targets, params.distinguish, count, skip);
+      RankDistinguishingTargets(belief, *ctx.graph, ctx.models, params.targets, params.distinguish, count, skip,
+                                ctx.executor ? *ctx.executor : Serial());
   // A mode for which no node in reach distinguishes anything keeps Algorithm 4's targets: the rollouts
   // judge them.
   bool any_empty = false;
