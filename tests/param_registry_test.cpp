@@ -234,8 +234,8 @@ const std::vector<Beyond>& BeyondTheCorpus() {
       {"nbm3p.skip_visited_targets", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "a mode that reaches its target with no mode removed"},
       {"distinguish.max_replay_error_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "the indistinguishable verdict (twin rooms: robust_recovery_test)"},
       {"tracking.end_tolerance_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "a tracked path whose noise-free end misses its target (1e-6 to 10 m: no change)"},
-      {"exploration.max_uninformative_motions", {"nbm3p/particles", "nbm3p/gmm", "mlh/gmm", "random/gmm"}, "that many exploratory motions in a row expected to learn nothing without a bumper (the corpus's robot has one; the blind pose's mixture reached it before Algorithm 1's near-wall samples, issue 23)"},
-      {"exploration.constraint_margin_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "a mode removed while exploring because its disk shrunk by the margin collides (since Algorithm 1's near-wall samples, the blind pose's two exploratory motions remove the same modes at 0 and 0.3 m)"},
+      {"exploration.max_uninformative_motions", {"nbm3p/particles", "nbm3p/gmm"}, "that many exploratory motions in a row expected to learn nothing without a bumper (the corpus's robot has one; the blind pose's mixture reached it before Algorithm 1's near-wall samples, issue 23)"},
+      {"exploration.constraint_margin_m", {"nbm3p/gmm"}, "a mode removed while exploring because its disk shrunk by the margin collides (since Algorithm 1's near-wall samples, the blind pose's two exploratory motions remove the same modes at 0 and 0.3 m)"},
       {"exploration.bump_max_uninformative_motions", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "... with the bumper's rules"},
       {"exploration.info_tolerance", {"random/gmm"}, "the random policy's exploratory motions that tie in expected information"},
       {"execution.lookahead_skips_accepted_modes", {"nbm3p/gmm"}, "a look-ahead collision of a mode whose risk the policy accepted"},
@@ -244,6 +244,7 @@ const std::vector<Beyond>& BeyondTheCorpus() {
       {"execution.bump_tolerance_min_m", {"nbm3p/particles"}, "a particle's bump evidence (the top hall, the corpus's bumping episode, is cut at 250 steps on particles, before its first bump)"},
       {"execution.fallback_targets_per_mode", {"random/gmm", "nbm3p/particles"}, "a decision where no candidate of the primary targets is informative"},
       {"pomcp.collision_penalty", {"pomcp/gmm"}, "a simulated collision of the truth without a bumper (six_corridor's robot has one)"},
+      {"exploration.plan_large_when_stuck", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "a belief of more than max_planning_modes that cannot explore (rooms_test: rooms:256); the blind probe explores"},
       {"firm.stabilizer_timeout", {"nbm3p/gmm", "nbm3p/particles"}, "a FIRM stabilizer that times out (none does on six_corridor)"},
   };
   return beyond;

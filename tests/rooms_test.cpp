@@ -13,6 +13,7 @@
 #include "m3p/common/error.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/scenario/scenario.hpp"
+#include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
 
 namespace m3p {
@@ -194,6 +195,27 @@ TEST(RoomsWorld, RecoveryLocalizesInRoomsEight) {
     EXPECT_TRUE(r.correct) << "seed " << seed << ": " << r.termination << ", error " << r.final_error_m << " m";
     EXPECT_FALSE(r.collided) << "seed " << seed;
   }
+}
+
+// The default planner scales to hundreds of modes (issue 18): at rooms:256 the blind robot's 256 modes
+// are too many to plan for (exploration.max_planning_modes = 64) and no exploratory motion is within
+// the risk bound (every primitive drives some rooms' modes into a wall), so NBM3P plans for the large
+// belief after all, with the fast rollouts (exploration.plan_large_when_stuck), and localizes. Without
+// that rule the recovery ends at step 0, unsolvable (no_admissible_motion).
+TEST(RoomsWorld, TwoHundredFiftySixRoomsLocalizeWithTheDefaults) {
+  const Scenario s = LoadScenario("rooms:256");
+  const TbbExecutor ex(2);
+  for (std::uint64_t seed : {1u, 2u}) {
+    const RecoveryRecord r = RunRecovery(s, PlannerConfig{}, seed, ex);
+    EXPECT_EQ(r.initial_modes, 256) << "seed " << seed;
+    EXPECT_TRUE(r.correct) << "seed " << seed << ": " << r.termination;
+    EXPECT_FALSE(r.collided) << "seed " << seed;
+  }
+  const PlannerConfig stuck = MakePlannerConfig("nbm3p", {{"exploration.plan_large_when_stuck", "false"}}, "test");
+  const RecoveryRecord r = RunRecovery(s, stuck, 1, ex);
+  EXPECT_EQ(r.termination, "unsolvable");
+  EXPECT_EQ(r.unsolvable_reason, "no_admissible_motion");
+  EXPECT_EQ(r.steps, 0);
 }
 
 }  // namespace

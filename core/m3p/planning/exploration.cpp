@@ -207,6 +207,10 @@ const ParamDecls<ExplorationParams>& ExplorationParamDecls() {
     d.Int("max_planning_modes", "modes", 1, 1000000000,
           "NBM3P plans for beliefs of at most this many modes; larger ones explore first",
           &ExplorationParams::max_planning_modes).Probe("4");
+    d.Bool("plan_large_when_stuck",
+           "a belief of more than max_planning_modes that no exploratory motion can move within the risk bound is "
+           "planned for by NBM3P (fast rollouts) instead of ending unsolvable",
+           &ExplorationParams::plan_large_when_stuck);
     d.Real("max_collision_risk", "", 0, 1, "largest weight of modes an exploratory motion may drive into an obstacle",
            &ExplorationParams::max_collision_risk);
     d.Real("max_drive_m", "m", 0.25, 1000,

@@ -45,6 +45,11 @@ namespace m3p {
 struct ExplorationParams {
   /// NBM3P plans for beliefs of at most this many modes; larger beliefs explore first.
   int max_planning_modes = 64;
+  /// A larger belief that no exploratory motion can move within the risk bound (a blind robot among
+  /// hundreds of look-alike rooms: every primitive drives some modes into walls) is planned for by
+  /// NBM3P after all, with the fast rollout model (modes^2 exact rollouts would cost minutes), instead
+  /// of ending `unsolvable: no_admissible_motion` (issue 18: rooms:256 with the default planner).
+  bool plan_large_when_stuck = true;
   /// Turn angles of the primitives [rad], in the order ties are broken.
   std::vector<double> turns_rad = {0.0,           0.7853981634, -0.7853981634, 1.5707963268,
                                    -1.5707963268, 2.3561944902, -2.3561944902, 3.1415926536};

@@ -271,7 +271,9 @@ PolicyChoice ScorePolicies(const GaussianMixture& belief, const std::vector<Cand
 PolicyChoice Nbm3pPlanner::ChoosePolicy(const GaussianMixture& belief, const std::vector<CandidatePolicy>& candidates,
                                         const PlanningContext& ctx) const {
   if (candidates.empty()) return ScorePolicies(belief, candidates, {}, p_);
-  return ScorePolicies(belief, candidates, RolloutMatrix(belief, candidates, ctx, p_.rollout), p_);
+  RolloutParams rp = p_.rollout;
+  if (ctx.fast_rollouts && rp.collision_model != CollisionModel::kHypothesis) rp.model = "fast";
+  return ScorePolicies(belief, candidates, RolloutMatrix(belief, candidates, ctx, rp), p_);
 }
 
 PlanResult MultiModalPlanner::PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
@@ -291,7 +293,8 @@ PlanResult MultiModalPlanner::PlanAndChoose(const GaussianMixture& belief, const
 
 PlanResult Nbm3pPlanner::PlanAndChoose(const GaussianMixture& belief, const std::vector<int>& targets,
                                        const PlanningContext& ctx) const {
-  const RolloutParams& rp = p_.rollout;
+  RolloutParams rp = p_.rollout;
+  if (ctx.fast_rollouts && rp.collision_model != CollisionModel::kHypothesis) rp.model = "fast";
   ValidateRolloutParams(rp);
   const bool fast = rp.model == "fast";
   const std::size_t m = belief.size();

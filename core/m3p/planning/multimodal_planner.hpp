@@ -41,6 +41,10 @@ struct PlanningContext {
   /// Widens the search when the last choice found nothing informative: candidates for up to this
   /// many targets per mode (0: Nbm3pParams::targets_per_mode).
   int targets_per_mode = 0;
+  /// Roll out with the fast model whatever rollout.model says (NBM3P planning for a large belief that
+  /// could not explore: ExplorationParams::plan_large_when_stuck). Ignored with the hypothesis collision
+  /// model, which only the exact rollouts compute.
+  bool fast_rollouts = false;
 };
 
 struct PolicyChoice {

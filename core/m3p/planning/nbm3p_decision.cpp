@@ -104,6 +104,36 @@ Decision CandidatePolicyPlanner::Decide(const Belief& beliefs, const PlanningCon
       choice.informative = mo.information > 0.0;
     }
   }
+  // A large belief that cannot explore (no primitive within the risk bound): NBM3P plans for it after
+  // all, with the fast rollouts (ExplorationParams::plan_large_when_stuck).
+  if (explore && choice.best < 0 && xp.plan_large_when_stuck && static_cast<int>(belief.size()) > xp.max_planning_modes &&
+      !p_.final_choice) {
+    const Clock::time_point t0 = Clock::now();
+    ctx.targets_per_mode = 0;
+    ctx.fast_rollouts = true;
+    {
+      trace::Span span("nbm3p.targets");
+      d.targets = planner_->SelectTargets(belief, ctx);
+    }
+    r.targets_s += Seconds(t0, Clock::now());
+    const Clock::time_point p0 = Clock::now();
+    trace::Span span("nbm3p.candidates_and_rollouts");
+    span.Arg("targets", static_cast<long long>(d.targets.size()));
+    PlanResult planned = planner_->PlanAndChoose(belief, d.targets, ctx);
+    r.pipeline_s += Seconds(p0, Clock::now());
+    r.candidates_s += planned.candidates_work_s;
+    r.rollouts_s += planned.rollouts_work_s;
+    r.span_s += planned.span_s;
+    r.targets_per_mode = std::max(1, p_.targets_per_mode);
+    if (planned.choice.informative) {
+      candidates = std::move(planned.candidates);
+      choice = std::move(planned.choice);
+      explore = false;
+      r.kind = "nbm3p";
+    } else {
+      d.targets.clear();
+    }
+  }
   d.exploratory = explore;
   if (choice.best < 0) {
     if (explore) {
