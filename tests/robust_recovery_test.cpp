@@ -308,6 +308,10 @@ TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
     EXPECT_TRUE(r.correct) << seed << ": " << r.termination;
     EXPECT_FALSE(r.wrong_localization) << seed;
   }
+  // The negative control is the release build's: under the sanitizers clang's floating point gives the
+  // old lattice's samples other likelihoods (seed 535 keeps 2 modes there, and seed 2043 starts from
+  // 3780), so the old rule's failure is a fact of gcc's arithmetic, not of the rule alone.
+  if (SanitizedBuild()) return;
   const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 535);
   const PlannerConfig old = MakePlannerConfig("nbm3p", {{"initial_belief.wall_subcells", "0"}}, "test");
   const RecoveryRecord r = RunRecovery(scenario, old, 535, ex);
