@@ -245,6 +245,7 @@ const std::vector<Beyond>& BeyondTheCorpus() {
       {"execution.fallback_targets_per_mode", {"random/gmm", "nbm3p/particles"}, "a decision where no candidate of the primary targets is informative"},
       {"pomcp.collision_penalty", {"pomcp/gmm"}, "a simulated collision of the truth without a bumper (six_corridor's robot has one)"},
       {"exploration.plan_large_when_stuck", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "a belief of more than max_planning_modes that cannot explore (rooms_test: rooms:256); the blind probe explores"},
+      {"exploration.plan_large_max_modes", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "the largest belief plan_large_when_stuck plans for (rooms_test: rooms:256); the blind probe explores"},
       {"firm.stabilizer_timeout", {"nbm3p/gmm", "nbm3p/particles"}, "a FIRM stabilizer that times out (none does on six_corridor)"},
   };
   return beyond;

@@ -211,6 +211,9 @@ const ParamDecls<ExplorationParams>& ExplorationParamDecls() {
            "a belief of more than max_planning_modes that no exploratory motion can move within the risk bound is "
            "planned for by NBM3P (fast rollouts) instead of ending unsolvable",
            &ExplorationParams::plan_large_when_stuck);
+    d.Int("plan_large_max_modes", "modes", 1, 1000000000,
+          "plan_large_when_stuck applies to beliefs of at most this many modes",
+          &ExplorationParams::plan_large_max_modes);
     d.Real("max_collision_risk", "", 0, 1, "largest weight of modes an exploratory motion may drive into an obstacle",
            &ExplorationParams::max_collision_risk);
     d.Real("max_drive_m", "m", 0.25, 1000,

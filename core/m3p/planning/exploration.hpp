@@ -50,6 +50,10 @@ struct ExplorationParams {
   /// NBM3P after all, with the fast rollout model (modes^2 exact rollouts would cost minutes), instead
   /// of ending `unsolvable: no_admissible_motion` (issue 18: rooms:256 with the default planner).
   bool plan_large_when_stuck = true;
+  /// ... for beliefs of at most this many modes: NBM3P's target ranking compares every mode's views with
+  /// every other's (a blind pose's thousands of lattice modes would take minutes per replan); a larger
+  /// belief that cannot explore ends unsolvable as before.
+  int plan_large_max_modes = 512;
   /// Turn angles of the primitives [rad], in the order ties are broken.
   std::vector<double> turns_rad = {0.0,           0.7853981634, -0.7853981634, 1.5707963268,
                                    -1.5707963268, 2.3561944902, -2.3561944902, 3.1415926536};

@@ -107,7 +107,7 @@ Decision CandidatePolicyPlanner::Decide(const Belief& beliefs, const PlanningCon
   // A large belief that cannot explore (no primitive within the risk bound): NBM3P plans for it after
   // all, with the fast rollouts (ExplorationParams::plan_large_when_stuck).
   if (explore && choice.best < 0 && xp.plan_large_when_stuck && static_cast<int>(belief.size()) > xp.max_planning_modes &&
-      !p_.final_choice) {
+      static_cast<int>(belief.size()) <= xp.plan_large_max_modes && !p_.final_choice) {
     const Clock::time_point t0 = Clock::now();
     ctx.targets_per_mode = 0;
     ctx.fast_rollouts = true;
