@@ -28,6 +28,7 @@
 #include "m3p/sim/episode.hpp"
 #include "m3p/sim/params.hpp"
 #include "m3p/sim/registry.hpp"
+#include "record_support.hpp"
 #include "test_support.hpp"
 
 namespace m3p {
@@ -36,22 +37,7 @@ namespace {
 using Json = nlohmann::json;
 using Overrides = std::vector<std::pair<std::string, std::string>>;
 
-// The record without what measures time.
-void StripTimings(Json* j) {
-  if (j->is_object()) {
-    for (auto it = j->begin(); it != j->end();) {
-      const std::string& k = it.key();
-      if (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0) {
-        it = j->erase(it);
-      } else {
-        StripTimings(&it.value());
-        ++it;
-      }
-    }
-  } else if (j->is_array()) {
-    for (Json& x : *j) StripTimings(&x);
-  }
-}
+using test::StripTimings;
 
 struct Episode {
   const char* name;

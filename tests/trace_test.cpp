@@ -13,6 +13,7 @@
 #include "m3p/sim/episode.hpp"
 #include "m3p/sim/params.hpp"
 #include "m3p/sim/recovery.hpp"
+#include "record_support.hpp"
 #include "test_support.hpp"
 
 namespace m3p {
@@ -20,27 +21,7 @@ namespace {
 
 using Json = nlohmann::json;
 
-// The record without what measures time.
-Json TimingFree(const std::string& text) {
-  Json j = Json::parse(text);
-  std::function<void(Json*)> strip = [&](Json* x) {
-    if (x->is_object()) {
-      for (auto it = x->begin(); it != x->end();) {
-        const std::string& k = it.key();
-        if (k.size() > 2 && k.compare(k.size() - 2, 2, "_s") == 0) {
-          it = x->erase(it);
-        } else {
-          strip(&it.value());
-          ++it;
-        }
-      }
-    } else if (x->is_array()) {
-      for (Json& y : *x) strip(&y);
-    }
-  };
-  strip(&j);
-  return j;
-}
+using test::TimingFree;
 
 std::string Episode(const Executor& ex) {
   const PlannerConfig config;

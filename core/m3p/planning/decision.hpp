@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "m3p/belief/belief.hpp"
+#include "m3p/planning/controls.hpp"
 #include "m3p/planning/multimodal_planner.hpp"
 #include "m3p/planning/path_processing.hpp"
 #include "m3p/planning/policy.hpp"
@@ -98,6 +99,34 @@ struct Decision {
   /// Exploration was evaluated: the least collision risk of an informative exploratory motion.
   std::optional<double> required_risk;
 };
+
+/// The policy of a planner that executes one open-loop control sequence (a turn-and-drive motion, or a
+/// path of them): planned from hypothesis `source_mode` at `start`, its noise-free trajectory.
+inline CandidatePolicy MotionPolicy(const UnicycleModel& motion, int source_mode, const Pose& start,
+                                    std::vector<Control> controls, double path_length_m) {
+  CandidatePolicy c;
+  c.source_mode = source_mode;
+  c.source_label = -1;
+  c.start = start;
+  c.controls = std::move(controls);
+  c.waypoints = NominalTrajectory(motion, c.start, c.controls);
+  c.target = c.waypoints.back();
+  c.path_length_m = path_length_m;
+  c.controls_kind = "turn_and_drive";
+  return c;
+}
+
+/// The choice of a decision's only candidate, with what it scored.
+inline PolicyChoice SingleChoice(int modes, double score, double information, double risk, bool informative) {
+  PolicyChoice c;
+  c.modes = modes;
+  c.best = 0;
+  c.scores = {score};
+  c.information = {information};
+  c.risk = {risk};
+  c.informative = informative;
+  return c;
+}
 
 class RecoveryPlanner {
  public:

@@ -17,22 +17,12 @@ Decision DriveTo(const GaussianMixture& belief, const LocalSearchResult& search,
                  const char* kind, double information) {
   Decision d;
   d.record.kind = kind;
-  CandidatePolicy c;
-  c.source_mode = static_cast<int>(belief.MostLikely());
-  c.source_label = -1;
-  c.start = belief[c.source_mode].g.mean;
-  c.controls = LocalPathControls(search, n, ctx.models.motion->params());
-  c.waypoints = NominalTrajectory(*ctx.models.motion, c.start, c.controls);
-  c.target = c.waypoints.back();
-  c.path_length_m = search.nodes[n].length_m;
-  c.controls_kind = "turn_and_drive";
-  d.candidates.push_back(std::move(c));
-  d.choice.modes = static_cast<int>(belief.size());
-  d.choice.best = 0;
-  d.choice.scores = {information};
-  d.choice.information = {information};
-  d.choice.risk = {search.nodes[n].risk};
-  d.choice.informative = information > 0.0;
+  const int source = static_cast<int>(belief.MostLikely());
+  d.candidates.push_back(MotionPolicy(*ctx.models.motion, source, belief[source].g.mean,
+                                      LocalPathControls(search, n, ctx.models.motion->params()),
+                                      search.nodes[n].length_m));
+  d.choice = SingleChoice(static_cast<int>(belief.size()), information, information, search.nodes[n].risk,
+                          information > 0.0);
   d.accepted = search.CollidingLabels(belief, n);
   return d;
 }
@@ -143,21 +133,10 @@ Decision RandomWalkPlanner::Decide(const Belief& beliefs, const PlanningContext&
   }
   Rng rng(ctx.seed, StreamPurpose::kBaseline, {static_cast<std::uint64_t>(ctx.replan_index), 1});
   const ExplorationMotion& mo = xc.motions[admissible[rng.UniformInt(admissible.size())]];
-  CandidatePolicy c;
-  c.source_mode = static_cast<int>(belief.MostLikely());
-  c.start = belief[c.source_mode].g.mean;
-  c.controls = mo.controls;
-  c.waypoints = NominalTrajectory(*ctx.models.motion, c.start, c.controls);
-  c.target = c.waypoints.back();
-  c.path_length_m = mo.drive_m;
-  c.controls_kind = "turn_and_drive";
-  d.candidates.push_back(std::move(c));
-  d.choice.modes = static_cast<int>(belief.size());
-  d.choice.best = 0;
-  d.choice.scores = {mo.information};
-  d.choice.information = {mo.information};
-  d.choice.risk = {mo.risk};
-  d.choice.informative = mo.information > 0.0;
+  const int source = static_cast<int>(belief.MostLikely());
+  d.candidates.push_back(MotionPolicy(*ctx.models.motion, source, belief[source].g.mean, mo.controls, mo.drive_m));
+  d.choice = SingleChoice(static_cast<int>(belief.size()), mo.information, mo.information, mo.risk,
+                          mo.information > 0.0);
   d.uninformative = !(mo.information > 0.0);
   return d;
 }

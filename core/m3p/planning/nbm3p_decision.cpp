@@ -22,29 +22,31 @@ Decision CandidatePolicyPlanner::Decide(const Belief& beliefs, const PlanningCon
   ReplanRecord& r = d.record;
   std::vector<CandidatePolicy>& candidates = d.candidates;
   PolicyChoice& choice = d.choice;
-  bool explore = static_cast<int>(belief.size()) > xp.max_planning_modes;
-  if (!explore) {
+  // Algorithm 4's targets, one per mode.
+  auto select_targets = [&] {
     const Clock::time_point t0 = Clock::now();
     ctx.targets_per_mode = 0;
-    {
-      trace::Span span("nbm3p.targets");
-      d.targets = planner_->SelectTargets(belief, ctx);
-    }
-    r.targets_s = Seconds(t0, Clock::now());
-    // Candidates and rollouts as one pipelined step (no barrier between them); the record keeps each
-    // phase's work (summed over threads), the pipeline's wall time and its critical path.
-    auto plan = [&] {
-      const Clock::time_point p0 = Clock::now();
-      trace::Span span("nbm3p.candidates_and_rollouts");
-      span.Arg("targets", static_cast<long long>(d.targets.size()));
-      PlanResult planned = planner_->PlanAndChoose(belief, d.targets, ctx);
-      r.pipeline_s += Seconds(p0, Clock::now());
-      r.candidates_s += planned.candidates_work_s;
-      r.rollouts_s += planned.rollouts_work_s;
-      r.span_s += planned.span_s;
-      candidates = std::move(planned.candidates);
-      choice = std::move(planned.choice);
-    };
+    trace::Span span("nbm3p.targets");
+    d.targets = planner_->SelectTargets(belief, ctx);
+    r.targets_s += Seconds(t0, Clock::now());
+  };
+  // Candidates and rollouts as one pipelined step (no barrier between them); the record keeps each
+  // phase's work (summed over threads), the pipeline's wall time and its critical path.
+  auto plan = [&] {
+    const Clock::time_point p0 = Clock::now();
+    trace::Span span("nbm3p.candidates_and_rollouts");
+    span.Arg("targets", static_cast<long long>(d.targets.size()));
+    PlanResult planned = planner_->PlanAndChoose(belief, d.targets, ctx);
+    r.pipeline_s += Seconds(p0, Clock::now());
+    r.candidates_s += planned.candidates_work_s;
+    r.rollouts_s += planned.rollouts_work_s;
+    r.span_s += planned.span_s;
+    candidates = std::move(planned.candidates);
+    choice = std::move(planned.choice);
+  };
+  bool explore = static_cast<int>(belief.size()) > xp.max_planning_modes;
+  if (!explore) {
+    select_targets();
     plan();
     r.targets_per_mode = std::max(1, p_.targets_per_mode);
     // Nothing informative within the risk bound: the next-best targets, once.
@@ -108,30 +110,18 @@ Decision CandidatePolicyPlanner::Decide(const Belief& beliefs, const PlanningCon
   // all, with the fast rollouts (ExplorationParams::plan_large_when_stuck).
   if (explore && choice.best < 0 && xp.plan_large_when_stuck && static_cast<int>(belief.size()) > xp.max_planning_modes &&
       static_cast<int>(belief.size()) <= xp.plan_large_max_modes && !p_.final_choice) {
-    const Clock::time_point t0 = Clock::now();
-    ctx.targets_per_mode = 0;
     ctx.fast_rollouts = true;
-    {
-      trace::Span span("nbm3p.targets");
-      d.targets = planner_->SelectTargets(belief, ctx);
-    }
-    r.targets_s += Seconds(t0, Clock::now());
-    const Clock::time_point p0 = Clock::now();
-    trace::Span span("nbm3p.candidates_and_rollouts");
-    span.Arg("targets", static_cast<long long>(d.targets.size()));
-    PlanResult planned = planner_->PlanAndChoose(belief, d.targets, ctx);
-    r.pipeline_s += Seconds(p0, Clock::now());
-    r.candidates_s += planned.candidates_work_s;
-    r.rollouts_s += planned.rollouts_work_s;
-    r.span_s += planned.span_s;
+    select_targets();
+    plan();
     r.targets_per_mode = std::max(1, p_.targets_per_mode);
-    if (planned.choice.informative) {
-      candidates = std::move(planned.candidates);
-      choice = std::move(planned.choice);
+    if (choice.informative) {
       explore = false;
       r.kind = "nbm3p";
-    } else {
+    } else {  // as exploration left them
       d.targets.clear();
+      candidates.clear();
+      choice = PolicyChoice{};
+      choice.modes = static_cast<int>(belief.size());
     }
   }
   d.exploratory = explore;

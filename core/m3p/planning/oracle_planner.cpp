@@ -70,22 +70,10 @@ Decision OraclePlanner::DecideKnowingTruth(const Belief& beliefs, const Planning
   }
   Decision d;
   d.record.kind = "oracle";
-  CandidatePolicy c;
-  c.source_mode = right >= 0 ? right : static_cast<int>(belief.MostLikely());
-  c.source_label = -1;
-  c.start = truth;  // the truth's path: the witness plans in the true robot's frame
-  c.controls = std::move(controls);
-  c.waypoints = NominalTrajectory(*ctx.models.motion, c.start, c.controls);
-  c.target = c.waypoints.back();
-  c.path_length_m = r.path_length_m;
-  c.controls_kind = "turn_and_drive";
-  d.candidates.push_back(std::move(c));
-  d.choice.modes = static_cast<int>(belief.size());
-  d.choice.best = 0;
-  d.choice.scores = {r.distance_m};
-  d.choice.information = {static_cast<double>(wrong.size())};
-  d.choice.risk = {0.0};
-  d.choice.informative = true;
+  // The truth's path: the witness plans in the true robot's frame.
+  d.candidates.push_back(MotionPolicy(*ctx.models.motion, right >= 0 ? right : static_cast<int>(belief.MostLikely()),
+                                      truth, std::move(controls), r.path_length_m));
+  d.choice = SingleChoice(static_cast<int>(belief.size()), r.distance_m, static_cast<double>(wrong.size()), 0.0, true);
   for (int i : wrong) d.accepted.push_back(belief[i].label);
   std::sort(d.accepted.begin(), d.accepted.end());
   d.record.targets_s = Seconds(t0, Clock::now());

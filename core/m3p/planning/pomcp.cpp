@@ -435,21 +435,10 @@ Decision PomcpPlanner::Decide(const Belief& beliefs, const PlanningContext& ctx,
   if (best < 0) best = pb.root_actions[0];
 
   const Action& act = pb.actions[best];
-  CandidatePolicy c;
-  c.source_mode = static_cast<int>(belief.MostLikely());
-  c.start = belief[c.source_mode].g.mean;
-  c.controls = act.controls;
-  c.waypoints = NominalTrajectory(*ctx.models.motion, c.start, c.controls);
-  c.target = c.waypoints.back();
-  c.path_length_m = act.drive_m;
-  c.controls_kind = "turn_and_drive";
-  d.candidates.push_back(std::move(c));
-  d.choice.modes = static_cast<int>(belief.size());
-  d.choice.best = 0;
-  d.choice.scores = {best_q};
-  d.choice.information = {best_q};
-  d.choice.risk = {risk[best]};
-  d.choice.informative = true;
+  const int source = static_cast<int>(belief.MostLikely());
+  d.candidates.push_back(
+      MotionPolicy(*ctx.models.motion, source, belief[source].g.mean, act.controls, act.drive_m));
+  d.choice = SingleChoice(static_cast<int>(belief.size()), best_q, best_q, risk[best], true);
   d.accepted = colliding[best];
   std::sort(d.accepted.begin(), d.accepted.end());
   d.record.candidates = static_cast<int>(pb.root_actions.size());
