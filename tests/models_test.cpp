@@ -173,9 +173,12 @@ std::vector<Landmark> SensorLandmarks() {
   return {{1, Vec2(2, 5)}, {2, Vec2(5, 5)}, {3, Vec2(4.0, 3.0)}, {1, Vec2(8, 8)}};
 }
 
+// The geometry tests below place landmarks within centimetres of the robot: no near limit unless a test
+// sets one (LandmarkSensorTest.NearLimit).
 SensorParams Params(double range, double half_fov = kPi) {
   SensorParams s;
   s.range_m = range;
+  s.min_range_m = 0.0;
   s.half_fov_rad = half_fov;
   return s;
 }
@@ -235,6 +238,43 @@ TEST(LandmarkSensorTest, NoiseCovarianceWithEtaTerms) {
     EXPECT_EQ(r(0, 1), 0.0);
     EXPECT_EQ(r(1, 0), 0.0);
   }
+}
+
+// The near limit (SensorParams::min_range_m): a landmark nearer than it is not sensed, and a mode
+// whose margin straddles it predicts the landmark as only maybe visible (never certain, so its absence
+// is not charged), while one whose whole margin disk is inside it predicts nothing.
+TEST(LandmarkSensorTest, NearLimit) {
+  const CollisionMap map(SensorWorld());
+  SensorParams sp = Params(2.0);
+  sp.min_range_m = 0.3;
+  const LandmarkSensor sensor(SensorLandmarks(), sp, map);
+  EXPECT_FALSE(sensor.IsVisible(Pose(2, 5.2, 0), 0));  // 0.2 m
+  EXPECT_FALSE(sensor.IsVisible(Pose(2, 5.29, 0), 0));
+  EXPECT_TRUE(sensor.IsVisible(Pose(2, 5.31, 0), 0));
+  EXPECT_TRUE(sensor.IsVisible(Pose(2, 6.9, 0), 0));
+  std::vector<LandmarkObservation> z;
+  sensor.Observe(Pose(2.1, 5.0, 0), &z);  // L0 0.1 m away, nothing else within 2 m
+  EXPECT_TRUE(z.empty());
+  auto visibility = [&](const Pose& x, double margin) {
+    std::vector<PredictedLandmark> p;
+    sensor.PredictVisible(x, margin, 0.02, &p);
+    for (const PredictedLandmark& q : p)
+      if (q.landmark == 0) return q.visibility;
+    return Visibility::kNo;
+  };
+  EXPECT_EQ(visibility(Pose(2, 5.5, 0), 0.1), Visibility::kYes);    // 0.5 m: the margin disk is clear of the limit
+  EXPECT_EQ(visibility(Pose(2, 5.35, 0), 0.1), Visibility::kMaybe); // 0.35 m: the disk reaches 0.25 m
+  EXPECT_EQ(visibility(Pose(2, 5.25, 0), 0.1), Visibility::kMaybe); // 0.25 m: the disk reaches 0.35 m
+  EXPECT_EQ(visibility(Pose(2, 5.15, 0), 0.1), Visibility::kNo);    // 0.15 m: the whole disk is inside
+  // Without a near limit a landmark beside the mean is certain, as before.
+  SensorParams none = Params(2.0);
+  none.min_range_m = 0.0;
+  const LandmarkSensor plain(SensorLandmarks(), none, map);
+  EXPECT_TRUE(plain.IsVisible(Pose(2.1, 5.0, 0), 0));
+  std::vector<PredictedLandmark> p;
+  plain.PredictVisible(Pose(2.05, 5.0, 0), 0.1, 0.02, &p);
+  ASSERT_FALSE(p.empty());
+  EXPECT_EQ(p[0].visibility, Visibility::kYes);
 }
 
 // Exact visibility: range limit, field of view, line of sight, wall-mounted landmarks.

@@ -249,8 +249,9 @@ TEST(RobustRecovery, IndistinguishableTwinsEndUnsolvable) {
 }
 
 // The top hall at (10, 29, 0) sees one landmark: every pose on a circle around each of its look-alikes
-// explains it (176 modes), and every motion that could show a second landmark drives most of those
-// hypotheses into a wall. The recovery says so at once (and what risk it would take) instead of spending
+// explains it (142-190 modes at seeds 1-3), and every motion that could show a second landmark drives
+// a tenth or more of those hypotheses into a wall (required risk 0.10-0.15 with the sensor's near limit,
+// above 0.5 without it: the limit leaves out the landmark's nearest circle of look-alike poses). The recovery says so at once (and what risk it would take) instead of spending
 // minutes of planning; it never localizes wrongly. This is a robot without a bumper; with one, the bumps
 // are evidence and the same kidnap localizes (BumpSensing.TopHallKidnapLocalizes).
 TEST(RobustRecovery, TopHallSingleLandmarkEndsHonestlyAndFast) {
@@ -262,7 +263,8 @@ TEST(RobustRecovery, TopHallSingleLandmarkEndsHonestlyAndFast) {
     EXPECT_FALSE(r.collided);
     EXPECT_TRUE(r.correct || r.termination == "unsolvable") << r.termination;
     if (r.termination == "unsolvable") {
-      EXPECT_GT(r.required_risk, 0.5);
+      // What it would take is more than the risk bound allows.
+      EXPECT_GT(r.required_risk, 2 * ExplorationParams{}.max_collision_risk);
     }
     EXPECT_LT(r.replans.size(), 20u);
   }
@@ -297,7 +299,9 @@ TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
 // from the truth for its sample to survive the prefilter, while the truth's half-turn image had a close
 // sample: one mode, 35 m away, "localized" without a step. With a sample in every free cell near walls
 // (initial_belief.wall_subcells, the default 4) both seeds keep the truth's mode and localize correctly;
-// with the old rule (0) seed 535 is wrong again, which is what this test guards against.
+// with the old rule (0) and no near limit of the sensor (sensor.min_range_m = 0, the sensor of that
+// session) seed 535 is wrong again, which is what this test guards against. (The near limit alone also
+// keeps 2 modes there: the old rule with it localizes correctly.)
 TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
   const TbbExecutor ex(2);
   for (std::uint64_t seed : {535u, 2043u}) {
@@ -312,11 +316,38 @@ TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
   // old lattice's samples other likelihoods (seed 535 keeps 2 modes there, and seed 2043 starts from
   // 3780), so the old rule's failure is a fact of gcc's arithmetic, not of the rule alone.
   if (SanitizedBuild()) return;
-  const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 535);
+  Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 535);
+  scenario.sensor.min_range_m = 0.0;
   const PlannerConfig old = MakePlannerConfig("nbm3p", {{"initial_belief.wall_subcells", "0"}}, "test");
   const RecoveryRecord r = RunRecovery(scenario, old, 535, ex);
   EXPECT_EQ(r.initial_modes, 1);
   EXPECT_TRUE(r.wrong_localization);
+}
+
+// Issue 23's wrong localization at seed 1017 of the paper study (evaluation seeds): the random kidnap
+// put the robot 0.03 m from landmark 92, turning in place on it. A bearing measured to 1 degree at a few
+// centimetres pins the position to a millimetre through a linearisation that is wrong over the mode's
+// spread, so the EKF modes there collapsed to sd 1 mm and 0.02 rad while 0.18 rad off the truth, and at
+// step 52 the truth's mode could not explain the landmark (pruned_unexplained): localized 20 m away on
+// the half-turn image. The sensor's near limit (sensor.min_range_m, 0.3 m) senses no landmark that close;
+// the same seed then localizes correctly, and so does seed 1036 (whose truth Algorithm 1 lost the same
+// way). Without the limit seed 1017 is wrong again (the release build's negative control, as above).
+TEST(RobustRecovery, ALandmarkUnderTheRobotDoesNotCollapseTheTruthsMode) {
+  const TbbExecutor ex(2);
+  for (std::uint64_t seed : {1017u, 1036u}) {
+    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, seed, ex);
+    Print("landmark under the robot", r);
+    EXPECT_TRUE(r.correct) << seed << ": " << r.termination;
+    EXPECT_FALSE(r.wrong_localization) << seed;
+  }
+  if (SanitizedBuild()) return;
+  Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 1017);
+  scenario.sensor.min_range_m = 0.0;
+  const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, 1017, ex);
+  Print("no near limit", r);
+  EXPECT_TRUE(r.wrong_localization);
+  EXPECT_EQ(r.true_mode_lost_cause, "pruned_unexplained");
 }
 
 }  // namespace

@@ -110,6 +110,7 @@ TEST(BuiltinScenario, SixCorridorLoads) {
   EXPECT_DOUBLE_EQ(s.sensor.sigma_bearing_rad, DegToRad(1.0));
   EXPECT_DOUBLE_EQ(s.sensor.eta_range, 0.0);
   EXPECT_DOUBLE_EQ(s.sensor.eta_bearing, 0.0);
+  EXPECT_DOUBLE_EQ(s.sensor.min_range_m, SensorParams{}.min_range_m);  // the file has none: m3p's default
   EXPECT_EQ(s.min_roadmap_nodes, 80);
 
   ExpectPoseEq(s.start, Pose(14.0, 36.0, 0.0), "start");
@@ -222,6 +223,9 @@ TEST(ScenarioYaml, CorruptedScenariosNameTheField) {
       {"empty bounds", "x_max: 10,", "x_max: 0,", "world.bounds", "x_min < x_max"},
       {"field of view above 180 degrees", "half_fov_deg: 90", "half_fov_deg: 200", "sensor.half_fov_deg", "got 200"},
       {"zero bearing noise", "sigma_bearing_deg: 1.0", "sigma_bearing_deg: 0", "sensor.sigma_bearing_deg", "> 0"},
+      {"near limit beyond the range", "range_m: 2.0", "range_m: 2.0\n  min_range_m: 2.5", "sensor.min_range_m",
+       "expected a number in [0, range_m) (metres), got 2.5"},
+      {"negative near limit", "range_m: 2.0", "range_m: 2.0\n  min_range_m: -0.1", "sensor.min_range_m", "got -0.1"},
       {"robot too large", "radius_m: 0.5", "radius_m: 2.0", "robot.radius_m", "got 2"},
       {"section not a mapping", "robot:\n  radius_m: 0.5\n", "robot: 0.5\n", "robot", "expected a mapping, got '0.5'"},
       {"no landmarks", "  - {id: 1, x: 1, y: 1}\n  - {id: 2, x: 9, y: 9}\n", "  []\n", "landmarks",

@@ -12,6 +12,7 @@ LandmarkSensor::LandmarkSensor(std::vector<Landmark> landmarks, SensorParams par
                                double max_margin_m)
     : landmarks_(std::move(landmarks)), p_(params), map_(&map), max_margin_m_(max_margin_m) {
   M3P_CHECK(p_.range_m > 0.0, "LandmarkSensor: range must be positive");
+  M3P_CHECK(p_.min_range_m >= 0.0 && p_.min_range_m < p_.range_m, "LandmarkSensor: minimum range must be in [0, range)");
   const Bounds& b = map.bounds();
   // Landmark lookup: a grid of kLookupCellM cells over the bounds grown by the largest query radius
   // (range + max margin); each cell lists, in ascending index, every landmark within that radius of
@@ -116,7 +117,7 @@ bool LandmarkSensor::IsVisible(const Pose& x, int index) const {
   const Vec2 p = Position(x);
   const Vec2 d = landmarks_[index].position - p;
   const double dist = d.norm();
-  if (dist > p_.range_m || dist <= 0.0) return false;
+  if (dist > p_.range_m || dist < p_.min_range_m || dist <= 0.0) return false;
   if (p_.half_fov_rad < kPi && std::abs(WrapAngle(std::atan2(d.y(), d.x()) - x[2])) > p_.half_fov_rad) return false;
   return LineOfSight(p, index);
 }
@@ -165,8 +166,11 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
   margin_m = std::clamp(margin_m, 0.0, max_margin_m_);
   const Vec2 p = Position(mean);
   ForEachNear(p, p_.range_m + margin_m, [&](int i, double dist) {
-    if (dist <= 1e-9) return;
-    Visibility vis = dist < p_.range_m - margin_m ? Visibility::kYes : Visibility::kMaybe;
+    if (dist <= 1e-9 || dist < p_.min_range_m - margin_m) return;
+    Visibility vis =
+        dist < p_.range_m - margin_m && (p_.min_range_m <= 0.0 || dist > p_.min_range_m + margin_m)
+            ? Visibility::kYes
+            : Visibility::kMaybe;
     const Vec2 l = landmarks_[i].position;
     const Vec2 d = l - p;
     if (p_.half_fov_rad < kPi) {

@@ -31,6 +31,9 @@ struct Landmark {
 
 struct SensorParams {
   double range_m = 2.0;                        ///< maximum range
+  /// Minimum range: a landmark nearer than this is not sensed (it is under or beside the sensor, and
+  /// its bearing is not defined at zero range). See ALGORITHMS.md, "The sensor's near limit".
+  double min_range_m = 0.3;
   double half_fov_rad = kPi;                   ///< half field of view about the heading (pi = omnidirectional)
   double sigma_range_m = 0.05;                 ///< sigma_r of eq. 11
   double sigma_bearing_rad = 0.0174532925199;  ///< sigma_theta of eq. 11 (1 degree)

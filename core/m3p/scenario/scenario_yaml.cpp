@@ -73,9 +73,10 @@ class ScenarioYamlReader {
 
     const YAML::Node sensor = Required(root, "", "sensor");
     ExpectMap(sensor, "sensor",
-              {"range_m", "half_fov_deg", "sigma_range_m", "sigma_bearing_deg", "eta_range", "eta_bearing"});
+              {"range_m", "min_range_m", "half_fov_deg", "sigma_range_m", "sigma_bearing_deg", "eta_range", "eta_bearing"});
     auto sensor_number = [&](const char* key) { return Number(Required(sensor, "sensor", key), Child("sensor", key)); };
     s.sensor.range_m = sensor_number("range_m");
+    if (const YAML::Node n = sensor["min_range_m"]) s.sensor.min_range_m = Number(n, Child("sensor", "min_range_m"));
     s.sensor.half_fov_rad = DegToRad(sensor_number("half_fov_deg"));
     s.sensor.sigma_range_m = sensor_number("sigma_range_m");
     s.sensor.sigma_bearing_rad = DegToRad(sensor_number("sigma_bearing_deg"));

@@ -139,6 +139,8 @@ void ValidateScenario(const Scenario& scenario, bool require_kidnap) {
 
   const SensorParams& sp = scenario.sensor;
   v.Positive("sensor.range_m", sp.range_m);
+  if (!(std::isfinite(sp.min_range_m) && sp.min_range_m >= 0.0 && sp.min_range_m < sp.range_m))
+    v.Fail("sensor.min_range_m", "expected a number in [0, range_m) (metres), got " + Num(sp.min_range_m));
   if (!(std::isfinite(sp.half_fov_rad) && sp.half_fov_rad > 0.0 && sp.half_fov_rad <= kPi))
     v.Fail("sensor.half_fov_deg", "expected a number in (0, 180] (degrees), got " + Num(RadToDeg(sp.half_fov_rad)));
   v.Positive("sensor.sigma_range_m", sp.sigma_range_m);
