@@ -233,7 +233,8 @@ const std::vector<Beyond>& BeyondTheCorpus() {
       {"exploration.plan_large_when_stuck", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "a belief of more than max_planning_modes that cannot explore (rooms_test: rooms:256); the blind probe explores"},
       {"exploration.plan_large_max_modes", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "the largest belief plan_large_when_stuck plans for (rooms_test: rooms:256); the blind probe explores"},
       {"firm.stabilizer_timeout", {"nbm3p/gmm", "nbm3p/particles"}, "a FIRM stabilizer that times out (none does on six_corridor)"},
-      {"exploration.max_drive_m", {"nbm3p/gmm"}, "an exploratory drive longer than 1 m under the rules without a bumper (bump_max_drive_m replaces it with one); the probe episode that reached it no longer does with the sensor's near limit (issue 23)"},
+      {"exploration.max_drive_m", {"nbm3p/gmm", "random/gmm"}, "an exploratory drive longer than 1 m under the rules without a bumper (bump_max_drive_m replaces it with one); the probe episode that reached it no longer does with the sensor's near limit (issue 23)"},
+      {"local_search.escape_radius_m", {"pomcp/gmm"}, "a macro-action's search from a hypothesis within the clearance of a wall (the probe episodes' hypotheses no longer start that close with the sensor's near limit, issue 23)"},
       {"pf.min_injection_fraction", {"nbm3p/particles"}, "an augmented-MCL injection below the smallest fraction; the probe episode that reached it no longer does with the sensor's near limit (issue 23)"},
   };
   return beyond;
