@@ -340,36 +340,48 @@ def modes_figure(groups, planners, modes, title):
 
 
 
-def history_series(t, shadow):
+def history_series(t, shadow, key="particle_history"):
     try:
         rec = json.loads(t["record_json"] or "{}")
     except ValueError:
         return None
     if t["mission"] == "full":
         rec = rec.get("recovery", {})
-    series = rec.get("shadow_pf", {}).get("particle_history") if shadow else rec.get("particle_history")
+    series = rec.get("shadow_pf", {}).get(key) if shadow else rec.get(key)
     return series or None
 
 
-def particles_figure(curves, title):
+def median_band(series, grid):
+    """Median and quartiles over the series still running at each grid point (1-based indices)."""
+    values = np.full((len(series), grid.size), np.nan)
+    for k, x in enumerate(series):
+        running = grid <= len(x)
+        values[k, running] = np.asarray(x, dtype=float)[grid[running] - 1]
+    return np.nanpercentile(values, [25, 50, 75], axis=0)
+
+
+def particles_figure(curves, title, bounds=None):
     """Particle count over the measurement updates (median and quartile band over the episodes still
     running at each update), one curve per label; updates on a log axis, so that the collapse from the
-    global initialisation to the budget in the first updates shows beside the long tail."""
-    curves = [(label, series) for label, series in curves if series]
-    if not curves:
+    global initialisation to the budget in the first updates shows beside the long tail. `bounds`
+    (parallel to curves) holds each label's KLD-sampling bound series (unclamped n(k) for the bins
+    the particles occupy), drawn dashed: the count follows it wherever it lies between the clamps."""
+    bounds = bounds or [[] for _ in curves]
+    pairs = [(label, series, b) for (label, series), b in zip(curves, bounds) if series]
+    if not pairs:
         return None
     fig, ax = plt.subplots(figsize=(7, 3.6))
-    for i, (label, series) in enumerate(curves):
+    for i, (label, series, bound) in enumerate(pairs):
         horizon = max(len(x) for x in series)
         grid = np.unique(np.geomspace(1, horizon, num=min(horizon, 300)).astype(int))
-        values = np.full((len(series), grid.size), np.nan)
-        for k, x in enumerate(series):
-            running = grid <= len(x)
-            values[k, running] = np.asarray(x, dtype=float)[grid[running] - 1]
-        q1, med, q3 = np.nanpercentile(values, [25, 50, 75], axis=0)
+        q1, med, q3 = median_band(series, grid)
         c = COLORS[i % len(COLORS)]
         ax.step(grid, med, where="post", color=c, label=f"{label} (median of {len(series)})")
         ax.fill_between(grid, q1, q3, step="post", color=c, alpha=0.2)
+        if bound:
+            _, bmed, _ = median_band(bound, grid)
+            ax.step(grid, bmed, where="post", color=c, linestyle="--", linewidth=1,
+                    label=f"{label}: KLD bound, unclamped (median)")
     ax.set_xscale("log")
     ax.set_xlabel("measurement update (1 = the first observation; episodes that ended drop out)")
     ax.set_ylabel("particles")
@@ -875,10 +887,13 @@ def particle_filter_section(doc, contents, shadows, family):
                       "steps it was slower the data cannot say (censored).")
             curves = [(f"shadow, {fmt_budget(budget_of(by_config.get(ts[0]['configuration_id'])))}",
                        [x for x in (history_series(t, True) for t in ts) if x]) for ts in by_planner.values()]
-            fig = particles_figure(curves, label)
+            bounds = [[x for x in (history_series(t, True, "kld_bound_history") for t in ts) if x]
+                      for ts in by_planner.values()]
+            fig = particles_figure(curves, label, bounds)
             if fig is not None:
                 doc.figure(fig, f"Particles of the shadow filter over its measurement updates (Algorithm 1's "
-                                f"standing updates first, then one per executed step): {label}.")
+                                f"standing updates first, then one per executed step), and dashed KLD-sampling's "
+                                f"unclamped bound for the bins they occupy (records from issue 20 on): {label}.")
 
     # (b) As planner beliefs: the particle-belief planners vs the mixture's on the same seeds.
     if pf_planner_rows:
@@ -928,10 +943,13 @@ def particle_filter_section(doc, contents, shadows, family):
                 pair_table(doc, chosen)
             curves = [(pl, [x for x in (history_series(t, False) for t in by_planner[pl] if t["status"] == "ok") if x])
                       for pl in pf_planners]
-            fig = particles_figure(curves, label)
+            bounds = [[x for x in (history_series(t, False, "kld_bound_history") for t in by_planner[pl]
+                                   if t["status"] == "ok") if x] for pl in pf_planners]
+            fig = particles_figure(curves, label, bounds)
             if fig is not None:
                 doc.figure(fig, f"Particles of the particle-belief planners over the recovery (index 0: after "
-                                f"Algorithm 1's standing updates, then one per executed step): {label}.")
+                                f"Algorithm 1's standing updates, then one per executed step), and dashed "
+                                f"KLD-sampling's unclamped bound for the bins they occupy: {label}.")
 
 
 # ---------------------------------------------------------------- the report

@@ -318,6 +318,27 @@ TEST(ParticleFilterTest, CollidingParticlesGetWeightZero) {
   EXPECT_EQ(pf.Clusters().size(), 1u);
 }
 
+// Augmented MCL's w_avg uses the same likelihood as the weights, collision evidence included (issue
+// 20): a motion update that rules out half the mass halves the predictive likelihood the averages see.
+TEST(ParticleFilterTest, AugmentedMclCountsTheCollisionEvidence) {
+  SixCorridorFixture f;
+  ParticleFilter pf = f.Make(ParticleFilterParams{});
+  pf.SetParticles({Pose(13.47, 34.0, kPi), Pose(14.5, 34.0, kPi / 2)}, {std::log(0.5), std::log(0.5)});
+  pf.Predict(Control(0.5, 0.0));  // the first particle drives into the west wall
+  const std::vector<LandmarkObservation> z = f.Scan(pf.poses()[1], 7);
+  const ParticleUpdateStats st = pf.Update(z, f.config.gmm.measurement);
+  EXPECT_NEAR(st.log_motion_evidence, std::log(0.5), 1e-12);
+  // The first update starts both averages at w_avg = (surviving mass) 2^{n_z} sum_i w_i p(z | x_i).
+  const double w_avg = std::exp(st.log_motion_evidence + st.log_predictive_likelihood +
+                                static_cast<double>(z.size()) * std::log(2.0));
+  EXPECT_NEAR(st.w_slow, w_avg, 1e-12 * w_avg);
+  EXPECT_NEAR(st.w_fast, w_avg, 1e-12 * w_avg);
+  // Nothing ruled out since: the next update's motion evidence is 1.
+  pf.Predict(Control(0.0, 0.1));
+  const ParticleUpdateStats next = pf.Update(f.Scan(pf.poses()[0], 8), f.config.gmm.measurement);
+  EXPECT_EQ(next.log_motion_evidence, 0.0);
+}
+
 // The particle likelihood follows the mixture's rules: for a hypothesis with the kernel's covariance
 // it computes the same pair costs (S = R + H K H^T at the prior, exact innovations), so it finds the
 // same associations and charges the same unexplained measurements as the EKF fit; its NIS is the sum
@@ -407,7 +428,19 @@ TEST(ParticleFilterTest, KldResamplingAdaptsTheCount) {
   ParticleFilter small = f.Make(p);
   small.SetParticles(six, std::vector<double>(six.size(), 0.0));
   const std::size_t k = 6 * 2 + 3 * 2;  // the top clouds span 2 x 2 bins, the bottom ones 2 x 1
-  EXPECT_EQ(small.Resample(), KldSampleBound(k, p.kld_epsilon, NormalQuantile(p.kld_confidence)));
+  const std::size_t bound = KldSampleBound(k, p.kld_epsilon, NormalQuantile(p.kld_confidence));
+  // The unclamped bound of the current set (what the records' kld_bound_history holds) is the same
+  // n(k) = 335; under the default budget's clamp (3000) the count stays at the clamp, as it does in the
+  // six-corridor episodes once Algorithm 1's look-alike corridors are all that is left.
+  EXPECT_EQ(pf.KldBound(), bound);
+  EXPECT_EQ(bound, 335u);
+  EXPECT_LT(bound, ParticleFilterParams{}.min_particles);
+  // A cloud whose weight is zero occupies no bin.
+  std::vector<double> logw(six.size(), 0.0);
+  for (std::size_t i = 5000; i < six.size(); ++i) logw[i] = -std::numeric_limits<double>::infinity();
+  pf.SetParticles(six, logw);
+  EXPECT_EQ(pf.KldBound(), KldSampleBound(k - 2, p.kld_epsilon, NormalQuantile(p.kld_confidence)));
+  EXPECT_EQ(small.Resample(), bound);
 }
 
 // Augmented MCL: a filter that has converged on the robot and then sees what it cannot explain (the

@@ -85,6 +85,8 @@ class Belief {
   virtual bool Localized() const = 0;
   /// The particle count, for beliefs made of particles.
   virtual std::optional<std::size_t> particles() const { return std::nullopt; }
+  /// KLD-sampling's unclamped bound after the last update, for beliefs made of particles.
+  virtual std::optional<std::size_t> kld_bound() const { return std::nullopt; }
 
   virtual void Move(const Control& u, const Executor& ex) = 0;
   virtual void Bump(const Control& u, const BumpEvidence& evidence, const Executor& ex) = 0;

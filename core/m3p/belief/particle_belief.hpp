@@ -55,6 +55,7 @@ class ParticleBelief final : public Belief {
   const GaussianMixture& hypotheses() const override { return modes_; }
   bool Localized() const override { return converged_; }
   std::optional<std::size_t> particles() const override { return pf_.size(); }
+  std::optional<std::size_t> kld_bound() const override { return kld_bound_; }
   void Move(const Control& u, const Executor& ex) override;
   void Bump(const Control& u, const BumpEvidence& evidence, const Executor& ex) override;
   void Observe(const std::vector<LandmarkObservation>& z, const Executor& ex) override;
@@ -69,6 +70,7 @@ class ParticleBelief final : public Belief {
   MeasurementUpdateParams rules_;
   int max_iterations_, stable_iterations_;
   bool converged_ = false;
+  std::size_t kld_bound_ = 0;
   int next_label_ = 0;
   GaussianMixture modes_;
 };

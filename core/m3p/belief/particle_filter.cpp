@@ -347,6 +347,7 @@ void ParticleFilter::InitializeGlobal(const Executor& ex) {
   logw_.assign(poses_.size(), -std::log(static_cast<double>(poses_.size())));
   generation_.assign(poses_.size(), 0);
   w_slow_ = w_fast_ = injection_fraction_ = 0.0;
+  pending_log_evidence_ = 0.0;
 }
 
 void ParticleFilter::SetParticles(std::vector<Pose> poses, std::vector<double> log_weights) {
@@ -449,6 +450,7 @@ void ParticleFilter::Predict(const Control& u, const Executor& ex) {
   if (ruled_out > 0.0) {
     double log_total = 0.0, ess = 0.0;
     NormalizeLogWeights(ex, &log_total, &ess);
+    pending_log_evidence_ += log_total;  // the weights were normalised: log of the mass left
     // Every particle collided: the next Update re-initialises (it sees log_total = -inf).
   }
 }
@@ -479,6 +481,7 @@ void ParticleFilter::ApplyBump(const Control& u, double tolerance_m, const Execu
   if (ruled_out > 0.0) {
     double log_total = 0.0, ess = 0.0;
     NormalizeLogWeights(ex, &log_total, &ess);  // none explained the bump: the next Update re-initialises
+    pending_log_evidence_ += log_total;
   }
 }
 
@@ -513,6 +516,7 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
     return st;
   }
   st.log_predictive_likelihood = log_total;
+  st.log_motion_evidence = pending_log_evidence_;
   st.effective_sample_size = ess;
 
   // Augmented MCL. The predictive likelihood is put on a scale that does not depend on the number
@@ -520,7 +524,9 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
   // (D^2 ~ chi^2 with 2m degrees of freedom), so w_avg = 2^{n_z} sum_i w_i exp(-D_i^2 / 2) is about
   // 1 for a filter that explains what it sees, however many landmarks are in view.
   if (p_.augmented) {
-    const double w_avg = std::exp(log_total + static_cast<double>(z.size()) * std::log(2.0));
+    // The collision and bump evidence is part of what the weights were told since the last update.
+    const double w_avg =
+        std::exp(pending_log_evidence_ + log_total + static_cast<double>(z.size()) * std::log(2.0));
     if (w_slow_ == 0.0) {
       w_slow_ = w_avg;
       w_fast_ = w_avg;
@@ -533,6 +539,7 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
     // (see ParticleFilterParams::min_injection_fraction).
     injection_fraction_ = raw > p_.min_injection_fraction ? raw : 0.0;
   }
+  pending_log_evidence_ = 0.0;
   st.w_slow = w_slow_;
   st.w_fast = w_fast_;
   st.injection_fraction = injection_fraction_;
@@ -635,6 +642,11 @@ std::size_t ParticleFilter::ResampleImpl(double injection_fraction, std::uint64_
   weights_.assign(poses_.size(), 1.0 / static_cast<double>(poses_.size()));
   *injected = n_inj;
   return poses_.size();
+}
+
+std::size_t ParticleFilter::KldBound() {
+  std::vector<double> w = Weights();
+  return KldSampleBound(grid_.CountOccupied(poses_, &w), p_.kld_epsilon, kld_z_);
 }
 
 std::vector<ParticleCluster> ParticleFilter::Clusters() {

@@ -18,7 +18,10 @@
 //     bin_heading_rad), z = Phi^{-1}(kld_confidence) (the true quantile: AMCL passes 0.99 itself),
 //     clamped to [min_particles, max_particles].
 //   - Augmented MCL (Thrun et al., Probabilistic Robotics, table 8.3): w_slow += alpha_slow (w_avg -
-//     w_slow), w_fast likewise, with w_avg the observation's predictive likelihood sum_i w_i p(z|x_i);
+//     w_slow), w_fast likewise, with w_avg the predictive likelihood of everything the weights used
+//     since the last measurement update: the mass that survived the collision and bump evidence of
+//     the motion updates (the likelihood p(free | x) in {0, 1} the weights apply) times the
+//     observation's sum_i w_i p(z|x_i);
 //     a fraction max(0, 1 - w_fast / w_slow) of the resampled set is drawn from the global
 //     initialisation distribution.
 //   - Hypotheses: connected components of occupied bins (26-neighbourhood, heading bins wrap around),
@@ -139,6 +142,9 @@ class PoseBinGrid {
 /// What one measurement update did.
 struct ParticleUpdateStats {
   double log_predictive_likelihood = 0.0;  ///< log w_avg = log sum_i w_i exp(-D_i^2 / 2)
+  /// log of the weight that survived the collision and bump evidence since the last update (0: none
+  /// ruled out); part of augmented MCL's w_avg.
+  double log_motion_evidence = 0.0;
   double effective_sample_size = 0.0;      ///< after the update, before resampling
   double w_slow = 0.0, w_fast = 0.0;
   double injection_fraction = 0.0;  ///< max(0, 1 - w_fast / w_slow)
@@ -195,6 +201,10 @@ class ParticleFilter {
   /// convergence bounds of their weighted mean.
   bool Converged();
 
+  /// KLD-sampling's bound for the current set, unclamped: KldSampleBound of the bins its particles of
+  /// positive weight occupy (what the count would follow without [min_particles, max_particles]).
+  std::size_t KldBound();
+
   double w_slow() const { return w_slow_; }
   /// Augmented MCL's current injection fraction max(0, 1 - w_fast / w_slow).
   double injection_fraction() const { return injection_fraction_; }
@@ -223,6 +233,7 @@ class ParticleFilter {
   std::vector<std::uint8_t> generation_;  // kernel generation: 0 for global draws, +1 per resampling
   double w_slow_ = 0.0, w_fast_ = 0.0;
   double injection_fraction_ = 0.0;
+  double pending_log_evidence_ = 0.0;  // log of the mass the motion evidence left since the last update
   std::uint64_t motion_steps_ = 0;  // stream index of the next motion update
   std::uint64_t updates_ = 0;       // stream index of the next measurement update / resampling
   std::uint64_t initializations_ = 0;

@@ -88,7 +88,10 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
   j["tracking_fallbacks"] = r.tracking_fallbacks;
   j["refine_s"] = r.refine_s;
   j["mode_history"] = r.mode_history;
-  if (r.belief == "particles") j["particle_history"] = r.particle_history;
+  if (r.belief == "particles") {
+    j["particle_history"] = r.particle_history;
+    j["kld_bound_history"] = r.kld_bound_history;
+  }
   if (r.shadow_enabled) {
     const ShadowFilterRecord& s = r.shadow_pf;
     const int executed = s.updates - r.initial_iterations;
@@ -108,7 +111,8 @@ nlohmann::json RecoveryJson(const RecoveryRecord& r) {
                       {"step_compute_s", s.step_compute_s},
                       {"step_compute_per_step_s", executed > 0 ? s.step_compute_s / executed : 0.0},
                       {"particle_history", s.particle_history},
-                      {"cluster_history", s.cluster_history}};
+                      {"cluster_history", s.cluster_history},
+                      {"kld_bound_history", s.kld_bound_history}};
   }
   j["kidnap_pose"] = PoseJson(r.kidnap_pose);
   j["final_true_pose"] = PoseJson(r.final_true_pose);

@@ -198,6 +198,7 @@ RecoveryParts MakeParts(const RecoveryWorld& world, const PlannerConfig& config,
 void RecordCounts(const Belief& belief, RecoveryRecord* rec) {
   rec->mode_history.push_back(static_cast<int>(belief.size()));
   if (const auto n = belief.particles()) rec->particle_history.push_back(static_cast<int>(*n));
+  if (const auto k = belief.kld_bound()) rec->kld_bound_history.push_back(static_cast<int>(*k));
 }
 
 }  // namespace

@@ -45,6 +45,7 @@ struct ShadowFilterRecord {
   double initial_compute_s = 0.0;     ///< global initialisation + the updates during Algorithm 1
   double step_compute_s = 0.0;        ///< motion + measurement updates of the executed steps
   std::vector<int> particle_history;  ///< particle count after each update
+  std::vector<int> kld_bound_history;  ///< KLD-sampling's unclamped bound after each update
   std::vector<int> cluster_history;   ///< cluster count (>= pf.min_cluster_weight) after each update
 };
 
@@ -82,6 +83,7 @@ struct RecoveryRecord {
   std::vector<ReplanRecord> replans;
   std::vector<int> mode_history;      ///< number of modes after each step (index 0: after Algorithm 1)
   std::vector<int> particle_history;  ///< belief "particles": particle count after each step (index 0 as above)
+  std::vector<int> kld_bound_history;  ///< belief "particles": KLD-sampling's unclamped bound after each step
   // Path post-processing over every replan (sums of the ReplanRecord fields of the same names).
   int refinements = 0;
   int refinements_rejected = 0;
