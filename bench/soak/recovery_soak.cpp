@@ -4,7 +4,11 @@
 // ends the run. How to run it and the measured figures: profiles/HARDENING.md.
 //
 //   m3p_soak [--count 1000] [--scenario six_corridor] [--seed 1] [--threads 1] [--max-steps 1500]
-//            [--kidnap random_seeing|random]
+//            [--kidnap random_seeing|random] [--worlds N]
+//
+// With --worlds N and a generated world KIND:S (office:10001, rooms:8) as the scenario, the recoveries
+// cycle through the N worlds KIND:S .. KIND:S+N-1 (recovery i on world i mod N), each built once and
+// kept: the unseen worlds of issue 23 (office:10001-, never used to tune) in one process.
 //
 // Recovery i runs with the seed seed + i from the kidnap pose a study draws for that seed
 // (DrawKidnapPose, sim/episode.hpp: uniform over the free space, redrawn until a landmark is visible for
@@ -21,6 +25,8 @@
 #include <cstdio>
 #include <fstream>
 #include <map>
+#include <memory>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -53,6 +59,7 @@ int main(int argc, char** argv) {
   int threads = 1;
   int max_steps = 1500;
   std::string kidnap = "random_seeing";
+  int worlds = 1;
   app.add_option("--count", count, "Recoveries to run")->capture_default_str()->check(CLI::Range(1, 1000000));
   app.add_option("--scenario", scenario_name, "Built-in scenario name or path")->capture_default_str();
   app.add_option("--seed", seed, "Seed of the kidnap poses and of the recoveries")->capture_default_str();
@@ -65,18 +72,46 @@ int main(int argc, char** argv) {
   app.add_option("--kidnap", kidnap, "Kidnap poses as a study draws them: random_seeing or random")
       ->capture_default_str()
       ->check(CLI::IsMember({"random", "random_seeing"}));
+  app.add_option("--worlds", worlds,
+                 "Cycle through this many generated worlds from the scenario's (KIND:S .. KIND:S+N-1)")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 10000));
   CLI11_PARSE(app, argc, argv);
 
   try {
-    const m3p::Scenario scenario = m3p::LoadScenario(scenario_name);
+    std::vector<std::string> names{scenario_name};
+    if (worlds > 1) {
+      const std::size_t colon = scenario_name.rfind(':');
+      std::uint64_t first = 0;
+      try {
+        if (colon == std::string::npos) throw std::invalid_argument("no colon");
+        std::size_t used = 0;
+        first = std::stoull(scenario_name.substr(colon + 1), &used);
+        if (used != scenario_name.size() - colon - 1) throw std::invalid_argument("trailing text");
+      } catch (const std::exception&) {
+        throw m3p::InputError("--scenario", "",
+                              "expected a generated world KIND:SEED with --worlds, got '" + scenario_name + "'");
+      }
+      names.clear();
+      for (int w = 0; w < worlds; ++w)
+        names.push_back(scenario_name.substr(0, colon + 1) + std::to_string(first + static_cast<std::uint64_t>(w)));
+    }
     m3p::PlannerConfig config;
     if (max_steps > 0) config.execution.max_steps = max_steps;
     const m3p::TbbExecutor executor(threads);
-    const m3p::RecoveryWorld world(scenario, config, seed);
+    std::vector<m3p::Scenario> scenarios;
+    std::vector<std::unique_ptr<m3p::RecoveryWorld>> built;
+    for (const std::string& name : names) {
+      scenarios.push_back(m3p::LoadScenario(name));
+    }
+    for (const m3p::Scenario& s : scenarios) built.push_back(std::make_unique<m3p::RecoveryWorld>(s, config, seed));
+    const m3p::Scenario& scenario = scenarios.front();
 
     const long rss_start_kb = StatusKb("VmRSS");
+    const std::string where =
+        worlds > 1 ? std::to_string(worlds) + " worlds " + names.front() + " .. " + names.back() : scenario.name;
     std::printf("m3p_soak: %d recoveries on %s from %s kidnap poses, seed %llu, %d threads, step limit %d\n", count,
-                scenario.name.c_str(), kidnap.c_str(), static_cast<unsigned long long>(seed), threads,
+                where.c_str(), kidnap.c_str(), static_cast<unsigned long long>(seed), threads,
                 config.execution.max_steps);
     std::printf("%8s %10s %10s %10s %9s %8s %6s  %s\n", "recovery", "rss_MB", "peak_MB", "wall_s", "steps", "correct",
                 "wrong", "terminations");
@@ -91,9 +126,10 @@ int main(int argc, char** argv) {
     const auto t0 = std::chrono::steady_clock::now();
     for (int i = 0; i < count; ++i) {
       const std::uint64_t episode_seed = seed + static_cast<std::uint64_t>(i);
-      m3p::RobotState robot{m3p::DrawKidnapPose(scenario, episode_seed, kidnap == "random_seeing"), 0};
+      const std::size_t w = static_cast<std::size_t>(i) % built.size();
+      m3p::RobotState robot{m3p::DrawKidnapPose(scenarios[w], episode_seed, kidnap == "random_seeing"), 0};
       const m3p::RecoveryRecord record =
-          m3p::Recover(world, config, episode_seed, executor, nullptr, &robot, config.execution.max_steps);
+          m3p::Recover(*built[w], config, episode_seed, executor, nullptr, &robot, config.execution.max_steps);
       ++terminations[record.termination];
       steps += record.steps;
       if (record.correct) ++correct;
@@ -101,6 +137,7 @@ int main(int argc, char** argv) {
       if (record.wrong_localization) {
         ++wrong;
         wrong_seeds.push_back(episode_seed);
+        if (worlds > 1) std::printf("wrong: seed %llu on %s\n", static_cast<unsigned long long>(episode_seed), names[w].c_str());
       }
       const int done = i + 1;
       if (done == 1) rss_first_kb = StatusKb("VmRSS");
