@@ -432,14 +432,14 @@ TEST(ParticleFilterTest, KldResamplingAdaptsTheCount) {
   // The unclamped bound of the current set (what the records' kld_bound_history holds) is the same
   // n(k) = 335; under the default budget's clamp (3000) the count stays at the clamp, as it does in the
   // six-corridor episodes once Algorithm 1's look-alike corridors are all that is left.
-  EXPECT_EQ(pf.KldBound(), bound);
+  EXPECT_EQ(pf.KldBound(pf.Clusters()), bound);
   EXPECT_EQ(bound, 335u);
   EXPECT_LT(bound, ParticleFilterParams{}.min_particles);
   // A cloud whose weight is zero occupies no bin.
   std::vector<double> logw(six.size(), 0.0);
   for (std::size_t i = 5000; i < six.size(); ++i) logw[i] = -std::numeric_limits<double>::infinity();
   pf.SetParticles(six, logw);
-  EXPECT_EQ(pf.KldBound(), KldSampleBound(k - 2, p.kld_epsilon, NormalQuantile(p.kld_confidence)));
+  EXPECT_EQ(pf.KldBound(pf.Clusters()), KldSampleBound(k - 2, p.kld_epsilon, NormalQuantile(p.kld_confidence)));
   EXPECT_EQ(small.Resample(), bound);
 }
 

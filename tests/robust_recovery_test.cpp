@@ -35,6 +35,11 @@ Polygon Rect(double x0, double y0, double x1, double y1) {
   return Polygon{"rect", {Vec2(x0, y0), Vec2(x1, y0), Vec2(x1, y1), Vec2(x0, y1)}};
 }
 
+// six_corridor with the random kidnap pose a study draws for `seed`.
+Scenario RandomlyKidnapped(std::uint64_t seed) {
+  return WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+}
+
 Scenario KidnappedAt(const Pose& pose) {
   Scenario s = SixCorridor();
   s.kidnap = pose;
@@ -280,7 +285,7 @@ TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
   const PlannerConfig config;
   int correct = 0, unsolvable = 0;
   for (std::uint64_t seed = 1; seed <= 20; ++seed) {
-    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const Scenario scenario = RandomlyKidnapped(seed);
     const RecoveryRecord r = RunRecovery(scenario, config, seed, ex);
     Print("random kidnap", r);
     EXPECT_FALSE(r.wrong_localization) << seed;
@@ -305,7 +310,7 @@ TEST(RobustRecovery, RandomKidnapPosesAreCorrectOrHonest) {
 TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
   const TbbExecutor ex(2);
   for (std::uint64_t seed : {535u, 2043u}) {
-    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const Scenario scenario = RandomlyKidnapped(seed);
     const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, seed, ex);
     Print("near a wall", r);
     EXPECT_GE(r.initial_modes, 2) << seed;
@@ -316,7 +321,7 @@ TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
   // old lattice's samples other likelihoods (seed 535 keeps 2 modes there, and seed 2043 starts from
   // 3780), so the old rule's failure is a fact of gcc's arithmetic, not of the rule alone.
   if (SanitizedBuild()) return;
-  Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 535);
+  Scenario scenario = RandomlyKidnapped(535);
   scenario.sensor.min_range_m = 0.0;
   const PlannerConfig old = MakePlannerConfig("nbm3p", {{"initial_belief.wall_subcells", "0"}}, "test");
   const RecoveryRecord r = RunRecovery(scenario, old, 535, ex);
@@ -335,14 +340,14 @@ TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
 TEST(RobustRecovery, ALandmarkUnderTheRobotDoesNotCollapseTheTruthsMode) {
   const TbbExecutor ex(2);
   for (std::uint64_t seed : {1017u, 1036u}) {
-    const Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
+    const Scenario scenario = RandomlyKidnapped(seed);
     const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, seed, ex);
     Print("landmark under the robot", r);
     EXPECT_TRUE(r.correct) << seed << ": " << r.termination;
     EXPECT_FALSE(r.wrong_localization) << seed;
   }
   if (SanitizedBuild()) return;
-  Scenario scenario = WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), 1017);
+  Scenario scenario = RandomlyKidnapped(1017);
   scenario.sensor.min_range_m = 0.0;
   const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, 1017, ex);
   Print("no near limit", r);
@@ -481,11 +486,7 @@ TEST(BumpSensing, EastHallBlindKidnapLocalizes) {
 // included) with a bumper: at least 19 localize correctly, none wrongly.
 TEST(BumpSensing, RandomKidnapPosesLocalize) {
   const int n = Seeds(20, 3);
-  const int correct = CorrectWithBumper(
-      [](std::uint64_t seed) {
-        return WithKidnap(SixCorridor(), KidnapSpec::Parse("random", "test", "kidnap"), seed);
-      },
-      n, "random kidnap");
+  const int correct = CorrectWithBumper(RandomlyKidnapped, n, "random kidnap");
   std::cout << "random kidnap poses with a bumper: " << correct << " correct of " << n << "\n";
   // The rate is the release suite's (20 seeds). The sanitizer build's 3 seeds check memory, undefined
   // behaviour, no wrong localization and no collision; seed 1's pose ends honestly (unsolvable).

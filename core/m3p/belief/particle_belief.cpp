@@ -73,7 +73,7 @@ void ParticleBelief::StartFrom(const GaussianMixture& /*belief*/) {
 void ParticleBelief::Recluster() {
   const std::vector<ParticleCluster> clusters = pf_.Clusters();
   converged_ = pf_.Converged();
-  kld_bound_ = pf_.KldBound();
+  kld_bound_ = pf_.KldBound(clusters);
   // Candidates down to the hysteresis threshold; those below min_cluster_weight stay only when they
   // continue a hypothesis.
   ParticleFilterParams relaxed = pf_.params();

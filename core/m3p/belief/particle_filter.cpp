@@ -644,9 +644,10 @@ std::size_t ParticleFilter::ResampleImpl(double injection_fraction, std::uint64_
   return poses_.size();
 }
 
-std::size_t ParticleFilter::KldBound() {
-  std::vector<double> w = Weights();
-  return KldSampleBound(grid_.CountOccupied(poses_, &w), p_.kld_epsilon, kld_z_);
+std::size_t ParticleFilter::KldBound(const std::vector<ParticleCluster>& clusters) const {
+  std::size_t occupied = 0;
+  for (const ParticleCluster& c : clusters) occupied += c.bins;
+  return KldSampleBound(occupied, p_.kld_epsilon, kld_z_);
 }
 
 std::vector<ParticleCluster> ParticleFilter::Clusters() {

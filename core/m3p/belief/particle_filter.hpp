@@ -202,8 +202,9 @@ class ParticleFilter {
   bool Converged();
 
   /// KLD-sampling's bound for the current set, unclamped: KldSampleBound of the bins its particles of
-  /// positive weight occupy (what the count would follow without [min_particles, max_particles]).
-  std::size_t KldBound();
+  /// positive weight occupy (what the count would follow without [min_particles, max_particles]),
+  /// from the set's Clusters() (their bins partition the occupied ones).
+  std::size_t KldBound(const std::vector<ParticleCluster>& clusters) const;
 
   double w_slow() const { return w_slow_; }
   /// Augmented MCL's current injection fraction max(0, 1 - w_fast / w_slow).

@@ -168,7 +168,7 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
   ForEachNear(p, p_.range_m + margin_m, [&](int i, double dist) {
     if (dist <= 1e-9 || dist < p_.min_range_m - margin_m) return;
     Visibility vis =
-        dist < p_.range_m - margin_m && (p_.min_range_m <= 0.0 || dist > p_.min_range_m + margin_m)
+        dist < p_.range_m - margin_m && !p_.NearTheNearLimit(dist, margin_m)
             ? Visibility::kYes
             : Visibility::kMaybe;
     const Vec2 l = landmarks_[i].position;

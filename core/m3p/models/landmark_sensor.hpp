@@ -39,6 +39,12 @@ struct SensorParams {
   double sigma_bearing_rad = 0.0174532925199;  ///< sigma_theta of eq. 11 (1 degree)
   double eta_range = 0.0;                      ///< eta_r of eq. 11 [m/m]
   double eta_bearing = 0.0;                    ///< eta_theta of eq. 11 [rad/m]
+
+  /// A landmark at `distance_m` within `margin_m` of the near limit (on either side): seen from some
+  /// position within the margin and not from another. Never with no near limit (min_range_m = 0).
+  bool NearTheNearLimit(double distance_m, double margin_m) const {
+    return min_range_m > 0.0 && distance_m < min_range_m + margin_m;
+  }
 };
 
 /// One landmark measurement: what the robot senses (the physical landmark behind it is unknown).

@@ -26,9 +26,11 @@ void ComparableView(const LandmarkSensor& sensor, const Pose& x, double range_to
                     std::vector<LandmarkObservation>* out) {
   sensor.Observe(x, out);
   const double limit = sensor.params().range_m - range_tolerance_m;
-  const double near = sensor.params().min_range_m > 0.0 ? sensor.params().min_range_m + range_tolerance_m : 0.0;
+  const SensorParams& sp = sensor.params();
   out->erase(std::remove_if(out->begin(), out->end(),
-                            [&](const LandmarkObservation& o) { return o.range_m > limit || o.range_m < near; }),
+                            [&](const LandmarkObservation& o) {
+                              return o.range_m > limit || sp.NearTheNearLimit(o.range_m, range_tolerance_m);
+                            }),
              out->end());
 }
 

@@ -127,8 +127,7 @@ struct Tolerance {
   // Would a mode with these margins count a landmark seen at o as only maybe visible (near the range
   // limit or the edge of the field of view)?
   bool Marginal(const FastObs& o, const SensorParams& sp) const {
-    if (o.range_m > sp.range_m - margin_m || (sp.min_range_m > 0.0 && o.range_m < sp.min_range_m + margin_m))
-      return true;
+    if (o.range_m > sp.range_m - margin_m || sp.NearTheNearLimit(o.range_m, margin_m)) return true;
     if (sp.half_fov_rad >= kPi) return false;
     const double slack = margin_rad + (margin_m >= o.range_m ? kPi : std::asin(margin_m / o.range_m));
     return std::abs(o.bearing_rad) > sp.half_fov_rad - slack;

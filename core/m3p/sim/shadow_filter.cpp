@@ -46,7 +46,7 @@ void ShadowParticleFilter::OnSensorData(int step, const Control* control, const 
   const std::vector<ParticleCluster> hypotheses = Hypotheses(clusters, config_->particle_filter);
   estimate_ = hypotheses.empty() ? pf_.Mean() : hypotheses.front().mean;
   rec_.particle_history.push_back(static_cast<int>(pf_.size()));
-  rec_.kld_bound_history.push_back(static_cast<int>(pf_.KldBound()));
+  rec_.kld_bound_history.push_back(static_cast<int>(pf_.KldBound(clusters)));
   rec_.cluster_history.push_back(static_cast<int>(hypotheses.size()));
   if (next_) next_->OnSensorData(step, control, z);
 }
