@@ -76,6 +76,7 @@ find_package(CLI11 REQUIRED)
 find_package(Ceres REQUIRED)
 find_package(Boost REQUIRED)
 find_package(SQLite3 REQUIRED)
+find_package(ZLIB REQUIRED)  # the study database's stored task traces
 if(M3P_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()

@@ -15,7 +15,7 @@ packages=(
   libboost-serialization-dev libboost-filesystem-dev libboost-system-dev
   libyaml-cpp-dev nlohmann-json3-dev libcli11-dev
   libcairo2-dev pkg-config fonts-dejavu-core
-  libsqlite3-dev sqlite3
+  libsqlite3-dev sqlite3 zlib1g-dev
   python3 python3-matplotlib python3-numpy python3-scipy python3-pytest
   python3-dev pybind11-dev python3-pybind11 python3-pandas strace
   ompl-demos chromium

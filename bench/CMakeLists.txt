@@ -31,7 +31,7 @@ add_library(m3p_study STATIC ${M3P_STUDY_SOURCES} ${M3P_BUILTIN_STUDIES_CPP} ${M
 add_dependencies(m3p_study m3p_git_version)
 target_include_directories(m3p_study PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(m3p_study PUBLIC m3p_core m3p_parallel m3p_render SQLite::SQLite3 nlohmann_json::nlohmann_json
-                                PRIVATE yaml-cpp)
+                                PRIVATE yaml-cpp ZLIB::ZLIB)
 target_compile_definitions(m3p_study PRIVATE M3P_VERSION="${PROJECT_VERSION}" M3P_BUILD_TYPE="${CMAKE_BUILD_TYPE}")
 
 file(GLOB M3P_CLI_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/cli/*.cpp)

@@ -17,7 +17,7 @@ struct DbOptions;
 
 /// The options live in the returned object, which must outlive parsing and the Run* call.
 std::shared_ptr<RunOptions> AddRunCommand(CLI::App* app);
-/// `m3p profile`: run's options, the episode traced on 1 and on T threads (cli/profile.hpp).
+/// `m3p profile`: run's options, the episode traced on 1 and on T threads (study/trace_profile.hpp).
 std::shared_ptr<RunOptions> AddProfileCommand(CLI::App* app);
 bool RunCommandParsed(const RunOptions& options);
 /// run and profile

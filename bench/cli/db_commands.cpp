@@ -3,6 +3,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cctype>
 #include <cstdlib>
 #include <filesystem>
 #include <iostream>
@@ -27,6 +28,7 @@ struct DbOptions {
   std::vector<std::string> merge_inputs;
   std::string export_db;
   std::string ompl_log;
+  std::string traces_dir;
   std::string report_db;
   std::string report_out;
 };
@@ -36,10 +38,16 @@ std::shared_ptr<DbOptions> AddDbCommands(CLI::App* app) {
   o->merge = app->add_subcommand("merge", "Join results databases (the shards of a study) into one");
   o->merge->add_option("out", o->merge_out, "The merged database (created if missing)")->required();
   o->merge->add_option("inputs", o->merge_inputs, "Databases to merge into it")->required();
-  o->export_ = app->add_subcommand("export", "Export a results database (OMPL's benchmark log format)");
+  o->export_ = app->add_subcommand(
+      "export", "Export a results database: OMPL's benchmark log format, or the task traces of a traced study");
   o->export_->add_option("db", o->export_db, "Results database")->required();
-  o->export_->add_option("--ompl-log", o->ompl_log, "Write OMPL benchmark log(s) here (for ompl_benchmark_statistics)")
-      ->required();
+  CLI::Option* ompl = o->export_->add_option("--ompl-log", o->ompl_log,
+                                             "Write OMPL benchmark log(s) here (for ompl_benchmark_statistics)");
+  CLI::Option* traces = o->export_->add_option(
+      "--traces", o->traces_dir,
+      "Write the task trace of every trial a `m3p study --trace` stored into this folder, one Chrome trace-event "
+      "JSON file per trial (chrome://tracing, Perfetto, speedscope), named after the trial key");
+  ompl->excludes(traces);
   o->report = app->add_subcommand("report", "Write the HTML and Markdown report of a results database");
   o->report->add_option("db", o->report_db, "Results database")->required();
   o->report->add_option("--out", o->report_out, "Report folder (index.html, report.md, figures)")->required();
@@ -64,6 +72,14 @@ std::string FindPython() {
   if (const char* env = std::getenv("M3P_PYTHON")) return env;
   // Debian's interpreter, which has python3-matplotlib (a pyenv shim earlier on PATH may not).
   return std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+}
+
+// A trace's file name: the trial key with every character but [A-Za-z0-9._-] made '_', and the trial's
+// id (keys of repeated trials are the same).
+std::string TraceFileName(const std::string& key, std::int64_t id) {
+  std::string name;
+  for (char c : key) name += (std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '-') ? c : '_';
+  return name + "-" + std::to_string(id) + ".trace.json";
 }
 
 }  // namespace
@@ -115,6 +131,23 @@ int RunDbCommands(const DbOptions& o) {
     store::ResultsDb out(o.merge_out, false);
     std::cout << "Merged " << o.merge_inputs.size() << " database(s) into " << o.merge_out << ": " << out.CountTrials()
               << " trials\n";
+    return 0;
+  }
+  if (o.export_->parsed() && o.ompl_log.empty() && o.traces_dir.empty())
+    throw InputError("command line", "--ompl-log",
+                     "expected what to export: --ompl-log FILE (OMPL's benchmark logs) or --traces DIR (task traces)");
+  if (o.export_->parsed() && !o.traces_dir.empty()) {
+    RequireDatabase(o.export_db, "db");
+    CheckOutputDirectory(o.traces_dir, "--traces");
+    store::ResultsDb db(o.export_db, false, store::ResultsDb::Open::kAsIs);
+    db.CheckIntegrity();
+    const auto traces = db.Traces();  // every one read (and checked) before any is written
+    std::filesystem::create_directories(o.traces_dir);
+    for (const auto& [key, id, json] : traces)
+      WriteFileAtomically((std::filesystem::path(o.traces_dir) / TraceFileName(key, id)).string(), json, "--traces");
+    std::cout << "Wrote " << traces.size() << " task trace(s) into " << o.traces_dir;
+    if (traces.empty()) std::cout << " (the database holds none: run the study with --trace, or trace: true)";
+    std::cout << "\n";
     return 0;
   }
   if (o.export_->parsed()) {

@@ -18,7 +18,7 @@
 #include <vector>
 
 #include "cli/commands.hpp"
-#include "cli/profile.hpp"
+#include "study/trace_profile.hpp"
 #include "cli/report_text.hpp"
 #include "m3p/common/error.hpp"
 #include "m3p/common/output_file.hpp"
@@ -228,7 +228,7 @@ int RunRunCommand(const RunOptions& o) {
   std::string reference_json;
   if (o.profile) {
     // The reference: the same episode on one thread, traced (no observer: pictures are the T-thread run's).
-    const std::unique_ptr<Executor> serial = MakeChunkedSerialExecutor();
+    const std::unique_ptr<Executor> serial = study::MakeChunkedSerialExecutor();
     EpisodeOptions quiet = options;
     quiet.observer = nullptr;
     FirmRoadmap unused;
@@ -250,7 +250,7 @@ int RunRunCommand(const RunOptions& o) {
               << " spans; the same result on both: "
               << (TimingFree(EpisodeResultToJson(result, -1)) == reference_json ? "yes" : "NO (a determinism bug)")
               << "\n\n"
-              << ProfileTable(ProfilePhases(one_thread, events), executor->NumThreads(), o.top_spans, events);
+              << study::ProfileTable(study::ProfilePhases(one_thread, events), executor->NumThreads(), o.top_spans, events);
     if (!o.json_path.empty()) WriteFileAtomically(o.json_path, EpisodeResultToJson(result) + "\n", "--json");
     if (!o.trace_path.empty()) WriteTrace(o.trace_path, events, scenario.name, config.planner, seed, executor->NumThreads());
     return 0;

@@ -44,6 +44,7 @@ struct StudyOptions {
   bool fresh = false;
   bool no_report = false;
   bool no_pictures = false;
+  bool trace = false;
   bool quiet = false;
   int trial_memory_mb = 0;  // 0: the profile's limits.trial_memory_mb
   // Slurm (the "Slurm" option group)
@@ -75,6 +76,10 @@ std::shared_ptr<StudyOptions> AddStudyCommands(CLI::App* app) {
   s->add_flag("--fresh", o->fresh, "Replace an existing database");
   s->add_flag("--no-report", o->no_report, "Do not write the report at the end");
   s->add_flag("--no-pictures", o->no_pictures, "Do not store representative episode pictures");
+  s->add_flag("--trace", o->trace,
+              "Store every trial's task trace (Chrome trace-event JSON; m3p export --traces writes them out) and its "
+              "phases' work, span and parallelism, which the report's parallelism section reads (as the profile's "
+              "trace: true)");
   s->add_flag("--quiet", o->quiet, "Print only errors and the report's location");
   s->add_option("--trial-memory-mb", o->trial_memory_mb,
                 "Memory limit per trial, MiB of address space (replaces the profile's limits.trial_memory_mb); a "
@@ -171,6 +176,7 @@ std::string ResumeCommand(const StudyOptions& o, const std::string& db) {
   if (o.threads > 0) c += " --threads " + std::to_string(o.threads);
   if (!o.shard.empty()) c += " --shard " + o.shard;
   if (o.trial_memory_mb > 0) c += " --trial-memory-mb " + std::to_string(o.trial_memory_mb);
+  if (o.trace) c += " --trace";
   if (!o.out.empty()) c += " --out " + o.out;
   return c + " --db " + db + " --resume";
 }
@@ -220,6 +226,7 @@ int SubmitToSlurm(const StudyOptions& o, study::StudyProfile profile) {
   sp.time_limit = o.time_limit;
   sp.pictures = !o.no_pictures && profile.pictures;
   sp.report = !o.no_report;
+  sp.trace = o.trace;
 
   // The profile is checked as `m3p study` checks it: every scenario loads.
   study::LoadStudyScenarios(profile);
@@ -453,6 +460,7 @@ int RunStudyCommands(const StudyOptions& o) {
   ro.resume = o.resume;
   ro.shard = shard;
   ro.pictures = !o.no_pictures;
+  ro.trace = o.trace;
   ro.progress_tty = isatty(STDOUT_FILENO) != 0;
   ro.quiet = o.quiet;
   ro.command_line = g_command_line;

@@ -6,6 +6,9 @@
 #include <ctime>
 #include <filesystem>
 #include <nlohmann/json.hpp>
+#include <stdexcept>
+
+#include <zlib.h>
 
 namespace m3p::store {
 
@@ -48,7 +51,39 @@ CREATE TABLE IF NOT EXISTS trial_columns(
 CREATE TABLE IF NOT EXISTS pictures(
   id INTEGER PRIMARY KEY, study_id INTEGER REFERENCES studies(id), trial_key TEXT, scenario TEXT, mission TEXT,
   kidnap TEXT, planner TEXT, caption TEXT, png BLOB NOT NULL);
+%TRACE_TABLES%
 )sql";
+
+// Version 5: a traced trial's phases and its whole trace (created by CreateSchema and Upgrade).
+constexpr const char* kTraceTablesSql = R"sql(
+CREATE TABLE IF NOT EXISTS trial_phases(
+  trial_id INTEGER NOT NULL REFERENCES trials(id), phase TEXT NOT NULL, instances INTEGER NOT NULL,
+  tasks INTEGER NOT NULL, work_s REAL NOT NULL, span_s REAL NOT NULL, wall_s REAL NOT NULL,
+  PRIMARY KEY(trial_id, phase));
+CREATE TABLE IF NOT EXISTS trial_traces(
+  trial_id INTEGER PRIMARY KEY REFERENCES trials(id), events INTEGER NOT NULL, json_bytes INTEGER NOT NULL,
+  json_zlib BLOB NOT NULL);
+)sql";
+
+std::vector<unsigned char> Deflate(const std::string& text) {
+  uLongf size = compressBound(static_cast<uLong>(text.size()));
+  std::vector<unsigned char> out(size);
+  if (compress2(out.data(), &size, reinterpret_cast<const Bytef*>(text.data()), static_cast<uLong>(text.size()), 6) !=
+      Z_OK)
+    throw std::runtime_error("zlib: cannot compress a trace");
+  out.resize(size);
+  return out;
+}
+
+std::string Inflate(const std::vector<unsigned char>& data, std::size_t size, const std::string& where) {
+  std::string out(size, '\0');
+  uLongf got = static_cast<uLongf>(size);
+  if (uncompress(reinterpret_cast<Bytef*>(out.data()), &got, data.data(), static_cast<uLong>(data.size())) != Z_OK ||
+      got != size)
+    throw NotAResultsDatabase(where, "damaged database: trial_traces: json_zlib: expected zlib data of " +
+                                         std::to_string(size) + " bytes (json_bytes)");
+  return out;
+}
 
 std::string SchemaSql() {
   std::string cols;
@@ -56,6 +91,8 @@ std::string SchemaSql() {
   std::string sql = kSchemaTemplate;
   const std::string mark = "%TRIAL_COLUMNS%";
   sql.replace(sql.find(mark), mark.size(), cols);
+  const std::string traces = "%TRACE_TABLES%";
+  sql.replace(sql.find(traces), traces.size(), kTraceTablesSql);
   return sql;
 }
 
@@ -262,6 +299,7 @@ void ResultsDb::Upgrade() {
       "CREATE TABLE IF NOT EXISTS trial_columns(name TEXT PRIMARY KEY, type TEXT NOT NULL, unit TEXT NOT NULL, "
       "doc TEXT NOT NULL, deterministic INTEGER NOT NULL, since_version INTEGER NOT NULL)");
   WriteColumnDocs(db_);
+  db_.Exec(kTraceTablesSql);
   db_.Exec("UPDATE meta SET value = '" + std::to_string(kSchemaVersion) + "' WHERE key = 'schema_version'");
   tx.Commit();
   schema_version_ = kSchemaVersion;
@@ -405,7 +443,38 @@ void ResultsDb::InsertTrial(std::int64_t study_id, const TrialResult& t) {
       ++step;
     }
   }
+  if (!t.phases.empty()) {
+    Statement ph = db_.Prepare(
+        "INSERT INTO trial_phases(trial_id, phase, instances, tasks, work_s, span_s, wall_s) VALUES(?, ?, ?, ?, ?, ?, ?)");
+    for (const TrialPhase& p : t.phases) {
+      ph.Bind(1, trial_id).Bind(2, p.name).Bind(3, static_cast<std::int64_t>(p.instances));
+      ph.Bind(4, static_cast<std::int64_t>(p.tasks)).Bind(5, p.work_s).Bind(6, p.span_s).Bind(7, p.wall_s);
+      ph.Run();
+    }
+  }
+  if (!t.trace_json.empty()) {
+    Statement tr = db_.Prepare("INSERT INTO trial_traces(trial_id, events, json_bytes, json_zlib) VALUES(?, ?, ?, ?)");
+    tr.Bind(1, trial_id).Bind(2, static_cast<std::int64_t>(t.trace_events));
+    tr.Bind(3, static_cast<std::int64_t>(t.trace_json.size())).BindBlob(4, Deflate(t.trace_json));
+    tr.Run();
+  }
   tx.Commit();
+}
+
+std::vector<std::tuple<std::string, std::int64_t, std::string>> ResultsDb::Traces() {
+  std::vector<std::tuple<std::string, std::int64_t, std::string>> out;
+  if (schema_version_ < 5) return out;
+  Statement st = db_.Prepare(
+      "SELECT t.trial_key, t.id, r.json_bytes, r.json_zlib FROM trial_traces r JOIN trials t ON t.id = r.trial_id "
+      "ORDER BY t.trial_index, t.id");
+  while (st.Step()) {
+    const std::int64_t bytes = st.Int(2);
+    if (bytes < 0 || bytes > (std::int64_t{1} << 34))
+      throw NotAResultsDatabase(db_.path(), "damaged database: trial_traces: json_bytes: expected a size, got " +
+                                                std::to_string(bytes));
+    out.emplace_back(st.Text(0), st.Int(1), Inflate(st.Blob(3), static_cast<std::size_t>(bytes), db_.path()));
+  }
+  return out;
 }
 
 void ResultsDb::InsertPicture(std::int64_t study_id, const std::string& trial_key, const std::string& scenario,
@@ -552,7 +621,9 @@ void ResultsDb::Merge(const std::string& out_path, const std::vector<std::string
       }
       trial_id[old] = out.InsertRow("trials", r);
     }
-    for (const char* table : {"replans", "mode_counts"}) {
+    std::vector<std::string> per_trial = {"replans", "mode_counts"};
+    if (in.schema_version_ >= 5) per_trial.insert(per_trial.end(), {"trial_phases", "trial_traces"});
+    for (const std::string& table : per_trial) {
       for (Row r : ReadRows(in.db_, std::string("SELECT * FROM ") + table + " ORDER BY rowid")) {
         const auto it = trial_id.find(AsInt(Take(&r, "trial_id")));
         if (it == trial_id.end()) continue;

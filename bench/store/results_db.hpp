@@ -14,6 +14,10 @@
 //   replans         one row per replan of a trial
 //   mode_counts     the mode-count time series of a trial's recovery as change points (step, modes)
 //   pictures        representative episode pictures (PNG) per scenario and planner
+//   trial_phases    per trial run with `m3p study --trace`: per phase of its task trace, the instances,
+//                   tasks, work, span and wall time (study/trace_profile.hpp)
+//   trial_traces    per trial run with `m3p study --trace`: its whole task trace (Chrome trace-event
+//                   JSON, zlib-compressed; `m3p export --traces DIR` writes them out)
 //
 // Every finished trial is written in one transaction (WAL journal), so `kill -9` at any moment
 // loses at most the trials in flight and leaves a valid database.
@@ -23,6 +27,7 @@
 #include <optional>
 #include <set>
 #include <string>
+#include <tuple>
 #include <utility>
 #include <variant>
 #include <vector>
@@ -34,9 +39,9 @@ namespace m3p::store {
 /// Version 2 (issue 7) added the belief's update cost, the particle belief's counts and the shadow
 /// particle filter's columns to `trials`; version 3 (issue 22) the `trial_columns` table (every column's
 /// type, unit and doc, from store/trial_columns.hpp) and the columns declared since; version 4 (issue 21)
-/// the optimal bound's columns (oracle_*, competitive_ratio*). Older databases
-/// stay readable and mergeable.
-inline constexpr int kSchemaVersion = 4;
+/// the optimal bound's columns (oracle_*, competitive_ratio*); version 5 (issue 18) the trial_phases and
+/// trial_traces tables. Older databases stay readable and mergeable.
+inline constexpr int kSchemaVersion = 5;
 
 using Blob = std::vector<unsigned char>;
 using Value = std::variant<std::monostate, std::int64_t, double, std::string, Blob>;
@@ -73,6 +78,14 @@ struct ConfigurationInfo {
 
 /// One finished trial as the runner hands it over: the trial's identity, how it ran, and the
 /// episode record (JSON text, empty unless status == "ok").
+/// One phase of a trial's task trace (study/trace_profile.hpp's PhaseSummary).
+struct TrialPhase {
+  std::string name;
+  int instances = 0;
+  int tasks = 0;
+  double work_s = 0.0, span_s = 0.0, wall_s = 0.0;
+};
+
 struct TrialResult {
   std::string key;
   int trial_index = 0;
@@ -95,6 +108,10 @@ struct TrialResult {
   int concurrent_max = 1;  ///< most trials running at once while this one ran
   std::string started_at, finished_at;
   std::string slurm_job_id, slurm_array_task_id;
+  /// With `m3p study --trace`: the trial's task trace (Chrome trace-event JSON) and its phases.
+  std::string trace_json;
+  int trace_events = 0;
+  std::vector<TrialPhase> phases;
 };
 
 class ResultsDb {
@@ -133,6 +150,8 @@ class ResultsDb {
                      const std::string& caption, const std::vector<unsigned char>& png);
   /// Trial count by study.
   int CountTrials();
+  /// The stored task traces: (trial key, trial id, Chrome trace-event JSON), in trial order.
+  std::vector<std::tuple<std::string, std::int64_t, std::string>> Traces();
 
   /// Joins the databases `inputs` into `out` (created if missing): studies, configurations (shared
   /// ones once), trials with their replans and mode counts, pictures. A trial already present for

@@ -39,7 +39,7 @@ class ProfileReader {
     p.text = text;
     ExpectMap(root, "",
               {"name", "description", "scenarios", "missions", "kidnaps", "planners", "set", "seeds", "trials",
-               "threads", "limits", "pictures"});
+               "threads", "limits", "pictures", "trace"});
     p.name = Scalar(Required(root, "name"), "name");
     if (p.name.empty() || p.name.find_first_of(" /\\|") != std::string::npos)
       throw InputError(source_, "name", "expected a non-empty name without spaces, '/', '\\' or '|'");
@@ -155,6 +155,11 @@ class ProfileReader {
       const std::string v = Scalar(pic, "pictures");
       if (v != "true" && v != "false") throw InputError(source_, "pictures", "expected true or false, got '" + v + "'");
       p.pictures = v == "true";
+    }
+    if (const YAML::Node tr = root["trace"]) {
+      const std::string v = Scalar(tr, "trace");
+      if (v != "true" && v != "false") throw InputError(source_, "trace", "expected true or false, got '" + v + "'");
+      p.trace = v == "true";
     }
     CheckScenarios(p);
     return p;

@@ -57,6 +57,7 @@ struct StudyProfile {
   std::vector<int> threads;  ///< threads per trial
   StudyLimits limits;
   bool pictures = true;  ///< store one representative episode picture per planner
+  bool trace = false;    ///< store each trial's task trace and its phases (`m3p study --trace` too)
 };
 
 struct TrialSpec {

@@ -24,11 +24,13 @@
 
 #include "m3p/common/error.hpp"
 #include "m3p/common/format.hpp"
+#include "m3p/common/trace.hpp"
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/render/episode_renderer.hpp"
 #include "m3p/sim/params.hpp"
 #include "store/results_db.hpp"
 #include "study/machine.hpp"
+#include "study/trace_profile.hpp"
 
 namespace m3p::study {
 
@@ -307,6 +309,20 @@ store::TrialResult ToResult(const StudyProfile& profile, const Finished& f, int 
   r.kidnap_y = k[1].get<double>();
   r.kidnap_theta = k[2].get<double>();
   r.record_json = payload["record"].dump();
+  if (payload.contains("trace")) {
+    r.trace_json = payload["trace"].get<std::string>();
+    r.trace_events = payload.value("trace_events", 0);
+    for (const Json& p : payload.value("phases", Json::array())) {
+      store::TrialPhase ph;
+      ph.name = p.at("name").get<std::string>();
+      ph.instances = p.at("instances").get<int>();
+      ph.tasks = p.at("tasks").get<int>();
+      ph.work_s = p.at("work_s").get<double>();
+      ph.span_s = p.at("span_s").get<double>();
+      ph.wall_s = p.at("wall_s").get<double>();
+      r.phases.push_back(ph);
+    }
+  }
   return r;
 }
 
@@ -442,7 +458,8 @@ std::vector<Scenario> LoadStudyScenarios(const StudyProfile& profile) {
 }
 
 std::string RunTrialInProcess(const StudyProfile& profile, const std::vector<Scenario>& scenarios,
-                              const TrialSpec& trial, Pose* kidnap_pose, const std::string& render_dir) {
+                              const TrialSpec& trial, Pose* kidnap_pose, const std::string& render_dir,
+                              bool traced) {
   const PlannerConfig& config = profile.planners[trial.planner].config;
   const Scenario scenario = WithKidnap(scenarios[trial.scenario], trial.kidnap, trial.seed);
   *kidnap_pose = *scenario.kidnap;
@@ -454,12 +471,30 @@ std::string RunTrialInProcess(const StudyProfile& profile, const std::vector<Sce
   EpisodeOptions options;
   options.observer = renderer.get();
   options.final_belief = &belief;
+  if (traced) trace::Start();
   const EpisodeResult result = RunEpisode(world, config, trial.mission, trial.seed, *executor, options);
+  const std::vector<trace::Event> events = traced ? trace::Stop() : std::vector<trace::Event>{};
   if (renderer && trial.mission == MissionKind::kRecover) renderer->OnRecoveryEnd(result.recovery, &belief);
   Json payload;
   payload["status"] = "ok";
   payload["kidnap"] = {(*kidnap_pose)[0], (*kidnap_pose)[1], (*kidnap_pose)[2]};
   payload["record"] = Json::parse(EpisodeResultToJson(result, -1));
+  if (traced) {
+    const Json meta = {{"trial_key", trial.key},     {"scenario", scenario.name},
+                       {"planner", profile.planners[trial.planner].name}, {"seed", trial.seed},
+                       {"threads", executor->NumThreads()}, {"command", "m3p study"}};
+    payload["trace"] = trace::ToChromeJson(events, meta.dump());
+    payload["trace_events"] = events.size();
+    Json phases = Json::array();
+    for (const PhaseSummary& p : SummarizePhases(events))
+      phases.push_back({{"name", p.name},
+                        {"instances", p.instances},
+                        {"tasks", p.tasks},
+                        {"work_s", p.work_s},
+                        {"span_s", p.span_s},
+                        {"wall_s", p.wall_s}});
+    payload["phases"] = phases;
+  }
   return payload.dump();
 }
 
@@ -543,6 +578,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
   g_interrupted = 0;
 
   const std::optional<int> memory_mb = opt.trial_memory_mb ? opt.trial_memory_mb : profile.limits.trial_memory_mb;
+  const bool traced = opt.trace || profile.trace;
   Progress progress(out, opt.progress_tty, opt.quiet, static_cast<int>(todo.size()));
   std::vector<Child> running;
   std::size_t next = 0;
@@ -553,7 +589,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
           t,
           [&] {
             Pose kidnap;
-            return RunTrialInProcess(profile, scenarios, t, &kidnap);
+            return RunTrialInProcess(profile, scenarios, t, &kidnap, {}, traced);
           },
           memory_mb));
       const int n = static_cast<int>(running.size());

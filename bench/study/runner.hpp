@@ -37,6 +37,7 @@ struct RunnerOptions {
   bool quiet = false;
   std::string command_line;            ///< stored in the studies table
   std::optional<int> trial_memory_mb;  ///< overrides the profile's limits.trial_memory_mb
+  bool trace = false;                  ///< trace every trial (as the profile's `trace: true`)
 };
 
 struct RunSummary {
@@ -61,9 +62,13 @@ RunSummary RunStudy(const StudyProfile& profile, const std::vector<Scenario>& sc
                     std::ostream& out);
 
 /// Runs one trial in this process and returns its record as JSON (the child's work; also used by
-/// tests). The kidnap pose actually used is stored in *kidnap_pose.
+/// tests). The kidnap pose actually used is stored in *kidnap_pose. With `traced`, the trial runs
+/// under a task trace (common/trace.hpp), and the payload carries it ("trace": Chrome trace-event
+/// JSON, "trace_events") and its phases ("phases": study/trace_profile.hpp's summaries); the record
+/// is the same (tracing changes no result).
 std::string RunTrialInProcess(const StudyProfile& profile, const std::vector<Scenario>& scenarios,
-                              const TrialSpec& trial, Pose* kidnap_pose, const std::string& render_dir = {});
+                              const TrialSpec& trial, Pose* kidnap_pose, const std::string& render_dir = {},
+                              bool traced = false);
 
 /// The per-scenario/planner summary table of everything the database holds for this profile and
 /// commit (the end of `m3p study`).

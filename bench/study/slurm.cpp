@@ -126,7 +126,7 @@ std::string SlurmArrayScript(const SlurmParams& p, const SlurmLayout& l, int tri
     << "  --shard \"$SLURM_ARRAY_TASK_ID/" << n << "\" --db " << ShellQuote(l.ShardDir())
     << "/\"$SLURM_ARRAY_TASK_ID\".db"
     << " --out " << ShellQuote(l.out_dir) << " \\\n"
-    << "  --resume --no-pictures\n";
+    << "  --resume --no-pictures" << (p.trace ? " --trace" : "") << "\n";
   return s.str();
 }
 

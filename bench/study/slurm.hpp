@@ -32,6 +32,7 @@ struct SlurmParams {
   std::optional<int> trials;        ///< `--trials N`, forwarded to every task
   bool pictures = true;             ///< the merge job stores the representative episode pictures
   bool report = true;               ///< the merge job writes the report
+  bool trace = false;               ///< the array tasks run `--trace` (the profile's `trace: true` needs none)
 };
 
 /// Where a study's files are and which m3p runs it (absolute paths: the jobs run elsewhere).

@@ -1,4 +1,4 @@
-#include "cli/profile.hpp"
+#include "study/trace_profile.hpp"
 
 #include <algorithm>
 #include <cstdio>
@@ -6,7 +6,7 @@
 #include <sstream>
 #include <string_view>
 
-namespace m3p::cli {
+namespace m3p::study {
 
 namespace {
 
@@ -18,13 +18,12 @@ long long ArgOf(const trace::Event& e, const char* key, long long fallback) {
   return fallback;
 }
 
-// The span of one phase instance from its own tasks (see profile.hpp).
-double InstanceSpanUs(const trace::Event& phase, const std::vector<const trace::Event*>& tasks) {
-  double in_tasks = 0.0;
+// The longest chain of a phase instance's tasks: a pipeline item's first stage plus its longest
+// second-stage task, or a range task alone.
+double LongestChainUs(const std::vector<const trace::Event*>& tasks) {
   double longest = 0.0;
   std::map<long long, std::pair<double, double>> items;  // item -> (first stage, longest second-stage task)
   for (const trace::Event* t : tasks) {
-    in_tasks += t->duration_us();
     const long long item = ArgOf(*t, "item", -1);
     if (item < 0) {
       longest = std::max(longest, t->duration_us());
@@ -35,7 +34,22 @@ double InstanceSpanUs(const trace::Event& phase, const std::vector<const trace::
     }
   }
   for (const auto& [item, chain] : items) longest = std::max(longest, chain.first + chain.second);
-  return std::max(0.0, phase.duration_us() - in_tasks) + longest;
+  return longest;
+}
+
+// The length of the union of the intervals, clipped to [begin, end].
+double CoveredUs(std::vector<std::pair<double, double>> intervals, double begin, double end) {
+  std::sort(intervals.begin(), intervals.end());
+  double covered = 0.0, reach = begin;
+  for (auto [b, e] : intervals) {
+    b = std::max(b, reach);
+    e = std::min(e, end);
+    if (e > b) {
+      covered += e - b;
+      reach = e;
+    }
+  }
+  return covered;
 }
 
 class ChunkedSerialExecutor final : public Executor {
@@ -57,74 +71,105 @@ class ChunkedSerialExecutor final : public Executor {
 
 std::unique_ptr<Executor> MakeChunkedSerialExecutor() { return std::make_unique<ChunkedSerialExecutor>(); }
 
-std::vector<PhaseProfile> ProfilePhases(const std::vector<trace::Event>& one, const std::vector<trace::Event>& many) {
-  std::map<std::string, PhaseProfile> by_name;
-  // 1 thread: every task runs on the calling thread inside the phase that handed it out.
+std::vector<PhaseSummary> SummarizePhases(const std::vector<trace::Event>& events) {
+  constexpr double kSlackUs = 1e-3;  // the clocks' rounding in a trace
   std::vector<const trace::Event*> phases;
-  for (const trace::Event& e : one)
+  for (const trace::Event& e : events)
     if (IsPhase(e)) phases.push_back(&e);
+  std::sort(phases.begin(), phases.end(), [](const trace::Event* a, const trace::Event* b) {
+    return a->begin_us != b->begin_us ? a->begin_us < b->begin_us : a->end_us > b->end_us;
+  });
   std::vector<std::vector<const trace::Event*>> tasks_of(phases.size());
   std::map<std::string_view, std::vector<std::size_t>> phases_named;  // in order of begin
   for (std::size_t k = 0; k < phases.size(); ++k) phases_named[phases[k]->name].push_back(k);
-  for (const trace::Event& e : one) {
+  for (const trace::Event& e : events) {
     if (IsPhase(e)) continue;
-    // The phase of the task's name that contains it: on one thread, phases of one name never overlap,
-    // so it is the last one to begin before the task.
+    // The phase of the task's name that contains it, on any thread: the latest to begin before it
+    // (phases of one name follow one another on the thread that opens them).
     const auto it = phases_named.find(e.name);
     if (it == phases_named.end()) continue;
     const std::vector<std::size_t>& ks = it->second;
-    const auto after = std::upper_bound(ks.begin(), ks.end(), e.begin_us,
-                                        [&](double t, std::size_t k) { return t < phases[k]->begin_us; });
+    auto after = std::upper_bound(ks.begin(), ks.end(), e.begin_us,
+                                  [&](double t, std::size_t k) { return t < phases[k]->begin_us; });
+    while (after != ks.begin() && phases[*(after - 1)]->end_us + kSlackUs < e.end_us) --after;
     if (after == ks.begin()) continue;
-    const std::size_t k = *(after - 1);
-    if (e.end_us > phases[k]->end_us + 1e-3) continue;
-    // A task inside another task of the same phase (an executor call nested in a task) is part of it.
-    std::vector<const trace::Event*>& mine = tasks_of[k];
-    if (!mine.empty() && mine.back()->begin_us <= e.begin_us && e.end_us <= mine.back()->end_us + 1e-3) continue;
-    mine.push_back(&e);
+    tasks_of[*(after - 1)].push_back(&e);
   }
-  // The phases nested in each (by containment on the calling thread), leaving out those inside one of
-  // its tasks (part of the task).
+  // The phases nested in each (by containment on its thread), leaving out those inside one of its
+  // tasks (part of the task).
   std::vector<int> parent(phases.size(), -1);
-  std::vector<std::size_t> stack;
+  std::vector<std::vector<std::size_t>> stacks;  // per thread
   for (std::size_t k = 0; k < phases.size(); ++k) {
-    while (!stack.empty() && !(phases[stack.back()]->end_us + 1e-3 >= phases[k]->end_us &&
-                               phases[stack.back()]->thread == phases[k]->thread))
-      stack.pop_back();
+    const int thread = phases[k]->thread;
+    if (thread >= static_cast<int>(stacks.size())) stacks.resize(static_cast<std::size_t>(thread) + 1);
+    std::vector<std::size_t>& stack = stacks[static_cast<std::size_t>(thread)];
+    while (!stack.empty() && phases[stack.back()]->end_us + kSlackUs < phases[k]->end_us) stack.pop_back();
     if (!stack.empty()) {
       const std::size_t q = stack.back();
       bool in_task = false;
       for (const trace::Event* t : tasks_of[q])
-        in_task = in_task || (t->begin_us <= phases[k]->begin_us && phases[k]->end_us <= t->end_us + 1e-3);
+        in_task = in_task || (t->thread == thread && t->begin_us <= phases[k]->begin_us &&
+                              phases[k]->end_us <= t->end_us + kSlackUs);
       if (!in_task) parent[k] = static_cast<int>(q);
     }
     stack.push_back(k);
   }
-  // Span bottom-up: the instance's own time outside its children and tasks, plus its children's spans
-  // (they run one after the other on the calling thread), plus its longest chain of tasks.
-  std::vector<double> span_us(phases.size(), 0.0), child_us(phases.size(), 0.0), child_span_us(phases.size(), 0.0);
+  // Bottom-up: children begin after their parents, so a reverse pass sees every child first.
+  std::vector<double> work_us(phases.size(), 0.0), span_us(phases.size(), 0.0);
+  std::vector<double> child_work_us(phases.size(), 0.0), child_span_us(phases.size(), 0.0);
+  std::vector<std::vector<std::pair<double, double>>> covered(phases.size());
+  for (std::size_t k = 0; k < phases.size(); ++k)
+    if (parent[k] >= 0) covered[static_cast<std::size_t>(parent[k])].emplace_back(phases[k]->begin_us, phases[k]->end_us);
   for (std::size_t k = phases.size(); k-- > 0;) {
-    trace::Event own = *phases[k];
-    own.end_us = own.begin_us + std::max(0.0, phases[k]->duration_us() - child_us[k]);
-    span_us[k] = InstanceSpanUs(own, tasks_of[k]) + child_span_us[k];
+    std::vector<std::pair<double, double>>& spans = covered[k];
+    double in_tasks = 0.0;
+    for (const trace::Event* t : tasks_of[k]) {
+      spans.emplace_back(t->begin_us, t->end_us);
+      in_tasks += t->duration_us();
+    }
+    const double serial =
+        std::max(0.0, phases[k]->duration_us() - CoveredUs(std::move(spans), phases[k]->begin_us, phases[k]->end_us));
+    work_us[k] = serial + in_tasks + child_work_us[k];
+    span_us[k] = serial + LongestChainUs(tasks_of[k]) + child_span_us[k];
     if (parent[k] >= 0) {
-      child_us[parent[k]] += phases[k]->duration_us();
-      child_span_us[parent[k]] += span_us[k];
+      child_work_us[static_cast<std::size_t>(parent[k])] += work_us[k];
+      child_span_us[static_cast<std::size_t>(parent[k])] += span_us[k];
     }
   }
+  std::map<std::string, PhaseSummary> by_name;
   for (std::size_t k = 0; k < phases.size(); ++k) {
-    PhaseProfile& p = by_name[phases[k]->name];
+    PhaseSummary& p = by_name[phases[k]->name];
     p.name = phases[k]->name;
     ++p.instances;
-    p.wall1_s += phases[k]->duration_us() * 1e-6;
-    p.span_s += span_us[k] * 1e-6;
     p.tasks += static_cast<int>(tasks_of[k].size());
+    p.work_s += work_us[k] * 1e-6;
+    p.span_s += span_us[k] * 1e-6;
+    p.wall_s += phases[k]->duration_us() * 1e-6;
   }
-  for (const trace::Event& e : many)
-    if (IsPhase(e)) by_name[e.name].wallT_s += e.duration_us() * 1e-6;
-  std::vector<PhaseProfile> out;
+  std::vector<PhaseSummary> out;
   for (auto& [name, p] : by_name)
     if (!p.name.empty()) out.push_back(p);
+  std::sort(out.begin(), out.end(), [](const PhaseSummary& a, const PhaseSummary& b) {
+    return a.work_s != b.work_s ? a.work_s > b.work_s : a.name < b.name;
+  });
+  return out;
+}
+
+std::vector<PhaseProfile> ProfilePhases(const std::vector<trace::Event>& one, const std::vector<trace::Event>& many) {
+  std::map<std::string, double> wall_many;
+  for (const trace::Event& e : many)
+    if (IsPhase(e)) wall_many[e.name] += e.duration_us() * 1e-6;
+  std::vector<PhaseProfile> out;
+  for (const PhaseSummary& s : SummarizePhases(one)) {
+    PhaseProfile p;
+    p.name = s.name;
+    p.instances = s.instances;
+    p.tasks = s.tasks;
+    p.wall1_s = s.wall_s;  // on one thread, the work (the model's; the same up to the clocks' rounding)
+    p.span_s = s.span_s;
+    p.wallT_s = wall_many[s.name];
+    out.push_back(p);
+  }
   std::sort(out.begin(), out.end(), [](const PhaseProfile& a, const PhaseProfile& b) {
     return a.wall1_s != b.wall1_s ? a.wall1_s > b.wall1_s : a.name < b.name;
   });
@@ -168,4 +213,4 @@ std::string ProfileTable(const std::vector<PhaseProfile>& phases, int threads, i
   return os.str();
 }
 
-}  // namespace m3p::cli
+}  // namespace m3p::study
