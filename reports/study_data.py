@@ -13,11 +13,13 @@ import math
 import os
 import shlex
 import sqlite3
+import zlib
 from collections import defaultdict
 
-SCHEMA_VERSIONS = ("1", "2", "3", "4")  # version 1: no particle-filter columns (the comparison section is left out);
-# version 3: the trial_columns table (every column's type, unit and doc: bench/store/trial_columns.cpp);
-# version 4: the optimal bound's columns (oracle_*, competitive_ratio*)
+SCHEMA_VERSIONS = ("1", "2", "3", "4", "5")  # version 1: no particle-filter columns (the comparison section is left
+# out); version 3: the trial_columns table (every column's type, unit and doc: bench/store/trial_columns.cpp);
+# version 4: the optimal bound's columns (oracle_*, competitive_ratio*); version 5: trial_phases and
+# trial_traces (`m3p study --trace`) and studies.trials_elapsed_s
 STATUSES = ("ok", "error", "crash", "timeout", "memory", "interrupted")  # bench/store/trial_columns.cpp
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 
@@ -59,6 +61,11 @@ STUDY_COLUMNS = {
     "host": ("text", True), "cpu_model": ("text", True), "cores": ("int", True), "compiler": ("text", True),
     "build_type": ("text", True), "jobs": ("int", True), "shard": ("text", True), "trials_run": ("int", True),
     "started_at": ("text", True), "finished_at": ("text", True),
+}
+PHASE_COLUMNS = {
+    "trial_id": ("int", False), "phase": ("text", False), "instances": ("nonneg_int", False),
+    "tasks": ("nonneg_int", False), "work_s": ("nonneg_real", False), "span_s": ("nonneg_real", False),
+    "wall_s": ("nonneg_real", False),
 }
 CONFIG_COLUMNS = {
     "id": ("id", False), "name": ("text", False), "preset": ("text", False), "fingerprint": ("text", False),
@@ -169,6 +176,36 @@ def load(db_path):
                           f"{e.start})") from None
     finally:
         con.close()
+
+
+def load_trace(db_path, trial_id):
+    """The task trace stored for the trial (a Chrome trace-event JSON document, parsed); raises
+    BadDatabase where it cannot be read back."""
+    con = sqlite3.connect(f"file:{db_path}?mode=ro", uri=True)
+    try:
+        row = con.execute("SELECT json_bytes, json_zlib FROM trial_traces WHERE trial_id = ?", (trial_id,)).fetchone()
+    except sqlite3.Error as e:
+        raise BadDatabase(_sqlite_problem(db_path, e) or f"{db_path}: damaged database: {e}") from None
+    finally:
+        con.close()
+    where = f"{db_path}: trial_traces row of trial {trial_id}"
+    if row is None:
+        raise BadDatabase(f"{where}: missing")
+    if not isinstance(row[1], bytes):
+        raise BadDatabase(f"{where}: json_zlib: expected zlib-compressed JSON, got {type(row[1]).__name__}")
+    try:
+        text = zlib.decompress(row[1])
+    except zlib.error as e:
+        raise BadDatabase(f"{where}: json_zlib: expected zlib-compressed JSON ({e})") from None
+    if len(text) != row[0]:
+        raise BadDatabase(f"{where}: json_zlib: expected {row[0]} bytes (json_bytes), got {len(text)}")
+    try:
+        doc = json.loads(text)
+        if not isinstance(doc, dict) or not isinstance(doc.get("traceEvents"), list):
+            raise ValueError("no traceEvents list")
+    except (ValueError, UnicodeDecodeError) as e:
+        raise BadDatabase(f"{where}: expected a Chrome trace-event JSON document ({e})") from None
+    return doc
 
 
 def _load(con, db):
@@ -284,8 +321,28 @@ def _load(con, db):
             except ValueError:
                 raise BadDatabase(f"{db}: config_params of configuration {c['id']}: pf.particles_min: expected a "
                                   f"number, got {v!r:.40}") from None
+    phases = defaultdict(list)
+    traced = {}
+    if version not in ("1", "2", "3", "4"):
+        _require_columns(con, db, "studies", ["trials_elapsed_s"])
+        for s in studies:
+            _check(db, f"studies row {s.get('id')}", "trials_elapsed_s", "nonneg_real", True, s["trials_elapsed_s"])
+        _require_columns(con, db, "trial_phases", list(PHASE_COLUMNS))
+        _require_columns(con, db, "trial_traces", ["trial_id", "events", "json_bytes", "json_zlib"])
+        for r in _rows(con, db, "SELECT * FROM trial_phases ORDER BY trial_id, work_s DESC", "trial_phases"):
+            for col, (kind, nullable) in PHASE_COLUMNS.items():
+                _check(db, f"trial_phases row of trial {r['trial_id']}", col, kind, nullable, r[col])
+            phases[r["trial_id"]].append(r)
+        for r in _rows(con, db, "SELECT trial_id, events, json_bytes FROM trial_traces ORDER BY trial_id",
+                       "trial_traces"):
+            for col in ("trial_id", "events", "json_bytes"):
+                _check(db, f"trial_traces row of trial {r['trial_id']}", col, "nonneg_int", False, r[col])
+            traced[r["trial_id"]] = r
+    else:
+        for s in studies:
+            s["trials_elapsed_s"] = None
     return Contents(studies=studies, trials=trials, repeated=repeated, modes=modes, pictures=pictures,
-                    configs=configs, version=version, units=units)
+                    configs=configs, version=version, units=units, phases=phases, traced=traced, path=db)
 
 
 class Contents:

@@ -22,6 +22,12 @@ later:
   - when the study has the particle filter (schema version 2): "Gaussian mixture vs particle
     filter": the shadow filter beside the mixture on the same episodes (censored: only who
     localized first is compared) and the planners on the particle belief on the same seeds;
+  - when the study ran with `--trace` (schema version 5): per planner and thread count, the work,
+    span and parallelism of its replans and phases from the trials' task traces, the speed-up
+    achieved against one thread on the same seeds and the bound min(P, parallelism), and the timeline
+    of one representative replan drawn from its trace;
+  - the study's throughput (trials per second) per run and jobs, with the ratio between runs of the
+    same profile at different --jobs;
   - a representative episode picture per planner and the failed trials with the command that
     replays each.
 
@@ -46,7 +52,7 @@ import numpy as np
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 import study_compare as cmp  # noqa: E402
-from study_data import BadDatabase, load  # noqa: E402
+from study_data import BadDatabase, load, load_trace  # noqa: E402
 from study_stats import ALPHA, EXACT_MAX_NONZERO, MIN_N_FOR_INTERVAL, median_interval, wilson  # noqa: E402
 
 plt = None  # matplotlib.pyplot, imported once the database has been read (a refusal stays quick)
@@ -954,6 +960,215 @@ def particle_filter_section(doc, contents, shadows, family):
 
 # ---------------------------------------------------------------- the report
 
+# ---------------------------------------------------------------- parallelism and throughput
+
+TIMELINE_COLORS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                   "#bcbd22", "#17becf"]
+
+
+def phase_sums(contents, trials, phase):
+    """(instances, work, span, wall) of the phase summed over the trials' trace summaries."""
+    n = work = span = wall = 0.0
+    for t in trials:
+        for r in contents.phases.get(t["id"], ()):
+            if r["phase"] == phase:
+                n += r["instances"]
+                work += r["work_s"]
+                span += r["span_s"]
+                wall += r["wall_s"]
+    return n, work, span, wall
+
+
+def ratio(a, b):
+    return a / b if b > 0 else float("nan")
+
+
+def fmt_x(x):
+    return "-" if not math.isfinite(x) else f"{x:.2f}x"
+
+
+def representative_replan(trace):
+    """The longest replan phase of the trace, and the events inside it (any thread)."""
+    events = [e for e in trace["traceEvents"] if e.get("ph") == "X"]
+    replans = [e for e in events if e.get("cat") == "phase" and e.get("name") == "replan"]
+    if not replans:
+        return None, []
+    r = max(replans, key=lambda e: e["dur"])
+    lo, hi = r["ts"], r["ts"] + r["dur"]
+    inside = [e for e in events if e["ts"] >= lo - 1e-3 and e["ts"] + e["dur"] <= hi + 1e-3]
+    return r, inside
+
+
+def timeline_figure(replan, events, title):
+    """Threads on the y axis, the replan's tasks as bars by phase name, its phases in lanes above."""
+    fig, ax = plt.subplots(figsize=(9.5, 3.2))
+    t0 = replan["ts"]
+    names = sorted({e["name"] for e in events if e.get("cat") == "task"})
+    color = {n: TIMELINE_COLORS[k % len(TIMELINE_COLORS)] for k, n in enumerate(names)}
+    threads = sorted({e["tid"] for e in events})
+    lane = {tid: k for k, tid in enumerate(threads)}
+    for n in names:
+        bars = [((e["ts"] - t0) * 1e-3, max(e["dur"] * 1e-3, 1e-4)) for e in events
+                if e.get("cat") == "task" and e["name"] == n]
+        for tid in threads:
+            mine = [((e["ts"] - t0) * 1e-3, max(e["dur"] * 1e-3, 1e-4)) for e in events
+                    if e.get("cat") == "task" and e["name"] == n and e["tid"] == tid]
+            if mine:
+                ax.broken_barh(mine, (lane[tid] - 0.4, 0.8), facecolors=color[n], edgecolor="white", linewidth=0.3)
+        ax.plot([], [], color=color[n], linewidth=6, label=f"task: {n} ({len(bars)})")
+    # Phases, nested: one lane per depth above the threads.
+    phases = sorted((e for e in events if e.get("cat") == "phase"), key=lambda e: (e["ts"], -e["dur"]))
+    depth_of, open_ = [], []
+    for e in phases:
+        while open_ and open_[-1]["ts"] + open_[-1]["dur"] < e["ts"] + e["dur"] - 1e-3:
+            open_.pop()
+        depth_of.append(len(open_))
+        open_.append(e)
+    top = len(threads)
+    for e, d in zip(phases, depth_of):
+        y = top + d
+        ax.broken_barh([((e["ts"] - t0) * 1e-3, e["dur"] * 1e-3)], (y - 0.35, 0.7), facecolors="#dddddd",
+                       edgecolor="#555555", linewidth=0.6)
+        if e["dur"] * 1e-3 > 0.08 * replan["dur"] * 1e-3:
+            ax.text((e["ts"] - t0) * 1e-3 + 0.01 * replan["dur"] * 1e-3, y, e["name"], va="center", fontsize=7)
+    lanes = max(depth_of, default=-1) + 1
+    ax.set_yticks(list(range(top + lanes)))
+    ax.set_yticklabels([f"thread {tid}" for tid in threads] + [f"nested phases ({d})" if d else "phases"
+                                                                for d in range(lanes)], fontsize=8)
+    ax.set_xlabel("ms since the replan began")
+    ax.set_xlim(0, replan["dur"] * 1e-3 * 1.01)
+    ax.set_title(title, fontsize=10)
+    ax.legend(fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))
+    return fig
+
+
+def parallelism_section(doc, contents):
+    traced = [t for t in contents.trials if t["id"] in contents.phases]
+    if not traced:
+        return
+    doc.h(2, "Parallelism (task traces)")
+    doc.p(f"{len(traced)} trial(s) ran with `m3p study --trace`: each stored its task trace (`m3p export --traces DIR` "
+          "writes them out for chrome://tracing, Perfetto or speedscope) and, per phase, its work, span and wall "
+          "time (bench/study/trace_profile.hpp). Work: the phase's time outside its tasks plus its tasks' times; "
+          "span: that serial time plus its longest chain of tasks (a model of independent tasks); parallelism = "
+          "work / span; busy = work / wall, the mean number of threads working on it; bound(P) = min(P, "
+          "parallelism). Achieved: the wall time of the same phase on one thread over that on T threads, summed "
+          "over the seeds traced at both (same scenario, mission, kidnap and planner). Work measured on T threads "
+          "includes what sharing the cores costs, so parallelism and busy are upper estimates there; on one thread "
+          "work is the wall time.")
+    by_planner = OrderedDict()
+    for t in traced:
+        by_planner.setdefault(t["planner"], []).append(t)
+    rows = []
+    for pl, ts in by_planner.items():
+        threads = sorted({t["threads"] for t in ts})
+        one = {(t["scenario"], t["mission"], t["kidnap"], t["seed"]): t for t in ts if t["threads"] == 1}
+        for T in threads:
+            at = [t for t in ts if t["threads"] == T]
+            n, work, span, wall = phase_sums(contents, at, "replan")
+            par = ratio(work, span)
+            achieved = float("nan")
+            if T > 1:
+                pairs = [(one[k], t) for t in at
+                         if (k := (t["scenario"], t["mission"], t["kidnap"], t["seed"])) in one]
+                if pairs:
+                    achieved = ratio(phase_sums(contents, [a for a, _ in pairs], "replan")[3],
+                                     phase_sums(contents, [b for _, b in pairs], "replan")[3])
+            rows.append([pl, T, len(at), int(n), f"{work:.3f}", f"{span:.3f}", f"{wall:.3f}", fmt_x(par),
+                         fmt_x(ratio(work, wall)), fmt_x(achieved), fmt_x(min(T, par) if math.isfinite(par) else par),
+                         fmt_x(min(16, par) if math.isfinite(par) else par)])
+    doc.h(3, "Replans")
+    doc.table(["planner", "threads", "trials", "replans", "work s", "span s", "wall s", "parallelism", "busy",
+               "achieved vs 1 thread", "bound(T)", "bound(16)"], rows)
+    doc.h(3, "Phases")
+    doc.p("Per planner at its largest traced thread count: the phases that hold the most work (rows nest: a "
+          "replan contains its targets and its candidates-and-rollouts pipeline; an episode contains everything).")
+    rows = []
+    for pl, ts in by_planner.items():
+        T = max(t["threads"] for t in ts)
+        at = [t for t in ts if t["threads"] == T]
+        names = OrderedDict()
+        for t in at:
+            for r in contents.phases.get(t["id"], ()):
+                names[r["phase"]] = names.get(r["phase"], 0.0) + r["work_s"]
+        episode_work = phase_sums(contents, at, "episode")[1]
+        for name, _ in sorted(names.items(), key=lambda kv: -kv[1])[:8]:
+            n, work, span, wall = phase_sums(contents, at, name)
+            tasks = sum(r["tasks"] for t in at for r in contents.phases.get(t["id"], ()) if r["phase"] == name)
+            par = ratio(work, span)
+            rows.append([pl, T, name, int(n), tasks, f"{work:.3f}", f"{span:.3f}", fmt_x(par), fmt_x(ratio(work, wall)),
+                         fmt_x(min(T, par) if math.isfinite(par) else par),
+                         f"{100 * ratio(work, episode_work):.0f}%" if episode_work > 0 else "-"])
+    doc.table(["planner", "threads", "phase", "instances", "tasks", "work s", "span s", "parallelism", "busy",
+               "bound(T)", "share of episode work"], rows)
+    doc.h(3, "A representative replan")
+    if getattr(contents, "representative_traces", None) is None:
+        contents.representative_traces = load_representative_traces(contents)
+    for pl, (t, n, trace) in contents.representative_traces.items():
+        replan, events = representative_replan(trace)
+        if replan is None:
+            continue
+        args = replan.get("args", {})
+        T = t["threads"]
+        title = (f"{pl}: replan {args.get('replan', '?')} at step {args.get('step', '?')}, {args.get('modes', '?')} "
+                 f"modes, {replan['dur'] * 1e-3:.1f} ms on {T} thread(s)")
+        doc.figure(timeline_figure(replan, events, title),
+                   f"{pl}: the longest replan of the trial with the median episode work among its {n} traced "
+                   f"trial(s) at {T} thread(s) ({t['scenario']}, {t['kidnap']} kidnap, seed {t['seed']}): each bar a "
+                   "task on the thread that ran it, the phases above; replay with `" + replay_command(t) +
+                   " --trace FILE`.")
+
+
+def load_representative_traces(contents):
+    """Per planner: (trial, traced trials, its trace) of the trial whose replan timeline the report draws:
+    at the planner's largest traced thread count, the one with the median episode work (read, and so
+    checked, before the report writes anything)."""
+    out = OrderedDict()
+    by_planner = OrderedDict()
+    for t in contents.trials:
+        if t["id"] in contents.phases:
+            by_planner.setdefault(t["planner"], []).append(t)
+    for pl, ts in by_planner.items():
+        T = max(t["threads"] for t in ts)
+        at = sorted((t for t in ts if t["threads"] == T and t["id"] in contents.traced and
+                     phase_sums(contents, [t], "replan")[0] > 0),
+                    key=lambda t: (phase_sums(contents, [t], "episode")[1], t["seed"]))
+        if at:
+            t = at[len(at) // 2]
+            out[pl] = (t, len(at), load_trace(contents.path, t["id"]))
+    return out
+
+
+def throughput_section(doc, contents):
+    runs = [s for s in contents.studies if s.get("trials_elapsed_s") and s["trials_run"]]
+    if not runs:
+        return
+    doc.h(2, "Throughput")
+    doc.p("Trials per second of each run of the study (`m3p study` invocation): trials run over the wall time from "
+          "the first trial's start to the last one's end (pictures and report not included). Runs of the same "
+          "profile that differ in --jobs are compared on the same trials only where they ran the same ones.")
+    rows = []
+    threads_of = {}
+    for t in contents.trials + contents.repeated:
+        threads_of.setdefault(t["study_id"], set()).add(t["threads"])
+    for s in runs:
+        th = sorted(threads_of.get(s["id"], ()))
+        rows.append([s["id"], s["name"], s["jobs"], ", ".join(map(str, th)) or "-", s["cores"], s["trials_run"],
+                     f"{s['trials_elapsed_s']:.1f}", f"{s['trials_run'] / s['trials_elapsed_s']:.3f}"])
+    doc.table(["run", "study", "jobs", "threads per trial", "cores", "trials", "elapsed s", "trials per s"], rows)
+    by_profile = OrderedDict()
+    for s in runs:
+        by_profile.setdefault((s["name"], s.get("profile_hash")), []).append(s)
+    for (name, _), ss in by_profile.items():
+        jobs = sorted({s["jobs"] for s in ss})
+        if len(jobs) < 2:
+            continue
+        rate = {j: sum(s["trials_run"] for s in ss if s["jobs"] == j) /
+                sum(s["trials_elapsed_s"] for s in ss if s["jobs"] == j) for j in jobs}
+        doc.p(f"{name}: " + "; ".join(f"--jobs {j}: {rate[j]:.3f} trials/s ({rate[j] / rate[jobs[0]]:.2f}x --jobs "
+                                      f"{jobs[0]})" for j in jobs[1:]) + ".")
+
+
 def build(contents, db_path, out_dir):
     """The report of the checked contents of db_path (study_data.load): writes its figures into
     out_dir and returns (title, doc, family)."""
@@ -986,6 +1201,8 @@ def build(contents, db_path, out_dir):
     results_section(doc, groups, family, contents.modes, shared, contents)
     optimality_section(doc, groups, family)
     particle_filter_section(doc, contents, shadows, family)
+    parallelism_section(doc, contents)
+    throughput_section(doc, contents)
 
     if contents.pictures:
         doc.h(2, "Representative episodes")
@@ -1017,6 +1234,7 @@ def build(contents, db_path, out_dir):
 def write_report(args):
     # Everything is read and checked before anything is written.
     contents = load(args.db)
+    contents.representative_traces = load_representative_traces(contents)
     import_pyplot()
     os.makedirs(args.out, exist_ok=True)
     title, doc, family = build(contents, args.db, args.out)

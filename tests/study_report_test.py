@@ -40,7 +40,9 @@ def schema_sql():
     cols = re.findall(r'(?:TRIAL|RECORD)\(\s*"(\w+)",\s*"(\w+)"', decl)
     assert len(cols) >= 60, "the trial columns were not found in trial_columns.cpp"
     template = re.search(r'kSchemaTemplate = R"sql\((.*?)\)sql"', src, re.S).group(1)
-    return template.replace("%TRIAL_COLUMNS%", ", ".join(f"{n} {t}" for n, t in cols))
+    traces = re.search(r'kTraceTablesSql = R"sql\((.*?)\)sql"', src, re.S).group(1)
+    return template.replace("%TRIAL_COLUMNS%", ", ".join(f"{n} {t}" for n, t in cols)).replace("%TRACE_TABLES%",
+                                                                                                  traces)
 
 
 def trial_column_units():
@@ -383,8 +385,8 @@ DAMAGE = {
     "no_trials_table": (sql("DROP TABLE trials"), "no table 'trials'"),
     "no_steps_column": (sql("ALTER TABLE trials DROP COLUMN recovery_steps"), "missing column(s) recovery_steps"),
     "future_version": (sql("UPDATE meta SET value = '99' WHERE key = 'schema_version'"),
-                       "schema_version: expected 1 or 2 or 3 or 4"),
-    "no_version": (sql("DELETE FROM meta"), "schema_version: expected 1 or 2 or 3 or 4, got none"),
+                       "schema_version: expected 1 or 2 or 3 or 4 or 5"),
+    "no_version": (sql("DELETE FROM meta"), "schema_version: expected 1 or 2 or 3 or 4 or 5, got none"),
     "text_steps": (sql("UPDATE trials SET recovery_steps = 'many' WHERE id = 3"),
                    "recovery_steps: expected an integer"),
     "negative_distance": (sql("UPDATE trials SET recovery_distance_m = -1 WHERE id = 5"),
@@ -445,3 +447,76 @@ def test_random_corruption_never_gives_a_traceback(known):
             assert len(r.stderr.strip().splitlines()) == 1 and r.stderr.startswith(path + ": "), r.stderr
         outcomes[r.returncode] += 1
     assert outcomes[2] > 0  # corruption was noticed at least sometimes
+
+
+# ---------------------------------------------------------------- traced trials (schema version 5)
+
+TINY_TRACE = (b'{"traceEvents":['
+              b'{"name":"replan","cat":"phase","ph":"X","pid":1,"tid":0,"ts":0,"dur":200000,'
+              b'"args":{"replan":0,"step":0,"modes":6}},'
+              b'{"name":"nbm3p.candidates_and_rollouts","cat":"task","ph":"X","pid":1,"tid":0,"ts":10,"dur":150000},'
+              b'{"name":"nbm3p.candidates_and_rollouts","cat":"task","ph":"X","pid":1,"tid":1,"ts":10,"dur":190000}'
+              b']}')
+
+
+def make_traced(known, name="traced"):
+    """The known database at version 5: `good` again at 2 threads (trials 1001-1012 of the same seeds),
+    every `good` trial with trace summaries (1 thread: replan work 0.3 s, span 0.1 s, wall 0.3 s; 2 threads:
+    work 0.32 s, span 0.1 s, wall 0.2 s), the 2-thread ones with a trace; the study run of 60 trials in
+    120 s and a second run of the same profile at --jobs 2 in 70 s."""
+    import zlib
+    path = str(known["dir"] / f"{name}.db")
+    shutil.copyfile(known["db"], path)
+    con = sqlite3.connect(path)
+    con.execute("UPDATE meta SET value = '5' WHERE key = 'schema_version'")
+    con.execute("UPDATE studies SET trials_elapsed_s = 120.0")
+    con.execute("INSERT INTO studies(id, name, profile_text, profile_hash, git_commit, git_dirty, host, cpu_model, "
+                "cores, compiler, build_type, jobs, trials_planned, trials_run, started_at, finished_at, "
+                "trials_elapsed_s) VALUES (2, 'known', 'name: known', 'h', 'abcdef1234567890', 0, 'testhost', 'CPU', "
+                "2, 'GCC', 'Release', 2, 60, 60, '2026-01-02T00:00:00Z', '2026-01-02T00:02:00Z', 70.0)")
+    cols = [r[1] for r in con.execute("PRAGMA table_info(trials)") if r[1] != "id"]
+    picked = ", ".join("trial_key || 't2'" if c == "trial_key" else "trial_index + 1000" if c == "trial_index"
+                       else "2" if c == "threads" else c for c in cols)
+    con.execute(f"INSERT INTO trials({', '.join(cols)}) SELECT {picked} FROM trials WHERE planner = 'good'")
+    for tid, threads in con.execute("SELECT id, threads FROM trials WHERE planner = 'good'").fetchall():
+        work, span, wall = (0.3, 0.1, 0.3) if threads == 1 else (0.32, 0.1, 0.2)
+        con.execute("INSERT INTO trial_phases VALUES (?, 'replan', 2, 10, ?, ?, ?)", (tid, work, span, wall))
+        con.execute("INSERT INTO trial_phases VALUES (?, 'episode', 1, 0, ?, ?, ?)",
+                    (tid, work + 0.2, span + 0.2, wall + 0.2))
+        if threads == 2:
+            con.execute("INSERT INTO trial_traces VALUES (?, 3, ?, ?)", (tid, len(TINY_TRACE), zlib.compress(TINY_TRACE)))
+    con.commit()
+    con.close()
+    return path
+
+
+def test_parallelism_and_throughput_sections(known):
+    db = make_traced(known)
+    out = str(known["dir"] / "traced_report")
+    r = run_report(db, out)
+    assert r.returncode == 0, r.stderr
+    md = open(os.path.join(out, "report.md"), encoding="utf-8").read()
+    # 2 threads, 12 trials, 24 replans: work 3.84 s, span 1.2 s, wall 2.4 s: parallelism 3.2, busy 1.6,
+    # achieved 3.6 s / 2.4 s = 1.5 against the same seeds on 1 thread, bound(2) = 2, bound(16) = 3.2.
+    assert "| good | 2 | 12 | 24 | 3.840 | 1.200 | 2.400 | 3.20x | 1.60x | 1.50x | 2.00x | 3.20x |" in md, md
+    assert "| good | 1 | 12 | 24 | 3.600 | 1.200 | 3.600 | 3.00x | 1.00x | - | 1.00x | 3.00x |" in md
+    assert "A representative replan" in md and "seed 7" in md  # the median of 12 equal works by seed
+    # 60 trials in 120 s and in 70 s: 0.500 and 0.857 trials per second, 1.71x.
+    assert "| 1 | known | 1 | 1, 2 | 2 | 60 | 120.0 | 0.500 |" in md, md
+    assert "--jobs 2: 0.857 trials/s (1.71x --jobs 1)" in md
+
+
+TRACED_DAMAGE = {
+    "bad_trace_blob": (sql("UPDATE trial_traces SET json_zlib = x'00112233'"), "json_zlib: expected zlib"),
+    "negative_work": (sql("UPDATE trial_phases SET work_s = -1 WHERE phase = 'replan'"),
+                      "work_s: expected a value >= 0"),
+    "no_phases_table": (sql("DROP TABLE trial_phases"), "no table 'trial_phases'"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(TRACED_DAMAGE))
+def test_damaged_traces_exit_two_with_one_line(known, name):
+    damage, contains = TRACED_DAMAGE[name]
+    path = make_traced(known, name)
+    damage(path)
+    expect_refused(path, str(known["dir"] / f"{name}_report"), contains)

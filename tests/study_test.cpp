@@ -15,6 +15,7 @@
 #include <filesystem>
 #include <fstream>
 #include <map>
+#include <nlohmann/json.hpp>
 #include <set>
 #include <sstream>
 #include <string>
@@ -31,6 +32,7 @@
 #include "store/results_db.hpp"
 #include "store/trial_columns.hpp"
 #include "study/profile.hpp"
+#include "study/trace_profile.hpp"
 #include "test_support.hpp"
 
 namespace {
@@ -463,7 +465,116 @@ TEST_F(StudyTest, ReportRendersInAHeadlessBrowser) {
   EXPECT_EQ(std::system(shot.c_str()), 0);
 }
 
+// `m3p study --trace`: the same trial rows as the untraced study; every trial stores its phases and a
+// trace that is Chrome trace-event JSON; export writes one file per trial; merge keeps both; the
+// report gets its parallelism and throughput sections.
+TEST_F(StudyTest, TracedTrialsStoreTheirTraceAndPhasesAndTheSameRows) {
+  const fs::path out = Dir() / "traced";
+  const Result r = Run("study " + Write("small.yaml", kSmallStudy).string() + " --out " + out.string() +
+                       " --jobs 1 --no-pictures --trace");
+  ASSERT_EQ(r.code, 0) << r.out << r.err;
+  const fs::path db = out / "results.db";
+  ExpectSameTrials(Straight(), db);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trial_traces"), 6);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trial_phases WHERE phase = 'episode' AND instances = 1"), 6);
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trial_phases WHERE phase = 'replan' AND instances >= 1 AND "
+                      "work_s >= span_s AND span_s > 0 AND wall_s > 0"),
+            6);
+  // On one thread the work is the wall time (up to the clocks' rounding).
+  EXPECT_EQ(Count(db, "SELECT count(*) FROM trial_phases WHERE abs(work_s - wall_s) > 1e-6 + 1e-6 * wall_s"), 0);
+  EXPECT_GT(Count(db, "SELECT count(*) FROM studies WHERE trials_elapsed_s > 0"), 0);
+  {
+    store::ResultsDb open(db.string(), false);
+    const auto traces = open.Traces();
+    ASSERT_EQ(traces.size(), 6u);
+    for (const auto& [key, id, json] : traces) {
+      const nlohmann::json doc = nlohmann::json::parse(json);
+      std::set<std::string> phases;
+      for (const nlohmann::json& e : doc.at("traceEvents"))
+        if (e.value("cat", "") == "phase") phases.insert(e.at("name").get<std::string>());
+      EXPECT_TRUE(phases.count("episode") && phases.count("replan")) << key;
+      EXPECT_EQ(doc.at("otherData").at("trial_key").get<std::string>(), key);
+    }
+  }
+  const fs::path dir = Dir() / "traces";
+  const Result ex = Run("export " + db.string() + " --traces " + dir.string());
+  ASSERT_EQ(ex.code, 0) << ex.out << ex.err;
+  EXPECT_NE(ex.out.find("Wrote 6 task trace(s)"), std::string::npos) << ex.out;
+  int files = 0;
+  for (const fs::directory_entry& f : fs::directory_iterator(dir)) {
+    ++files;
+    EXPECT_NO_THROW((void)nlohmann::json::parse(ReadFile(f.path()))) << f.path();
+  }
+  EXPECT_EQ(files, 6);
+  const Result none = Run("export " + Straight().string() + " --traces " + (Dir() / "no_traces").string());
+  EXPECT_EQ(none.code, 0) << none.err;
+  EXPECT_NE(none.out.find("holds none"), std::string::npos) << none.out;
+  const fs::path merged = Dir() / "traced_merged.db";
+  const Result m = Run("merge " + merged.string() + " " + db.string());
+  ASSERT_EQ(m.code, 0) << m.err;
+  EXPECT_EQ(Count(merged, "SELECT count(*) FROM trial_traces"), 6);
+  EXPECT_EQ(Count(merged, "SELECT count(*) FROM trial_phases"), Count(db, "SELECT count(*) FROM trial_phases"));
+  const std::string report = ReadFile(out / "report" / "report.md");
+  EXPECT_NE(report.find("## Parallelism (task traces)"), std::string::npos);
+  EXPECT_NE(report.find("A representative replan"), std::string::npos);
+  EXPECT_NE(report.find("## Throughput"), std::string::npos);
+}
+
 // ---- In process: the pieces the command is made of ----
+
+// Known answers of the work-and-span model (study/trace_profile.hpp) on a hand-made two-thread trace:
+// a replan (0-100 us) holding a target ranking (0-20: two 10 us tasks on two threads) and a pipeline
+// (20-90: item 0's first stage 20 us then second-stage tasks of 20 and 10 us, item 1's first stage
+// 20 us then one of 35 us).
+TEST(TraceProfile, WorkAndSpanOfAHandMadeTrace) {
+  std::vector<trace::Event> events;
+  auto add = [&](const char* name, const char* cat, int thread, double b, double e, long long item = -1,
+                 long long task = -1) {
+    trace::Event ev;
+    ev.name = name;
+    ev.category = cat;
+    ev.thread = thread;
+    ev.begin_us = b;
+    ev.end_us = e;
+    if (item >= 0) {
+      ev.arg_names[ev.nargs] = "item";
+      ev.arg_values[ev.nargs++] = item;
+    }
+    if (task >= 0) {
+      ev.arg_names[ev.nargs] = "task";
+      ev.arg_values[ev.nargs++] = task;
+    }
+    events.push_back(ev);
+  };
+  add("replan", "phase", 0, 0, 100);
+  add("nbm3p.targets", "phase", 0, 0, 20);
+  add("nbm3p.targets", "task", 0, 0, 10);
+  add("nbm3p.targets", "task", 1, 0, 10);
+  add("nbm3p.candidates_and_rollouts", "phase", 0, 20, 90);
+  add("nbm3p.candidates_and_rollouts", "task", 0, 20, 40, 0);
+  add("nbm3p.candidates_and_rollouts", "task", 1, 20, 40, 1);
+  add("nbm3p.candidates_and_rollouts", "task", 1, 40, 60, 0, 0);
+  add("nbm3p.candidates_and_rollouts", "task", 0, 40, 50, 0, 1);
+  add("nbm3p.candidates_and_rollouts", "task", 0, 50, 85, 1, 0);
+  std::map<std::string, study::PhaseSummary> by;
+  for (const study::PhaseSummary& p : study::SummarizePhases(events)) by[p.name] = p;
+  ASSERT_EQ(by.size(), 3u);
+  // targets: serial 20 - 10 = 10 us; work 10 + 20; span 10 + 10.
+  EXPECT_NEAR(by["nbm3p.targets"].work_s, 30e-6, 1e-12);
+  EXPECT_NEAR(by["nbm3p.targets"].span_s, 20e-6, 1e-12);
+  EXPECT_EQ(by["nbm3p.targets"].tasks, 2);
+  // pipeline: its tasks cover 20-85, serial 5 us; work 5 + 105; span 5 + item 1's chain 20 + 35.
+  EXPECT_NEAR(by["nbm3p.candidates_and_rollouts"].work_s, 110e-6, 1e-12);
+  EXPECT_NEAR(by["nbm3p.candidates_and_rollouts"].span_s, 60e-6, 1e-12);
+  EXPECT_EQ(by["nbm3p.candidates_and_rollouts"].tasks, 5);
+  // replan: serial 10 us outside its children; work 10 + 30 + 110; span 10 + 20 + 60; wall 100.
+  EXPECT_NEAR(by["replan"].work_s, 150e-6, 1e-12);
+  EXPECT_NEAR(by["replan"].span_s, 90e-6, 1e-12);
+  EXPECT_NEAR(by["replan"].wall_s, 100e-6, 1e-12);
+  EXPECT_NEAR(by["replan"].parallelism(), 150.0 / 90.0, 1e-9);
+  EXPECT_EQ(study::SummarizePhases(events).front().name, "replan") << "by descending work (rows nest)";
+}
+
 
 TEST(Params, EveryParameterRoundTripsItsDefault) {
   const PlannerConfig defaults;

@@ -23,7 +23,7 @@ CREATE TABLE IF NOT EXISTS studies(
   host TEXT, cpu_model TEXT, cores INTEGER, compiler TEXT, build_type TEXT,
   command TEXT, jobs INTEGER, shard TEXT, trials_planned INTEGER, trials_run INTEGER,
   started_at TEXT NOT NULL, finished_at TEXT,
-  slurm_job_id TEXT, slurm_array_job_id TEXT, slurm_array_task_id TEXT);
+  slurm_job_id TEXT, slurm_array_job_id TEXT, slurm_array_task_id TEXT, trials_elapsed_s REAL);
 CREATE TABLE IF NOT EXISTS configurations(
   id INTEGER PRIMARY KEY, name TEXT NOT NULL, preset TEXT NOT NULL, fingerprint TEXT NOT NULL,
   overrides TEXT NOT NULL, UNIQUE(name, fingerprint));
@@ -300,6 +300,14 @@ void ResultsDb::Upgrade() {
       "doc TEXT NOT NULL, deterministic INTEGER NOT NULL, since_version INTEGER NOT NULL)");
   WriteColumnDocs(db_);
   db_.Exec(kTraceTablesSql);
+  {
+    bool has_elapsed = false;
+    {
+      Statement st = db_.Prepare("SELECT name FROM pragma_table_info('studies')");
+      while (st.Step()) has_elapsed = has_elapsed || st.Text(0) == "trials_elapsed_s";
+    }
+    if (!has_elapsed) db_.Exec("ALTER TABLE studies ADD COLUMN trials_elapsed_s REAL");
+  }
   db_.Exec("UPDATE meta SET value = '" + std::to_string(kSchemaVersion) + "' WHERE key = 'schema_version'");
   tx.Commit();
   schema_version_ = kSchemaVersion;
@@ -353,9 +361,10 @@ std::int64_t ResultsDb::BeginStudy(const StudyRunInfo& s) {
   return id;
 }
 
-void ResultsDb::FinishStudy(std::int64_t study_id, const std::string& finished_at, int trials_run) {
-  Statement st = db_.Prepare("UPDATE studies SET finished_at = ?, trials_run = ? WHERE id = ?");
-  st.Bind(1, finished_at).Bind(2, trials_run).Bind(3, study_id);
+void ResultsDb::FinishStudy(std::int64_t study_id, const std::string& finished_at, int trials_run,
+                            double trials_elapsed_s) {
+  Statement st = db_.Prepare("UPDATE studies SET finished_at = ?, trials_run = ?, trials_elapsed_s = ? WHERE id = ?");
+  st.Bind(1, finished_at).Bind(2, trials_run).Bind(3, trials_elapsed_s).Bind(4, study_id);
   st.Run();
 }
 

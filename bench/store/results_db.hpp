@@ -4,7 +4,8 @@
 //   meta            key/value: schema_version
 //   studies         one row per invocation of `m3p study` (a whole run, a shard, a resume): the
 //                   profile text and hash, git commit and dirty flag, host, CPU model, cores, compiler,
-//                   build type, how trials were run (jobs, threads), start and end time, Slurm ids
+//                   build type, how trials were run (jobs, threads), start and end time, the trials'
+//                   elapsed wall time (throughput), Slurm ids
 //   configurations  one row per planner configuration (name + fingerprint): preset, overrides, and
 //                   every parameter value (config_params)
 //   trials          one row per trial: its key, scenario, mission, kidnap, configuration, seed, threads,
@@ -40,7 +41,7 @@ namespace m3p::store {
 /// particle filter's columns to `trials`; version 3 (issue 22) the `trial_columns` table (every column's
 /// type, unit and doc, from store/trial_columns.hpp) and the columns declared since; version 4 (issue 21)
 /// the optimal bound's columns (oracle_*, competitive_ratio*); version 5 (issue 18) the trial_phases and
-/// trial_traces tables. Older databases stay readable and mergeable.
+/// trial_traces tables and studies.trials_elapsed_s. Older databases stay readable and mergeable.
 inline constexpr int kSchemaVersion = 5;
 
 using Blob = std::vector<unsigned char>;
@@ -138,7 +139,9 @@ class ResultsDb {
   Database& db() { return db_; }
 
   std::int64_t BeginStudy(const StudyRunInfo& info);
-  void FinishStudy(std::int64_t study_id, const std::string& finished_at, int trials_run);
+  /// `trials_elapsed_s`: the wall time from the first trial's start to the last one's end (the
+  /// study's throughput is trials_run / trials_elapsed_s; version 5).
+  void FinishStudy(std::int64_t study_id, const std::string& finished_at, int trials_run, double trials_elapsed_s);
   /// The id of the configuration (name, fingerprint), inserting it when new.
   std::int64_t EnsureConfiguration(const ConfigurationInfo& info);
   /// Keys of the trials stored for (profile hash, git commit): what --resume skips.

@@ -580,6 +580,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
   const std::optional<int> memory_mb = opt.trial_memory_mb ? opt.trial_memory_mb : profile.limits.trial_memory_mb;
   const bool traced = opt.trace || profile.trace;
   Progress progress(out, opt.progress_tty, opt.quiet, static_cast<int>(todo.size()));
+  const Clock::time_point trials_start = Clock::now();
   std::vector<Child> running;
   std::size_t next = 0;
   while (!summary.disk_full && ((next < todo.size() && !g_interrupted) || !running.empty())) {
@@ -637,6 +638,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
     while (!running.empty()) Collect(&running, profile.limits.trial_timeout_s, 250);
   }
   progress.End();
+  summary.trials_elapsed_s = std::chrono::duration<double>(Clock::now() - trials_start).count();
   summary.failed = progress.failed();
   summary.signal = g_interrupted;
   summary.interrupted = g_interrupted != 0;
@@ -645,7 +647,7 @@ RunSummary RunStudy(const StudyProfile& input_profile, const std::vector<Scenari
   if (summary.disk_full) return summary;  // nothing more can be written (finished_at stays NULL)
   if (!summary.interrupted && opt.pictures && profile.pictures)
     StorePictures(profile, scenarios, mine, db, summary.study_id, profile_hash, git.commit, out, opt.quiet);
-  db.FinishStudy(summary.study_id, store::UtcNow(), summary.run);
+  db.FinishStudy(summary.study_id, store::UtcNow(), summary.run, summary.trials_elapsed_s);
   return summary;
 }
 

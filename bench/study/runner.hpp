@@ -52,6 +52,7 @@ struct RunSummary {
   std::string disk_error;    ///< SQLite's message then
   int lost_in_flight = 0;    ///< trials running (or finished but not stored) when the disk filled
   std::int64_t study_id = 0;
+  double trials_elapsed_s = 0.0;  ///< from the first trial's start to the last one's end
 };
 
 /// Loads every scenario of the profile (once, in the parent).
