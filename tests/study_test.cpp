@@ -503,7 +503,7 @@ TEST_F(StudyTest, TracedTrialsStoreTheirTraceAndPhasesAndTheSameRows) {
   int files = 0;
   for (const fs::directory_entry& f : fs::directory_iterator(dir)) {
     ++files;
-    EXPECT_NO_THROW((void)nlohmann::json::parse(ReadFile(f.path()))) << f.path();
+    EXPECT_TRUE(nlohmann::json::accept(ReadFile(f.path()))) << f.path();
   }
   EXPECT_EQ(files, 6);
   const Result none = Run("export " + Straight().string() + " --traces " + (Dir() / "no_traces").string());

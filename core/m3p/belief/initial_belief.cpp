@@ -38,26 +38,40 @@ bool FreePointInCell(const CollisionMap& map, double robot_radius_m, const Initi
 }  // namespace
 
 std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
-                                     std::uint64_t seed, std::size_t* lattice_poses) {
+                                     std::uint64_t seed, std::size_t* lattice_poses, const Executor& ex) {
   Rng rng(seed, StreamPurpose::kLattice);
   const double ox = rng.Uniform(0.0, params.spacing_m);
   const double oy = rng.Uniform(0.0, params.spacing_m);
   const double oth = rng.Uniform(0.0, params.heading_step_rad);
   const Bounds& b = map.bounds();
   const int nh = std::max(1, static_cast<int>(std::round(2.0 * kPi / params.heading_step_rad)));
-  std::vector<Pose> out;
-  std::size_t count = 0;
-  for (double y = b.y_min + oy; y <= b.y_max; y += params.spacing_m) {
-    for (double x = b.x_min + ox; x <= b.x_max; x += params.spacing_m) {
-      count += nh;
-      Vec2 c(x, y);
+  // The lattice's coordinates, by the same running sums as a row-by-row walk (so that the poses are
+  // the same to the last bit); then, row by row in parallel, the free cell centres, and the poses
+  // written in parallel into their places (prefix sums of the rows' counts: lattice order).
+  std::vector<double> xs, ys;
+  for (double y = b.y_min + oy; y <= b.y_max; y += params.spacing_m) ys.push_back(y);
+  for (double x = b.x_min + ox; x <= b.x_max; x += params.spacing_m) xs.push_back(x);
+  trace::Span span("algorithm1.lattice");
+  span.Arg("cells", static_cast<long long>(xs.size() * ys.size()));
+  std::vector<std::vector<Vec2>> centres(ys.size());
+  ex.ForEach(ys.size(), 1, [&](std::size_t r) {
+    for (double x : xs) {
+      Vec2 c(x, ys[r]);
       if (!map.IsDiskFree(c, robot_radius_m)) {
         if (params.wall_subcells <= 0 || !FreePointInCell(map, robot_radius_m, params, &c)) continue;
       }
-      for (int k = 0; k < nh; ++k) out.emplace_back(c[0], c[1], WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
+      centres[r].push_back(c);
     }
-  }
-  if (lattice_poses) *lattice_poses = count;
+  });
+  std::vector<std::size_t> first(ys.size() + 1, 0);
+  for (std::size_t r = 0; r < ys.size(); ++r) first[r + 1] = first[r] + centres[r].size() * static_cast<std::size_t>(nh);
+  std::vector<Pose> out(first.back());  // Eigen's fixed-size vectors are left uninitialised: written below
+  ex.ForEach(ys.size(), 1, [&](std::size_t r) {
+    Pose* p = out.data() + first[r];
+    for (const Vec2& c : centres[r])
+      for (int k = 0; k < nh; ++k) *p++ = Pose(c[0], c[1], WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
+  });
+  if (lattice_poses) *lattice_poses = xs.size() * ys.size() * static_cast<std::size_t>(nh);
   return out;
 }
 
@@ -66,7 +80,7 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
                                           const InitialBeliefParams& params, std::uint64_t seed, const SenseFn& sense,
                                           const Executor& ex) {
   InitialBeliefResult result;
-  const std::vector<Pose> samples = SampleLatticePoses(map, robot_radius_m, params, seed, &result.lattice_poses);
+  const std::vector<Pose> samples = SampleLatticePoses(map, robot_radius_m, params, seed, &result.lattice_poses, ex);
   result.samples = samples.size();
 
   Mat3 sigma0 = Mat3::Zero();

@@ -64,9 +64,11 @@ struct InitialBeliefResult {
 /// Returns the robot's observation number `iteration` (0, 1, ...) while it stands still.
 using SenseFn = std::function<void(int iteration, std::vector<LandmarkObservation>* z)>;
 
-/// Step 1: the valid lattice poses, in lattice order.
+/// Step 1: the valid lattice poses, in lattice order (rows of the lattice run through `ex`; the poses
+/// are the same at any thread count).
 std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
-                                     std::uint64_t seed, std::size_t* lattice_poses = nullptr);
+                                     std::uint64_t seed, std::size_t* lattice_poses = nullptr,
+                                     const Executor& ex = Serial());
 
 InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_radius_m, const LandmarkSensor& sensor,
                                           const UnicycleModel& motion, const GmmParams& gmm,
