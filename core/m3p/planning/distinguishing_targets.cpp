@@ -20,18 +20,20 @@ Pose TransportPose(const Pose& from, const Pose& to, const Pose& v) {
 
 namespace {
 
-// The observations of `x` that are certain enough to compare: those not within the range tolerance
-// of the range limit (a landmark there may or may not be seen from an estimated pose).
-void ComparableView(const LandmarkSensor& sensor, const Pose& x, double range_tolerance_m,
-                    std::vector<LandmarkObservation>* out) {
-  sensor.Observe(x, out);
+// A pose's noise-free view, as the comparison reads it: every observation out to the full range
+// (`full`), and those certain enough to compare (`comparable`): not within the range tolerance of the
+// range limit or of the near limit (a landmark there may or may not be seen from an estimated pose).
+struct View {
+  std::vector<LandmarkObservation> full, comparable;
+};
+
+void ViewOf(const LandmarkSensor& sensor, const Pose& x, double range_tolerance_m, View* out) {
+  sensor.Observe(x, &out->full);
   const double limit = sensor.params().range_m - range_tolerance_m;
   const SensorParams& sp = sensor.params();
-  out->erase(std::remove_if(out->begin(), out->end(),
-                            [&](const LandmarkObservation& o) {
-                              return o.range_m > limit || sp.NearTheNearLimit(o.range_m, range_tolerance_m);
-                            }),
-             out->end());
+  out->comparable.clear();
+  for (const LandmarkObservation& o : out->full)
+    if (!(o.range_m > limit || sp.NearTheNearLimit(o.range_m, range_tolerance_m))) out->comparable.push_back(o);
 }
 
 // Observations of `x` out to the full range (a landmark of the other view may be matched by one
@@ -100,18 +102,24 @@ std::vector<char> ReachableNodes(const UniquenessGraph& graph, const Models& mod
 
 }  // namespace
 
+namespace {
+
+// Each view's certain observations must be explained by the other view's observations (seen out to
+// the full range), and the other way round.
+bool Differ(const View& a, const View& b, double range_tol, double bearing_tol) {
+  return !Matches(a.comparable, b.full, range_tol, bearing_tol) || !Matches(b.comparable, a.full, range_tol, bearing_tol);
+}
+
+}  // namespace
+
 bool ViewsDiffer(const LandmarkSensor& sensor, const Pose& a, const Pose& b, const DistinguishParams& params,
                  double extra_m, double extra_rad) {
-  // Each view's certain observations must be explained by the other view's observations (seen out to
-  // the full range), and the other way round.
   const double range_tol = params.range_tolerance_m + extra_m;
   const double bearing_tol = params.bearing_tolerance_rad + extra_rad;
-  thread_local std::vector<LandmarkObservation> ca, cb, fa, fb;
-  ComparableView(sensor, a, range_tol, &ca);
-  ComparableView(sensor, b, range_tol, &cb);
-  sensor.Observe(a, &fa);
-  sensor.Observe(b, &fb);
-  return !Matches(ca, fb, range_tol, bearing_tol) || !Matches(cb, fa, range_tol, bearing_tol);
+  thread_local View va, vb;
+  ViewOf(sensor, a, range_tol, &va);
+  ViewOf(sensor, b, range_tol, &vb);
+  return Differ(va, vb, range_tol, bearing_tol);
 }
 
 std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& belief, const UniquenessGraph& graph,
@@ -132,6 +140,7 @@ std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& b
   ex.ForEach(m, 1, [&](std::size_t i) {
     std::vector<int> order(n);
     std::vector<Scored> scored;
+    View node_view, twin_view;
     const Pose& mu = belief[i].g.mean;
     std::iota(order.begin(), order.end(), 0);
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) {
@@ -149,12 +158,17 @@ std::vector<std::vector<int>> RankDistinguishingTargets(const GaussianMixture& b
       const double d2 = (Position(graph.node(v)) - Position(mu)).squaredNorm();
       if (d2 < targets.min_target_distance_m * targets.min_target_distance_m) continue;
       if (skip && std::binary_search(skip->begin(), skip->end(), v)) continue;
+      // The node's own view once; each twin's once (ViewsDiffer's comparison, without observing the
+      // node again for every mode).
+      ViewOf(*models.sensor, graph.node(v), params.range_tolerance_m, &node_view);
       double w = 0.0;
       for (std::size_t j = 0; j < m; ++j) {
         if (j == i) continue;
         const Pose vj = TransportPose(mu, belief[j].g.mean, graph.node(v));
         if (!models.IsFree(vj)) continue;
-        if (ViewsDiffer(*models.sensor, graph.node(v), vj, params)) w += belief[j].weight / total;
+        ViewOf(*models.sensor, vj, params.range_tolerance_m, &twin_view);
+        if (Differ(node_view, twin_view, params.range_tolerance_m, params.bearing_tolerance_rad))
+          w += belief[j].weight / total;
       }
       if (w > 0.0) scored.push_back({w, d2, v});
     }
