@@ -8,6 +8,7 @@
 #include <tbb/task_arena.h>
 #include <tbb/task_group.h>
 #include <algorithm>
+#include <atomic>
 #include <chrono>
 
 #include "m3p/common/trace.hpp"
@@ -67,32 +68,42 @@ void TbbExecutor::Pipeline(std::size_t n, const FirstStage& first, const SecondS
   }
   using Clock = std::chrono::steady_clock;
   const char* phase = trace::Enabled() ? trace::CurrentPhase() : "";
+  // First stages first: `threads_` loops take the items in order from one counter, each running an
+  // item's first stage, handing its second-stage tasks to the group, and taking the next item; a
+  // thread with no item left takes the tasks (the oldest first: TBB steals from the cold end). So every
+  // first stage (an RRT*, the long pieces) starts as early as the threads allow and the short rollouts
+  // fill the end. (Spawning every first stage as a task instead lets a thread run its item's rollouts
+  // before it starts another first stage.)
   impl_->arena.execute([&] {
     tbb::task_group group;
-    for (std::size_t j = 0; j < n; ++j) {
-      group.run([&, j] {
-        const Clock::time_point t0 = Clock::now();
-        std::size_t tasks = 0;
-        {
+    std::atomic<std::size_t> next{0};
+    auto item = [&](std::size_t j) {
+      const Clock::time_point t0 = Clock::now();
+      std::size_t tasks = 0;
+      {
+        trace::Span span(phase, "task");
+        span.Arg("item", static_cast<long long>(j));
+        tasks = first(j);
+      }
+      if (times) {
+        times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
+        times->second_s[j].assign(tasks, 0.0);  // item j's own slots, before its tasks exist
+      }
+      for (std::size_t t = 0; t < tasks; ++t) {
+        group.run([&, j, t] {
+          const Clock::time_point t1 = Clock::now();
           trace::Span span(phase, "task");
-          span.Arg("item", static_cast<long long>(j));
-          tasks = first(j);
-        }
-        if (times) {
-          times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
-          times->second_s[j].assign(tasks, 0.0);  // item j's own slots, before its tasks exist
-        }
-        for (std::size_t t = 0; t < tasks; ++t) {
-          group.run([&, j, t] {
-            const Clock::time_point t1 = Clock::now();
-            trace::Span span(phase, "task");
-            span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
-            second(j, t);
-            if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
-          });
-        }
+          span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
+          second(j, t);
+          if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
+        });
+      }
+    };
+    const std::size_t loops = std::min<std::size_t>(static_cast<std::size_t>(threads_), n);
+    for (std::size_t w = 0; w < loops; ++w)
+      group.run([&] {
+        for (std::size_t j = next.fetch_add(1); j < n; j = next.fetch_add(1)) item(j);
       });
-    }
     group.wait();
   });
 }
