@@ -380,6 +380,60 @@ TEST(Pipeline, RunsEveryTaskOnceAfterItsFirstStage) {
   }
 }
 
+// Algorithm 1's prefilter predicts a lattice cell's landmarks once per position and applies the field
+// of view per heading (LandmarkSensor::PreparePosition / PredictVisibleAt): the same predictions as
+// PredictVisible for every pose and margin, on real worlds, with the omnidirectional sensor and a
+// limited field of view; and the lattice is the same at any thread count.
+TEST(Algorithm1, TwoStagePredictionEqualsPredictVisible) {
+  int compared = 0, maybes = 0, nonempty = 0;
+  for (const char* name : {"six_corridor", "rooms:8", "office:10001"}) {
+    const Scenario sc = LoadScenario(name);
+    const PlannerConfig config;
+    const RecoveryWorld world(sc, config, 1);
+    const LandmarkSensor& omni = *world.models().sensor;
+    SensorParams limited_params = omni.params();
+    limited_params.half_fov_rad = DegToRad(60);
+    const LandmarkSensor limited(omni.landmarks(), limited_params, omni.map());
+    const Bounds& b = omni.map().bounds();
+    Rng rng(StreamKey(18, StreamPurpose::kMonteCarlo));
+    LandmarkSensor::PositionView view;
+    std::vector<PredictedLandmark> one, two;
+    for (const LandmarkSensor* sensor : {&omni, &limited}) {
+      for (int k = 0; k < 400; ++k) {
+        const Vec2 p(rng.Uniform(b.x_min, b.x_max), rng.Uniform(b.y_min, b.y_max));
+        for (double margin_m : {0.0, 0.02, 0.1, 0.4, 5.0}) {
+          sensor->PreparePosition(p, margin_m, &view);
+          for (double margin_rad : {0.0, 0.05, 0.3}) {
+            for (int h = 0; h < 4; ++h) {
+              const double heading = rng.Uniform(-kPi, kPi);
+              sensor->PredictVisible(Pose(p.x(), p.y(), heading), margin_m, margin_rad, &one);
+              sensor->PredictVisibleAt(view, heading, margin_rad, &two);
+              ASSERT_EQ(one.size(), two.size()) << name << " at " << p.transpose() << " margin " << margin_m;
+              for (std::size_t i = 0; i < one.size(); ++i) {
+                EXPECT_EQ(one[i].landmark, two[i].landmark);
+                EXPECT_EQ(one[i].id, two[i].id);
+                EXPECT_EQ(one[i].visibility, two[i].visibility);
+                maybes += one[i].visibility == Visibility::kMaybe;
+              }
+              nonempty += !one.empty();
+              ++compared;
+            }
+          }
+        }
+      }
+    }
+    const InitialBeliefParams params;
+    const TbbExecutor two_threads(2);
+    EXPECT_EQ(SampleLatticePoses(omni.map(), sc.robot_radius_m, params, 5, nullptr),
+              SampleLatticePoses(omni.map(), sc.robot_radius_m, params, 5, nullptr, two_threads))
+        << name;
+  }
+  std::printf("compared %d, non-empty %d, maybe entries %d\n", compared, nonempty, maybes);
+  // The corpus exercises both answers (not only empty predictions).
+  EXPECT_GT(nonempty, compared / 4);
+  EXPECT_GT(maybes, 100);
+}
+
 // The native RRT* backend: solves the rooms world's kidnap-to-target problems, every motion of the
 // path valid for the planning radius (or the bare radius near the start), the path starts at the
 // start and ends within the goal tolerance, and the same key gives the same path.

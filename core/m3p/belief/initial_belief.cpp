@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 
+#include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/rng.hpp"
 
 namespace m3p {
@@ -88,31 +90,60 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
   sigma0(2, 2) = params.sigma_heading_rad * params.sigma_heading_rad;
 
   std::vector<LandmarkObservation> z;
-  sense(0, &z);
+  {
+    trace::Span sense_span("algorithm1.sense");
+    sense(0, &z);
+  }
 
   // Prefilter: the likelihood at each sample's prior, without updating it.
-  std::vector<double> score(samples.size());
+  // Left uninitialised (every slot is written below): zeroing half a million doubles first cost 9 ms
+  // of page faults on one thread at rooms:256; the prefilter's threads now take them.
+  const std::unique_ptr<double[]> score(new double[samples.size()]);
   {
     trace::Span prefilter_span("algorithm1.prefilter");
     prefilter_span.Arg("samples", static_cast<long long>(samples.size()));
-    ex.ForEach(samples.size(), params.parallel_grain, [&](std::size_t i) {
-      Gaussian g{samples[i], sigma0};
-      score[i] = -0.5 * UpdateWithObservations(sensor, z, gmm.measurement, &g, /*update_state=*/false).mahalanobis_sq;
+    // The lattice lists a cell's headings one after another: what the prediction of visible landmarks
+    // does not owe to the heading (reach, distance and occlusion rules) is done once per position
+    // (LandmarkSensor::PreparePosition), the field of view per sample: the same predictions as
+    // UpdateWithObservations makes, so the same scores.
+    const VisibilityMargins margins = MarginsFor(sigma0, gmm.measurement);
+    ex.ForRange(samples.size(), params.parallel_grain, [&](std::size_t begin, std::size_t end) {
+      LandmarkSensor::PositionView view;
+      std::vector<PredictedLandmark> predicted;
+      bool prepared = false;
+      for (std::size_t i = begin; i < end; ++i) {
+        const Vec2 p = Position(samples[i]);
+        if (!prepared || p.x() != view.p.x() || p.y() != view.p.y()) {
+          sensor.PreparePosition(p, margins.position_m, &view);
+          prepared = true;
+        }
+        sensor.PredictVisibleAt(view, samples[i][2], margins.heading_rad, &predicted);
+        Gaussian g{samples[i], sigma0};
+        score[i] = -0.5 * UpdateWithPredictions(sensor, z, gmm.measurement, predicted, &g, /*update_state=*/false)
+                              .mahalanobis_sq;
+      }
     });
   }
-  double best = -std::numeric_limits<double>::infinity();
-  for (double s : score) best = std::max(best, s);
-  std::vector<Mode> modes;
-  for (std::size_t i = 0; i < samples.size(); ++i) {
-    if (score[i] < best - params.prefilter_log_ratio) continue;
-    Mode m;
-    m.g = Gaussian{samples[i], sigma0};
-    m.weight = 1.0;
-    m.label = static_cast<int>(i);
-    modes.push_back(m);
-  }
-  result.prefilter_survivors = modes.size();
-  GaussianMixture belief(std::move(modes));
+  // The prefilter's survivors, each a mode with the prior covariance.
+  GaussianMixture belief = [&] {
+    trace::Span select_span("algorithm1.select");
+    double best = -std::numeric_limits<double>::infinity();
+    for (std::size_t i = 0; i < samples.size(); ++i) best = std::max(best, score[i]);
+    std::size_t survivors = 0;
+    for (std::size_t i = 0; i < samples.size(); ++i) survivors += score[i] >= best - params.prefilter_log_ratio;
+    std::vector<Mode> modes;
+    modes.reserve(survivors);
+    for (std::size_t i = 0; i < samples.size(); ++i) {
+      if (score[i] < best - params.prefilter_log_ratio) continue;
+      Mode m;
+      m.g = Gaussian{samples[i], sigma0};
+      m.weight = 1.0;
+      m.label = static_cast<int>(i);
+      modes.push_back(m);
+    }
+    result.prefilter_survivors = modes.size();
+    return GaussianMixture(std::move(modes));
+  }();
 
   GmmParams inner = gmm;
   inner.measurement.iterations = std::max(1, params.iekf_iterations);

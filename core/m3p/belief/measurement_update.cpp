@@ -103,11 +103,17 @@ double IteratedBatchUpdate(const LandmarkSensor& sensor, const std::vector<Landm
 
 MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                       const MeasurementUpdateParams& params, Gaussian* g, bool update_state) {
-  MeasurementFit fit;
   const VisibilityMargins margins = MarginsFor(g->cov, params);
   thread_local std::vector<PredictedLandmark> predicted;
-  thread_local std::vector<Association> assoc;
   sensor.PredictVisible(g->mean, margins.position_m, margins.heading_rad, &predicted);
+  return UpdateWithPredictions(sensor, z, params, predicted, g, update_state);
+}
+
+MeasurementFit UpdateWithPredictions(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                                     const MeasurementUpdateParams& params,
+                                     const std::vector<PredictedLandmark>& predicted, Gaussian* g, bool update_state) {
+  MeasurementFit fit;
+  thread_local std::vector<Association> assoc;
   AssociateById(sensor, z, predicted, *g, params.gate_mahalanobis_sq, &assoc);
   CountAssociations(predicted, assoc, static_cast<int>(z.size()), &fit);
 

@@ -97,6 +97,12 @@ inline double ChargedMahalanobisSq(const MeasurementFit& fit, const MeasurementU
 /// Predicts, associates and (when `update_state`) updates g with z. Returns the fit.
 MeasurementFit UpdateWithObservations(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                       const MeasurementUpdateParams& params, Gaussian* g, bool update_state = true);
+/// UpdateWithObservations with the landmarks already predicted for g (PredictVisible with
+/// MarginsFor(g->cov, params), or its two-stage form: LandmarkSensor::PredictVisibleAt).
+MeasurementFit UpdateWithPredictions(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
+                                     const MeasurementUpdateParams& params,
+                                     const std::vector<PredictedLandmark>& predicted, Gaussian* g,
+                                     bool update_state = true);
 
 /// Smoothing kernel of a particle's likelihood: the particle x stands for N(x, diag(sigma_m^2,
 /// sigma_m^2, sigma_rad^2)). Zero is the textbook point particle.

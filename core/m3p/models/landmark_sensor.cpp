@@ -160,6 +160,95 @@ void LandmarkSensor::ObserveNoisy(const Pose& x, Rng& rng, std::vector<LandmarkO
   }
 }
 
+bool LandmarkSensor::OcclusionAllows(const Vec2& p, int i, double margin_m, Visibility* vis_out) const {
+  Visibility& vis = *vis_out;
+  const Vec2 l = landmarks_[i].position;
+  const std::vector<Occluder>& occ = occluders_[i];
+  if (!occ.empty()) {
+    const bool centre_clear = !CrossesAny(p, SightEnd(p, l), occ);
+    if (margin_m <= 0.0) {
+      if (!centre_clear) return false;
+    } else if (centre_clear) {
+      // Certain only if no occluder reaches into the cone of sight lines from the disk of radius
+      // margin_m around p to l: at fraction t along the line the cone is margin_m * (1 - t) wide.
+      // The line is cut into four pieces, each tested against the cone's width at its start.
+      const Vec2 end = SightEnd(p, l);
+      const Vec2 lo = p.cwiseMin(end).array() - margin_m, hi = p.cwiseMax(end).array() + margin_m;
+      for (const Occluder& o : occ) {
+        if (o.hi.x() < lo.x() || o.lo.x() > hi.x() || o.hi.y() < lo.y() || o.lo.y() > hi.y()) continue;
+        if (SegmentSegmentDistance(p, end, o.a, o.b) >= margin_m) continue;
+        for (int k = 0; k < 4 && vis == Visibility::kYes; ++k) {
+          const double t0 = 0.25 * k, t1 = 0.25 * (k + 1);
+          if (SegmentSegmentDistance(p + t0 * (end - p), p + t1 * (end - p), o.a, o.b) < margin_m * (1.0 - t0))
+            vis = Visibility::kMaybe;
+        }
+        if (vis != Visibility::kYes) break;
+      }
+    } else {
+      // Blocked at the mean. The boundary of the region from which l is visible consists of
+      // pieces of occluder edges and of shadow rays (from each occluder vertex, pointing away
+      // from l). If none of them comes within margin_m of p, the whole disk around p is in shadow.
+      const double reach = p_.range_m + 2.0 * max_margin_m_;
+      bool certain = true;
+      for (const Occluder& o : occ) {
+        if (PointSegmentDistance(p, o.a, o.b) < margin_m) {
+          certain = false;
+          break;
+        }
+        for (const Vec2& v : {o.a, o.b}) {
+          const Vec2 away = v - l;
+          const double n = away.norm();
+          if (n <= 1e-12) continue;
+          if (PointSegmentDistance(p, v, v + away * (reach / n)) < margin_m) {
+            certain = false;
+            break;
+          }
+        }
+        if (!certain) break;
+      }
+      if (certain) return false;
+      vis = Visibility::kMaybe;
+    }
+  }
+  return true;
+}
+
+void LandmarkSensor::PreparePosition(const Vec2& p, double margin_m, PositionView* out) const {
+  out->entries.clear();
+  margin_m = std::clamp(margin_m, 0.0, max_margin_m_);
+  out->p = p;
+  out->margin_m = margin_m;
+  ForEachNear(p, p_.range_m + margin_m, [&](int i, double dist) {
+    if (dist <= 1e-9 || dist < p_.min_range_m - margin_m) return;
+    Visibility vis =
+        dist < p_.range_m - margin_m && !p_.NearTheNearLimit(dist, margin_m) ? Visibility::kYes : Visibility::kMaybe;
+    if (!OcclusionAllows(p, i, margin_m, &vis)) return;
+    const Vec2 d = landmarks_[i].position - p;
+    out->entries.push_back({i, vis, dist, std::atan2(d.y(), d.x())});
+  });
+}
+
+void LandmarkSensor::PredictVisibleAt(const PositionView& view, double heading, double margin_rad,
+                                      std::vector<PredictedLandmark>* out) const {
+  out->clear();
+  const double margin_m = view.margin_m;
+  for (const PositionView::Entry& e : view.entries) {
+    Visibility vis = e.visibility;
+    if (p_.half_fov_rad < kPi) {
+      // PredictVisible's field-of-view rule (the same expressions, so the same decisions).
+      if (margin_m >= e.dist) {
+        vis = Visibility::kMaybe;
+      } else {
+        const double off = std::abs(WrapAngle(e.bearing - heading));
+        const double slack = margin_rad + std::asin(margin_m / e.dist);
+        if (off > p_.half_fov_rad + slack) continue;
+        if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
+      }
+    }
+    out->push_back({e.landmark, landmarks_[e.landmark].id, vis});
+  }
+}
+
 void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double margin_rad,
                                     std::vector<PredictedLandmark>* out) const {
   out->clear();
@@ -185,53 +274,7 @@ void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double ma
         if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
       }
     }
-    const std::vector<Occluder>& occ = occluders_[i];
-    if (!occ.empty()) {
-      const bool centre_clear = !CrossesAny(p, SightEnd(p, l), occ);
-      if (margin_m <= 0.0) {
-        if (!centre_clear) return;
-      } else if (centre_clear) {
-        // Certain only if no occluder reaches into the cone of sight lines from the disk of radius
-        // margin_m around p to l: at fraction t along the line the cone is margin_m * (1 - t) wide.
-        // The line is cut into four pieces, each tested against the cone's width at its start.
-        const Vec2 end = SightEnd(p, l);
-        const Vec2 lo = p.cwiseMin(end).array() - margin_m, hi = p.cwiseMax(end).array() + margin_m;
-        for (const Occluder& o : occ) {
-          if (o.hi.x() < lo.x() || o.lo.x() > hi.x() || o.hi.y() < lo.y() || o.lo.y() > hi.y()) continue;
-          if (SegmentSegmentDistance(p, end, o.a, o.b) >= margin_m) continue;
-          for (int k = 0; k < 4 && vis == Visibility::kYes; ++k) {
-            const double t0 = 0.25 * k, t1 = 0.25 * (k + 1);
-            if (SegmentSegmentDistance(p + t0 * (end - p), p + t1 * (end - p), o.a, o.b) < margin_m * (1.0 - t0))
-              vis = Visibility::kMaybe;
-          }
-          if (vis != Visibility::kYes) break;
-        }
-      } else {
-        // Blocked at the mean. The boundary of the region from which l is visible consists of
-        // pieces of occluder edges and of shadow rays (from each occluder vertex, pointing away
-        // from l). If none of them comes within margin_m of p, the whole disk around p is in shadow.
-        const double reach = p_.range_m + 2.0 * max_margin_m_;
-        bool certain = true;
-        for (const Occluder& o : occ) {
-          if (PointSegmentDistance(p, o.a, o.b) < margin_m) {
-            certain = false;
-            break;
-          }
-          for (const Vec2& v : {o.a, o.b}) {
-            const Vec2 away = v - l;
-            const double n = away.norm();
-            if (n <= 1e-12) continue;
-            if (PointSegmentDistance(p, v, v + away * (reach / n)) < margin_m) {
-              certain = false;
-              break;
-            }
-          }
-          if (!certain) break;
-        }
-        if (certain) return;
-        vis = Visibility::kMaybe;
-      }
-    }
+    if (!OcclusionAllows(p, i, margin_m, &vis)) return;
     out->push_back({i, landmarks_[i].id, vis});
   });
   // ForEachNear visits landmarks in ascending index: *out is sorted by landmark.

@@ -104,7 +104,31 @@ class LandmarkSensor {
   /// `margin_rad` on heading. Landmarks that are certainly invisible are omitted.
   void PredictVisible(const Pose& mean, double margin_m, double margin_rad, std::vector<PredictedLandmark>* out) const;
 
+  /// PredictVisible in two stages, for many headings at one position (Algorithm 1's lattice has a
+  /// cell's headings in a row): what does not depend on the heading (the landmarks in reach, their
+  /// distance rule and their occlusion with the margin), once per position; then the field-of-view
+  /// rule per heading. PredictVisibleAt(view, heading, margin_rad) equals PredictVisible((p, heading),
+  /// margin_m, margin_rad) for the view of (p, margin_m) (tested).
+  struct PositionView {
+    struct Entry {
+      int landmark = 0;
+      Visibility visibility = Visibility::kYes;  ///< by distance and occlusion
+      double dist = 0.0;
+      double bearing = 0.0;  ///< atan2 of the landmark from p (world frame)
+    };
+    Vec2 p = Vec2::Zero();
+    double margin_m = 0.0;  ///< clamped as PredictVisible clamps it
+    std::vector<Entry> entries;  ///< ascending landmark index
+  };
+  void PreparePosition(const Vec2& p, double margin_m, PositionView* out) const;
+  void PredictVisibleAt(const PositionView& view, double heading, double margin_rad,
+                        std::vector<PredictedLandmark>* out) const;
+
  private:
+  /// The occlusion rule of PredictVisible for landmark i from p with position margin `margin_m`:
+  /// false when the landmark is certainly hidden; otherwise *vis is lowered to kMaybe where a sight
+  /// line from within the margin may be cut (never raised).
+  bool OcclusionAllows(const Vec2& p, int i, double margin_m, Visibility* vis) const;
   template <typename Fn>
   void ForEachNear(const Vec2& p, double radius, Fn&& fn) const;
   bool LineOfSight(const Vec2& p, int index) const;
