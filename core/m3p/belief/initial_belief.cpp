@@ -39,41 +39,63 @@ bool FreePointInCell(const CollisionMap& map, double robot_radius_m, const Initi
 
 }  // namespace
 
-std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
-                                     std::uint64_t seed, std::size_t* lattice_poses, const Executor& ex) {
+namespace {
+
+// The valid lattice as cells: the free cell centres in lattice order and the headings every cell
+// carries (pose i is (centres[i / nh], headings[i % nh])), so that Algorithm 1 never materialises the
+// poses (at rooms:256, 12 MB whose page faults alone cost more than the collision checks).
+struct LatticeCells {
+  std::vector<Vec2> centres;
+  std::vector<double> headings;
+  std::size_t lattice_poses = 0;  ///< every lattice pose, valid or not
+  std::size_t size() const { return centres.size() * headings.size(); }
+  Pose pose(std::size_t i) const {
+    const Vec2& c = centres[i / headings.size()];
+    return Pose(c[0], c[1], headings[i % headings.size()]);
+  }
+};
+
+LatticeCells BuildLatticeCells(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
+                               std::uint64_t seed, const Executor& ex) {
   Rng rng(seed, StreamPurpose::kLattice);
   const double ox = rng.Uniform(0.0, params.spacing_m);
   const double oy = rng.Uniform(0.0, params.spacing_m);
   const double oth = rng.Uniform(0.0, params.heading_step_rad);
   const Bounds& b = map.bounds();
   const int nh = std::max(1, static_cast<int>(std::round(2.0 * kPi / params.heading_step_rad)));
+  LatticeCells cells;
+  for (int k = 0; k < nh; ++k) cells.headings.push_back(WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
   // The lattice's coordinates, by the same running sums as a row-by-row walk (so that the poses are
-  // the same to the last bit); then, row by row in parallel, the free cell centres, and the poses
-  // written in parallel into their places (prefix sums of the rows' counts: lattice order).
+  // the same to the last bit); then, row by row in parallel, the free cell centres, joined in order.
   std::vector<double> xs, ys;
   for (double y = b.y_min + oy; y <= b.y_max; y += params.spacing_m) ys.push_back(y);
   for (double x = b.x_min + ox; x <= b.x_max; x += params.spacing_m) xs.push_back(x);
   trace::Span span("algorithm1.lattice");
   span.Arg("cells", static_cast<long long>(xs.size() * ys.size()));
-  std::vector<std::vector<Vec2>> centres(ys.size());
+  std::vector<std::vector<Vec2>> rows(ys.size());
   ex.ForEach(ys.size(), 1, [&](std::size_t r) {
     for (double x : xs) {
       Vec2 c(x, ys[r]);
       if (!map.IsDiskFree(c, robot_radius_m)) {
         if (params.wall_subcells <= 0 || !FreePointInCell(map, robot_radius_m, params, &c)) continue;
       }
-      centres[r].push_back(c);
+      rows[r].push_back(c);
     }
   });
-  std::vector<std::size_t> first(ys.size() + 1, 0);
-  for (std::size_t r = 0; r < ys.size(); ++r) first[r + 1] = first[r] + centres[r].size() * static_cast<std::size_t>(nh);
-  std::vector<Pose> out(first.back());  // Eigen's fixed-size vectors are left uninitialised: written below
-  ex.ForEach(ys.size(), 1, [&](std::size_t r) {
-    Pose* p = out.data() + first[r];
-    for (const Vec2& c : centres[r])
-      for (int k = 0; k < nh; ++k) *p++ = Pose(c[0], c[1], WrapAngle(-kPi + oth + k * (2.0 * kPi / nh)));
-  });
-  if (lattice_poses) *lattice_poses = xs.size() * ys.size() * static_cast<std::size_t>(nh);
+  for (const std::vector<Vec2>& row : rows) cells.centres.insert(cells.centres.end(), row.begin(), row.end());
+  cells.lattice_poses = xs.size() * ys.size() * static_cast<std::size_t>(nh);
+  return cells;
+}
+
+}  // namespace
+
+std::vector<Pose> SampleLatticePoses(const CollisionMap& map, double robot_radius_m, const InitialBeliefParams& params,
+                                     std::uint64_t seed, std::size_t* lattice_poses, const Executor& ex) {
+  const LatticeCells cells = BuildLatticeCells(map, robot_radius_m, params, seed, ex);
+  std::vector<Pose> out;
+  out.reserve(cells.size());
+  for (std::size_t i = 0; i < cells.size(); ++i) out.push_back(cells.pose(i));
+  if (lattice_poses) *lattice_poses = cells.lattice_poses;
   return out;
 }
 
@@ -82,8 +104,10 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
                                           const InitialBeliefParams& params, std::uint64_t seed, const SenseFn& sense,
                                           const Executor& ex) {
   InitialBeliefResult result;
-  const std::vector<Pose> samples = SampleLatticePoses(map, robot_radius_m, params, seed, &result.lattice_poses, ex);
-  result.samples = samples.size();
+  const LatticeCells cells = BuildLatticeCells(map, robot_radius_m, params, seed, ex);
+  result.lattice_poses = cells.lattice_poses;
+  const std::size_t n_samples = cells.size();
+  result.samples = n_samples;
 
   Mat3 sigma0 = Mat3::Zero();
   sigma0(0, 0) = sigma0(1, 1) = params.sigma_position_m * params.sigma_position_m;
@@ -98,29 +122,28 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
   // Prefilter: the likelihood at each sample's prior, without updating it.
   // Left uninitialised (every slot is written below): zeroing half a million doubles first cost 9 ms
   // of page faults on one thread at rooms:256; the prefilter's threads now take them.
-  const std::unique_ptr<double[]> score(new double[samples.size()]);
+  const std::unique_ptr<double[]> score(new double[n_samples]);
   {
     trace::Span prefilter_span("algorithm1.prefilter");
-    prefilter_span.Arg("samples", static_cast<long long>(samples.size()));
-    // The lattice lists a cell's headings one after another: what the prediction of visible landmarks
-    // does not owe to the heading (reach, distance and occlusion rules) is done once per position
-    // (LandmarkSensor::PreparePosition), the field of view per sample: the same predictions as
-    // UpdateWithObservations makes, so the same scores.
+    prefilter_span.Arg("samples", static_cast<long long>(n_samples));
+    // What the prediction of visible landmarks does not owe to the heading (reach, distance and
+    // occlusion rules) is done once per cell (LandmarkSensor::PreparePosition), the field of view per
+    // heading: the same predictions as UpdateWithObservations makes, so the same scores.
     const VisibilityMargins margins = MarginsFor(sigma0, gmm.measurement);
-    ex.ForRange(samples.size(), params.parallel_grain, [&](std::size_t begin, std::size_t end) {
+    const std::size_t nh = cells.headings.size();
+    const std::size_t grain = std::max<std::size_t>(1, static_cast<std::size_t>(params.parallel_grain) / nh);
+    ex.ForRange(cells.centres.size(), grain, [&](std::size_t begin, std::size_t end) {
       LandmarkSensor::PositionView view;
       std::vector<PredictedLandmark> predicted;
-      bool prepared = false;
-      for (std::size_t i = begin; i < end; ++i) {
-        const Vec2 p = Position(samples[i]);
-        if (!prepared || p.x() != view.p.x() || p.y() != view.p.y()) {
-          sensor.PreparePosition(p, margins.position_m, &view);
-          prepared = true;
+      for (std::size_t c = begin; c < end; ++c) {
+        sensor.PreparePosition(cells.centres[c], margins.position_m, &view);
+        for (std::size_t k = 0; k < nh; ++k) {
+          const std::size_t i = c * nh + k;
+          sensor.PredictVisibleAt(view, cells.headings[k], margins.heading_rad, &predicted);
+          Gaussian g{cells.pose(i), sigma0};
+          score[i] = -0.5 * UpdateWithPredictions(sensor, z, gmm.measurement, predicted, &g, /*update_state=*/false)
+                                .mahalanobis_sq;
         }
-        sensor.PredictVisibleAt(view, samples[i][2], margins.heading_rad, &predicted);
-        Gaussian g{samples[i], sigma0};
-        score[i] = -0.5 * UpdateWithPredictions(sensor, z, gmm.measurement, predicted, &g, /*update_state=*/false)
-                              .mahalanobis_sq;
       }
     });
   }
@@ -128,15 +151,15 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
   GaussianMixture belief = [&] {
     trace::Span select_span("algorithm1.select");
     double best = -std::numeric_limits<double>::infinity();
-    for (std::size_t i = 0; i < samples.size(); ++i) best = std::max(best, score[i]);
+    for (std::size_t i = 0; i < n_samples; ++i) best = std::max(best, score[i]);
     std::size_t survivors = 0;
-    for (std::size_t i = 0; i < samples.size(); ++i) survivors += score[i] >= best - params.prefilter_log_ratio;
+    for (std::size_t i = 0; i < n_samples; ++i) survivors += score[i] >= best - params.prefilter_log_ratio;
     std::vector<Mode> modes;
     modes.reserve(survivors);
-    for (std::size_t i = 0; i < samples.size(); ++i) {
+    for (std::size_t i = 0; i < n_samples; ++i) {
       if (score[i] < best - params.prefilter_log_ratio) continue;
       Mode m;
-      m.g = Gaussian{samples[i], sigma0};
+      m.g = Gaussian{cells.pose(i), sigma0};
       m.weight = 1.0;
       m.label = static_cast<int>(i);
       modes.push_back(m);
