@@ -572,6 +572,12 @@ TEST(TraceProfile, WorkAndSpanOfAHandMadeTrace) {
   EXPECT_NEAR(by["replan"].span_s, 90e-6, 1e-12);
   EXPECT_NEAR(by["replan"].wall_s, 100e-6, 1e-12);
   EXPECT_NEAR(by["replan"].parallelism(), 150.0 / 90.0, 1e-9);
+  // Brent's bound per instance: on 2 threads the replan takes at least max(150 / 2, 90) us; the
+  // pipeline max(110 / 2, 60); on 16 threads both are their spans.
+  EXPECT_NEAR(by["replan"].Bound(2), 150.0 / 90.0, 1e-9);
+  EXPECT_NEAR(by["nbm3p.candidates_and_rollouts"].Bound(2), 110.0 / 60.0, 1e-9);
+  EXPECT_NEAR(by["nbm3p.targets"].Bound(2), 30.0 / 20.0, 1e-9);
+  EXPECT_NEAR(by["nbm3p.targets"].Bound(1), 1.0, 1e-9);
   EXPECT_EQ(study::SummarizePhases(events).front().name, "replan") << "by descending work (rows nest)";
 }
 

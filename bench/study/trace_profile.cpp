@@ -67,7 +67,19 @@ class ChunkedSerialExecutor final : public Executor {
   }
 };
 
+double BrentBound(const std::vector<std::pair<double, double>>& instances, int p) {
+  double work = 0.0, time = 0.0;
+  for (const auto& [w, s] : instances) {
+    work += w;
+    time += std::max(w / std::max(1, p), s);
+  }
+  return time > 0.0 ? work / time : 1.0;
+}
+
 }  // namespace
+
+double PhaseSummary::Bound(int p) const { return BrentBound(instances_work_span, p); }
+double PhaseProfile::Bound(int p) const { return BrentBound(instances_work_span, p); }
 
 std::unique_ptr<Executor> MakeChunkedSerialExecutor() { return std::make_unique<ChunkedSerialExecutor>(); }
 
@@ -145,6 +157,7 @@ std::vector<PhaseSummary> SummarizePhases(const std::vector<trace::Event>& event
     p.work_s += work_us[k] * 1e-6;
     p.span_s += span_us[k] * 1e-6;
     p.wall_s += phases[k]->duration_us() * 1e-6;
+    p.instances_work_span.emplace_back(work_us[k] * 1e-6, span_us[k] * 1e-6);
   }
   std::vector<PhaseSummary> out;
   for (auto& [name, p] : by_name)
@@ -168,6 +181,7 @@ std::vector<PhaseProfile> ProfilePhases(const std::vector<trace::Event>& one, co
     p.wall1_s = s.wall_s;  // on one thread, the work (the model's; the same up to the clocks' rounding)
     p.span_s = s.span_s;
     p.wallT_s = wall_many[s.name];
+    p.instances_work_span = s.instances_work_span;
     out.push_back(p);
   }
   std::sort(out.begin(), out.end(), [](const PhaseProfile& a, const PhaseProfile& b) {
@@ -187,12 +201,12 @@ std::string ProfileTable(const std::vector<PhaseProfile>& phases, int threads, i
     const double par = p.parallelism();
     std::snprintf(line, sizeof line, "%-32s %9d %7d %9.3f s %9.3f s %9.3f s %7.2fx %8.2fx %8.2fx %8.2fx\n",
                   p.name.c_str(), p.instances, p.tasks, p.wall1_s, p.span_s, p.wallT_s, par, p.achieved(),
-                  std::min<double>(threads, par), std::min(16.0, par));
+                  p.Bound(threads), p.Bound(16));
     os << line;
   }
   os << "\nwork: wall time on 1 thread; span: the critical path of the phase's tasks (1-thread trace; see m3p "
         "profile --help); par. = work / span; achieved: 1-thread over "
-     << threads << "-thread wall time, one run after the other; bound(P) = min(P, par.). Rows nest (a replan "
+     << threads << "-thread wall time, one run after the other; bound(P) = work / the sum over instances of max(work_i / P, span_i) (Brent's bound per instance). Rows nest (a replan "
         "contains its targets and pipeline).\n";
   // The hottest spans of the T-thread trace.
   std::vector<const trace::Event*> hot;

@@ -23,11 +23,15 @@
 // a range handed out in tasks of its grain, so that the trace knows the pieces) and on T threads (the
 // same result: an episode is a function of its seed; checked, timings aside). ProfilePhases takes
 // work and span from the 1-thread trace and the wall time on T threads from the other:
-// achieved = wall on 1 thread / wall on T threads; bound(P) = min(P, parallelism), Brent's lower
-// bound on the time, max(work / P, span), as a speed-up.
+// achieved = wall on 1 thread / wall on T threads; bound(P) = work / sum over the instances of
+// max(work_i / P, span_i), Brent's lower bound on each instance's time on P threads, as a speed-up
+// (at most min(P, parallelism): a replan whose longest RRT* is half its work cannot gain 2x on two
+// threads, whatever the other replans allow). The report, from the stored sums, shows min(P,
+// parallelism).
 
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "m3p/common/executor.hpp"
@@ -43,7 +47,10 @@ struct PhaseSummary {
   double work_s = 0.0;
   double span_s = 0.0;
   double wall_s = 0.0;
+  std::vector<std::pair<double, double>> instances_work_span;  ///< (work, span) of each instance, s
   double parallelism() const { return span_s > 0.0 ? work_s / span_s : 1.0; }
+  /// Brent's bound per instance, summed (see above), as a speed-up on p threads.
+  double Bound(int p) const;
 };
 
 /// Per phase name of the trace, in order of descending work.
@@ -56,8 +63,10 @@ struct PhaseProfile {
   double wallT_s = 0.0;  ///< on T threads
   double span_s = 0.0;
   int tasks = 0;  ///< tasks of the phase itself (on 1 thread)
+  std::vector<std::pair<double, double>> instances_work_span;  ///< from the 1-thread trace
   double parallelism() const { return span_s > 0.0 ? wall1_s / span_s : 1.0; }
   double achieved() const { return wallT_s > 0.0 ? wall1_s / wallT_s : 1.0; }
+  double Bound(int p) const;  ///< as PhaseSummary::Bound
 };
 
 /// The 1-thread reference of `m3p profile`: runs everything on the calling thread, in order, but hands
