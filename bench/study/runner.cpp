@@ -1,5 +1,6 @@
 #include "study/runner.hpp"
 
+#include <alloca.h>
 #include <fcntl.h>
 #include <poll.h>
 #include <signal.h>
@@ -101,10 +102,21 @@ struct Child {
   TrialSpec trial;
 };
 
+// Grows the calling thread's stack by `bytes` now (touching its pages from the top down), so that a
+// trial under an address-space limit never needs the kernel to grow its stack later: past the limit
+// it then fails in an allocation (std::bad_alloc: a `memory` row), not with SIGSEGV in whatever
+// function first went deeper than the stack had been (the prefilter's EKF update at six_corridor).
+[[gnu::noinline]] void PregrowStack(std::size_t bytes) {
+  volatile char* p = static_cast<volatile char*>(alloca(bytes));
+  for (std::size_t i = bytes; i >= 4096; i -= 4096) p[i - 1] = 0;
+  p[0] = 0;
+}
+constexpr std::size_t kPregrownStackBytes = std::size_t{4} << 20;  // of the 8 MiB a main thread may use
+
 // Forks a child that runs `work` (returning the payload to send) and exits. The child dies with the
 // parent (PR_SET_PDEATHSIG), so a killed study leaves no orphans. With `memory_mb`, the child's
-// address space is limited to it (RLIMIT_AS): an allocation past it throws std::bad_alloc, and the
-// child exits with kExitOutOfMemory.
+// address space is limited to it (RLIMIT_AS), its stack grown by 4 MiB first (PregrowStack): an
+// allocation past it throws std::bad_alloc, and the child exits with kExitOutOfMemory.
 template <typename Work>
 Child Spawn(const TrialSpec& trial, Work&& work, std::optional<int> memory_mb = std::nullopt) {
   int out[2], err[2];
@@ -119,6 +131,7 @@ Child Spawn(const TrialSpec& trial, Work&& work, std::optional<int> memory_mb = 
     signal(SIGINT, SIG_DFL);
     signal(SIGTERM, SIG_DFL);
     if (memory_mb) {
+      PregrowStack(kPregrownStackBytes);
       const rlim_t bytes = static_cast<rlim_t>(*memory_mb) << 20;
       const rlimit limit{bytes, bytes};
       setrlimit(RLIMIT_AS, &limit);
