@@ -57,29 +57,10 @@ class Executor {
       times->first_s.assign(n, 0.0);
       times->second_s.assign(n, {});
     }
-    using Clock = std::chrono::steady_clock;
     const char* phase = trace::Enabled() ? trace::CurrentPhase() : "";
     for (std::size_t j = 0; j < n; ++j) {
-      const Clock::time_point t0 = Clock::now();
-      std::size_t tasks = 0;
-      {
-        trace::Span span(phase, "task");
-        span.Arg("item", static_cast<long long>(j));
-        tasks = first(j);
-      }
-      if (times) {
-        times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
-        times->second_s[j].assign(tasks, 0.0);
-      }
-      for (std::size_t t = 0; t < tasks; ++t) {
-        const Clock::time_point t1 = Clock::now();
-        {
-          trace::Span span(phase, "task");
-          span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
-          second(j, t);
-        }
-        if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
-      }
+      const std::size_t tasks = RunFirstStage(phase, j, first, times);
+      for (std::size_t t = 0; t < tasks; ++t) RunSecondStage(phase, j, t, second, times);
     }
   }
 
@@ -89,6 +70,35 @@ class Executor {
     ForRange(n, grain, [&fn](std::size_t b, std::size_t e) {
       for (std::size_t i = b; i < e; ++i) fn(i);
     });
+  }
+
+ protected:
+  /// A pipeline item's first stage as every implementation runs it: traced as a task of `phase`, timed
+  /// into `times` (with the item's second-stage slots sized), returning its task count.
+  static std::size_t RunFirstStage(const char* phase, std::size_t j, const FirstStage& first, PipelineTimes* times) {
+    const auto t0 = std::chrono::steady_clock::now();
+    std::size_t tasks = 0;
+    {
+      trace::Span span(phase, "task");
+      span.Arg("item", static_cast<long long>(j));
+      tasks = first(j);
+    }
+    if (times) {
+      times->first_s[j] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      times->second_s[j].assign(tasks, 0.0);  // item j's own slots, before its tasks exist
+    }
+    return tasks;
+  }
+  /// A second-stage task, traced and timed likewise.
+  static void RunSecondStage(const char* phase, std::size_t j, std::size_t t, const SecondStage& second,
+                             PipelineTimes* times) {
+    const auto t1 = std::chrono::steady_clock::now();
+    {
+      trace::Span span(phase, "task");
+      span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
+      second(j, t);
+    }
+    if (times) times->second_s[j][t] = std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
   }
 };
 

@@ -66,7 +66,6 @@ void TbbExecutor::Pipeline(std::size_t n, const FirstStage& first, const SecondS
     times->first_s.assign(n, 0.0);
     times->second_s.assign(n, {});
   }
-  using Clock = std::chrono::steady_clock;
   const char* phase = trace::Enabled() ? trace::CurrentPhase() : "";
   // First stages first: `threads_` loops take the items in order from one counter, each running an
   // item's first stage, handing its second-stage tasks to the group, and taking the next item; a
@@ -78,26 +77,9 @@ void TbbExecutor::Pipeline(std::size_t n, const FirstStage& first, const SecondS
     tbb::task_group group;
     std::atomic<std::size_t> next{0};
     auto item = [&](std::size_t j) {
-      const Clock::time_point t0 = Clock::now();
-      std::size_t tasks = 0;
-      {
-        trace::Span span(phase, "task");
-        span.Arg("item", static_cast<long long>(j));
-        tasks = first(j);
-      }
-      if (times) {
-        times->first_s[j] = std::chrono::duration<double>(Clock::now() - t0).count();
-        times->second_s[j].assign(tasks, 0.0);  // item j's own slots, before its tasks exist
-      }
-      for (std::size_t t = 0; t < tasks; ++t) {
-        group.run([&, j, t] {
-          const Clock::time_point t1 = Clock::now();
-          trace::Span span(phase, "task");
-          span.Arg("item", static_cast<long long>(j)).Arg("task", static_cast<long long>(t));
-          second(j, t);
-          if (times) times->second_s[j][t] = std::chrono::duration<double>(Clock::now() - t1).count();
-        });
-      }
+      const std::size_t tasks = RunFirstStage(phase, j, first, times);
+      for (std::size_t t = 0; t < tasks; ++t)
+        group.run([&, j, t] { RunSecondStage(phase, j, t, second, times); });
     };
     const std::size_t loops = std::min<std::size_t>(static_cast<std::size_t>(threads_), n);
     for (std::size_t w = 0; w < loops; ++w)
