@@ -77,6 +77,23 @@ find_package(Ceres REQUIRED)
 find_package(Boost REQUIRED)
 find_package(SQLite3 REQUIRED)
 find_package(ZLIB REQUIRED)  # the study database's stored task traces
+# MRPT's Monte Carlo localization: the independent particle-filter peer (bench/peers, issue 20).
+# Optional: without it the peer, its benchmark and its test are not built (CI installs it and, with
+# CI=true, the build fails without it).
+option(M3P_WITH_MRPT "Build the MRPT particle-filter peer when mrpt-slam is found" ON)
+if(M3P_WITH_MRPT AND NOT M3P_SANITIZE AND NOT M3P_FUZZ)  # MRPT's libraries are not instrumented
+  find_package(mrpt-slam QUIET)
+endif()
+if(TARGET mrpt::slam)
+  set(M3P_HAVE_MRPT ON)
+  message(STATUS "m3p: MRPT ${mrpt-slam_VERSION} found: building the particle-filter peer (bench/peers)")
+else()
+  set(M3P_HAVE_MRPT OFF)
+  message(STATUS "m3p: MRPT (mrpt-slam) not found: the particle-filter peer is not built")
+  if(DEFINED ENV{CI} AND "$ENV{CI}" STREQUAL "true" AND M3P_WITH_MRPT AND NOT M3P_FUZZ AND NOT M3P_SANITIZE)
+    message(FATAL_ERROR "m3p: CI=true and mrpt-slam is not found: .ci/setup-debian.sh installs libmrpt-slam-dev")
+  endif()
+endif()
 if(M3P_BUILD_BENCHMARKS)
   find_package(benchmark REQUIRED)
 endif()

@@ -20,6 +20,7 @@ packages=(
   python3-dev pybind11-dev python3-pybind11 python3-pandas strace
   ompl-demos chromium
   slurmctld slurmd slurm-client munge
+  libmrpt-slam-dev
   clang-14 libclang-rt-14-dev libfuzzer-14-dev llvm-14
 )
 

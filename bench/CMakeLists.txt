@@ -42,6 +42,17 @@ target_link_libraries(m3p PRIVATE m3p_study m3p_core m3p_parallel m3p_render CLI
 set_source_files_properties(cli/data_dir.cpp PROPERTIES COMPILE_DEFINITIONS M3P_BIN_TO_DATA="${M3P_BIN_TO_DATA}")
 set_target_properties(m3p PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
+# The MRPT particle-filter peer (peers/mrpt_mcl.hpp) and the comparison tool on the same episodes.
+if(M3P_HAVE_MRPT)
+  add_library(m3p_peers STATIC peers/mrpt_mcl.cpp peers/episode_data.cpp)
+  target_include_directories(m3p_peers PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/peers)
+  target_link_libraries(m3p_peers PUBLIC m3p_core m3p_parallel PRIVATE mrpt::slam)
+  target_compile_definitions(m3p_peers PUBLIC M3P_HAVE_MRPT=1)
+  add_executable(m3p_pf_peers peers/pf_peers.cpp)
+  target_link_libraries(m3p_pf_peers PRIVATE m3p_peers CLI11::CLI11 nlohmann_json::nlohmann_json)
+  set_target_properties(m3p_pf_peers PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
+endif()
+
 if(M3P_BUILD_BENCHMARKS)
   # The soak benchmark: many recoveries in one process, watching the resident memory (profiles/HARDENING.md).
   add_executable(m3p_soak soak/recovery_soak.cpp)

@@ -46,6 +46,11 @@ m3p_add_test(rooms_test rooms_test.cpp)
 m3p_add_test(office_test office_test.cpp)
 m3p_add_test(scaling_test scaling_test.cpp)
 m3p_add_test(particle_filter_test particle_filter_test.cpp)
+m3p_add_test(visibility_grid_test visibility_grid_test.cpp)
+if(M3P_HAVE_MRPT)
+  m3p_add_test(mrpt_peer_test mrpt_peer_test.cpp)
+  target_link_libraries(mrpt_peer_test PRIVATE m3p_peers)
+endif()
 m3p_add_test(particle_recovery_test particle_recovery_test.cpp)
 
 # The command-line tests run the real m3p binary.

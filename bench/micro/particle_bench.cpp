@@ -18,6 +18,7 @@
 
 #include <cmath>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "bench_support.hpp"
@@ -95,13 +96,23 @@ void SetParticleCounters(benchmark::State& state, double particles) {
   state.SetItemsProcessed(static_cast<std::int64_t>(particles));
 }
 
+// pf.likelihood: 0 exact (the occlusion rule per particle), 1 grid (the default; the same weights).
+const char* LikelihoodName(int which) { return which == 0 ? "exact" : "grid"; }
+
 void BM_ParticleStep(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
+  const int variant = static_cast<int>(state.range(1));
   constexpr std::size_t kN = 10000;
   const ParticleSet set = MakeSet(which, kN);
-  m3p::ParticleFilter pf = MakeFilter(FixedCountParams(kN));
+  m3p::ParticleFilterParams params = FixedCountParams(kN);
+  params.likelihood = variant != 0 ? m3p::ParticleLikelihoodKind::kGrid : m3p::ParticleLikelihoodKind::kExact;
+  m3p::ParticleFilter pf = MakeFilter(params);
   const m3p::Control u = StepControl();
   double matched_weight = 0.0;
+  // One update outside the timed loop: the grid likelihood builds its grid there (a once-per-filter
+  // cost, BM_VisibilityGridBuild), and both likelihoods start from the same motion stream.
+  pf.SetParticles(set.poses, set.log_weights);
+  pf.Update(KidnapScan(), Config().gmm.measurement);
   for (auto _ : state) {
     state.PauseTiming();
     pf.SetParticles(set.poses, set.log_weights);
@@ -111,12 +122,15 @@ void BM_ParticleStep(benchmark::State& state) {
     benchmark::DoNotOptimize(st);
     matched_weight = st.effective_sample_size;
   }
-  state.SetLabel(SetName(which));
+  state.SetLabel(std::string(SetName(which)) + " " + LikelihoodName(variant));
   SetParticleCounters(state, static_cast<double>(state.iterations()) * kN);
   state.counters["ess"] = matched_weight;
   state.counters["observations"] = static_cast<double>(KidnapScan().size());
 }
-BENCHMARK(BM_ParticleStep)->ArgName("set")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ParticleStep)
+    ->ArgNames({"set", "likelihood"})
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_ParticleMotion(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
@@ -139,9 +153,14 @@ BENCHMARK(BM_ParticleMotion)->ArgName("set")->Arg(0)->Arg(1)->Unit(benchmark::kM
 // The likelihood alone (ParticleLikelihood::Fit per particle, no weight bookkeeping).
 void BM_ParticleLikelihood(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
+  const int variant = static_cast<int>(state.range(1));
   constexpr std::size_t kN = 10000;
   const ParticleSet set = MakeSet(which, kN);
-  const m3p::ParticleLikelihood likelihood(World().sensor(), Config().gmm.measurement, Config().particle_filter.kernel);
+  const m3p::ParticleLikelihood exact(World().sensor(), Config().gmm.measurement, Config().particle_filter.kernel);
+  const m3p::VisibilityGrid grid = World().sensor().BuildVisibilityGrid(exact.margins().position_m,
+                                                                        Config().particle_filter.grid_cell_m);
+  const m3p::ParticleLikelihood likelihood(World().sensor(), Config().gmm.measurement,
+                                           Config().particle_filter.kernel, variant != 0 ? &grid : nullptr);
   double matched = 0.0;
   for (auto _ : state) {
     double sum = 0.0;
@@ -152,11 +171,31 @@ void BM_ParticleLikelihood(benchmark::State& state) {
     }
     benchmark::DoNotOptimize(sum);
   }
-  state.SetLabel(SetName(which));
+  state.SetLabel(std::string(SetName(which)) + " " + LikelihoodName(variant));
   SetParticleCounters(state, static_cast<double>(state.iterations()) * kN);
   state.counters["matched/particle"] = Counter(matched / kN, Counter::kAvgIterations);
 }
-BENCHMARK(BM_ParticleLikelihood)->ArgName("set")->Arg(0)->Arg(1)->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_ParticleLikelihood)
+    ->ArgNames({"set", "likelihood"})
+    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->Unit(benchmark::kMicrosecond);
+
+// Building the floor kernel's visibility grid for six_corridor (once per filter with pf.likelihood =
+// grid), on one thread.
+void BM_VisibilityGridBuild(benchmark::State& state) {
+  const m3p::ParticleLikelihood exact(World().sensor(), Config().gmm.measurement, Config().particle_filter.kernel);
+  std::size_t entries = 0, bytes = 0;
+  for (auto _ : state) {
+    const m3p::VisibilityGrid grid =
+        World().sensor().BuildVisibilityGrid(exact.margins().position_m, Config().particle_filter.grid_cell_m);
+    entries = grid.entries();
+    bytes = grid.bytes();
+    benchmark::DoNotOptimize(entries);
+  }
+  state.counters["entries"] = static_cast<double>(entries);
+  state.counters["MiB"] = static_cast<double>(bytes) / (1 << 20);
+}
+BENCHMARK(BM_VisibilityGridBuild)->Unit(benchmark::kMillisecond);
 
 // Resampling (systematic comb, roughening, KLD when on) + clustering of a set of six clouds around
 // the six corridor hypotheses of the kidnap pose with uneven weights (N_eff well below N).

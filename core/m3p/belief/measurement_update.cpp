@@ -21,8 +21,8 @@ void AssociateById(const LandmarkSensor& sensor, const std::vector<LandmarkObser
                    std::vector<Association>* out) {
   AssociateByIdWith(
       z, predicted, gate_mahalanobis_sq,
-      [&](int o, int landmark) {
-        return InnovationMahalanobisSq(sensor, sensor.landmarks()[landmark].position,
+      [&](int o, int k) {
+        return InnovationMahalanobisSq(sensor, sensor.landmarks()[predicted[k].landmark].position,
                                        Vec2(z[o].range_m, z[o].bearing_rad), g);
       },
       out);
@@ -141,7 +141,7 @@ MeasurementFit UpdateWithPredictions(const LandmarkSensor& sensor, const std::ve
 }
 
 ParticleLikelihood::ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params,
-                                       const ParticleKernel& kernel)
+                                       const ParticleKernel& kernel, const VisibilityGrid* grid)
     : sensor_(&sensor),
       params_(params),
       var_m_(kernel.sigma_m * kernel.sigma_m),
@@ -149,13 +149,18 @@ ParticleLikelihood::ParticleLikelihood(const LandmarkSensor& sensor, const Measu
   Mat3 kernel_cov = Mat3::Zero();
   kernel_cov.diagonal() << var_m_, var_m_, var_rad_;
   margins_ = MarginsFor(kernel_cov, params_);
+  if (grid != nullptr && grid->margin_m() == std::clamp(margins_.position_m, 0.0, sensor.max_margin_m())) grid_ = grid;
 }
 
 MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const {
   MeasurementFit fit;
   thread_local std::vector<PredictedLandmark> predicted;
   thread_local std::vector<Association> assoc;
-  sensor_->PredictVisible(x, margins_.position_m, margins_.heading_rad, &predicted);
+  if (grid_ != nullptr) {
+    sensor_->PredictVisible(*grid_, x, margins_.heading_rad, &predicted);
+  } else {
+    sensor_->PredictVisible(x, margins_.position_m, margins_.heading_rad, &predicted);
+  }
   if (predicted.empty()) {
     // Nothing expected: every observation is unexplained (what CountAssociations gives for no
     // predictions, without the association pass).
@@ -167,8 +172,8 @@ MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z
   const std::vector<Landmark>& landmarks = sensor_->landmarks();
   AssociateByIdWith(
       z, predicted, params_.gate_mahalanobis_sq,
-      [&](int o, int landmark) {
-        const Vec2 d = landmarks[landmark].position - Position(x);
+      [&](int o, int k) {
+        const Vec2 d = landmarks[predicted[k].landmark].position - Position(x);
         const double r2 = d.squaredNorm();
         const double r = std::sqrt(r2);
         const double sr = sp.eta_range * r + sp.sigma_range_m;

@@ -69,7 +69,7 @@ struct VisibilityMargins {
 VisibilityMargins MarginsFor(const Mat3& cov, const MeasurementUpdateParams& params);
 
 /// The association rule of the header comment over predictions already made, generic in the pair
-/// cost: `pair_cost(observation_index, landmark_index)` returns the pair's Mahalanobis distance
+/// cost: `pair_cost(observation_index, prediction_index)` (an index into `predicted`) returns the pair's Mahalanobis distance
 /// squared at the prior of the hypothesis. Every belief (EKF modes, particles) associates through
 /// this one function.
 template <typename PairCost>
@@ -123,17 +123,23 @@ struct ParticleKernel {
 /// from the truth with landmarks 0.5 m away, against about 10 here), because H changes too much
 /// across the kernel for one linearisation.
 /// Built once per (sensor, rules, kernel): the margins are the same for every particle.
+/// With a VisibilityGrid built for its position margin (`grid`, optional: one whose margin_m() is
+/// not this likelihood's margin is not used), the visibility prediction goes through the grid: the
+/// same fit, without the occlusion tests the grid settles.
 class ParticleLikelihood {
  public:
-  ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params, const ParticleKernel& kernel);
+  ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params, const ParticleKernel& kernel,
+                     const VisibilityGrid* grid = nullptr);
   MeasurementFit Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const;
   const VisibilityMargins& margins() const { return margins_; }
+  bool uses_grid() const { return grid_ != nullptr; }
 
  private:
   const LandmarkSensor* sensor_;
   MeasurementUpdateParams params_;
   double var_m_, var_rad_;
   VisibilityMargins margins_;
+  const VisibilityGrid* grid_ = nullptr;
 };
 
 /// Convenience: ParticleLikelihood(sensor, params, kernel).Fit(z, x).
@@ -154,7 +160,7 @@ void AssociateByIdWith(const std::vector<LandmarkObservation>& z, const std::vec
     int pairs_of_observation = 0;
     for (std::size_t p = 0; p < predicted.size(); ++p) {
       if (predicted[p].id != z[o].id) continue;
-      const double c = pair_cost(static_cast<int>(o), predicted[p].landmark);
+      const double c = pair_cost(static_cast<int>(o), static_cast<int>(p));
       if (!(c <= gate_mahalanobis_sq)) continue;
       // `landmark` holds the prediction's index until the greedy pass below.
       pairs.push_back({static_cast<int>(o), static_cast<int>(p), c});

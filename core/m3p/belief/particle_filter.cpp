@@ -62,6 +62,7 @@ void ValidateParticleFilterParams(const ParticleFilterParams& p, const std::stri
   if (!(p.roughening_scale >= 0.0) || !std::isfinite(p.roughening_scale))
     throw InputError(source, "roughening_scale", "a non-negative finite number");
   positive(p.converged_radius_m, "converged_radius_m");
+  if (!(p.grid_cell_m >= 0.01 && p.grid_cell_m <= 10.0)) throw InputError(source, "grid_cell_m", "a number in [0.01, 10] (m)");
   if (!(p.min_cluster_weight >= 0.0 && p.min_cluster_weight < 1.0))
     throw InputError(source, "min_cluster_weight", "a number in [0, 1)");
   positive(p.converged_heading_rad, "converged_heading_rad");
@@ -497,6 +498,18 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
   const int floor_generation = FloorGeneration();
   boost::container::small_vector<ParticleLikelihood, 16> likelihoods;
   for (int g = 0; g <= floor_generation; ++g) likelihoods.emplace_back(*sensor_, rules, KernelOfGeneration(g));
+  if (p_.likelihood == ParticleLikelihoodKind::kGrid) {
+    // The particles at the kernel floor (after a few resamplings, nearly all) predict through the
+    // grid of the floor's margin; coarser generations, few and short-lived, take the direct path.
+    const double margin = std::clamp(likelihoods[floor_generation].margins().position_m, 0.0, sensor_->max_margin_m());
+    if (!visibility_ || visibility_->margin_m() != margin) {
+      trace::Span grid_span("pf.visibility_grid");
+      visibility_ = std::make_shared<const VisibilityGrid>(sensor_->BuildVisibilityGrid(margin, p_.grid_cell_m, ex));
+      grid_span.Arg("entries", static_cast<long long>(visibility_->entries()));
+    }
+    likelihoods[floor_generation] =
+        ParticleLikelihood(*sensor_, rules, KernelOfGeneration(floor_generation), visibility_.get());
+  }
   ex.ForRange(NumBlocks(n), 1, [&](std::size_t b0, std::size_t b1) {
     const std::size_t end = std::min(n, b1 * p_.block_size);
     for (std::size_t i = b0 * p_.block_size; i < end; ++i) {
@@ -743,6 +756,15 @@ const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls() {
            &ParticleFilterParams::converged_radius_m).Probe("0.05");
     d.Real("converged_heading_rad", "rad", 1e-6, kPi, "... and within this heading of their mean",
            &ParticleFilterParams::converged_heading_rad).Probe("0.01");
+    d.Enum<ParticleLikelihoodKind>(
+         "likelihood", {{"grid", ParticleLikelihoodKind::kGrid}, {"exact", ParticleLikelihoodKind::kExact}},
+         "grid: the particles at the kernel floor predict their landmarks through a precomputed visibility grid "
+         "(the same predictions and weights, faster); exact: the occlusion rule per particle (the reference)",
+         &ParticleFilterParams::likelihood)
+        .ComputeOnly();
+    d.Real("grid_cell_m", "m", 0.01, 10, "grid likelihood: the visibility grid's cell size",
+           &ParticleFilterParams::grid_cell_m)
+        .ComputeOnly();
     return d;
   }();
   return decls;

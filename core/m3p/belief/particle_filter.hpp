@@ -41,6 +41,7 @@
 
 #include <cstddef>
 #include <cstdint>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -52,6 +53,14 @@
 #include "m3p/models/unicycle.hpp"
 
 namespace m3p {
+
+/// How a particle's likelihood predicts the landmarks it should see. Both give the same predictions,
+/// so the same weights, bit for bit (tests/visibility_grid_test.cpp): the grid only answers the
+/// occlusion rule ahead of time.
+enum class ParticleLikelihoodKind {
+  kExact,  ///< LandmarkSensor::PredictVisible per particle (the reference)
+  kGrid,   ///< the particles at the kernel floor through a VisibilityGrid built on the first update
+};
 
 struct ParticleFilterParams {
   std::size_t initial_particles = 100000;  ///< particles of the global initialisation (about, for a lattice)
@@ -83,6 +92,8 @@ struct ParticleFilterParams {
   double min_cluster_weight = 0.01;          ///< lighter clusters are not hypotheses (the mixture's delta_w)
   double converged_radius_m = 0.5;           ///< converged: every particle of the hypotheses this close ...
   double converged_heading_rad = 0.2;        ///< ... to their mean, and this close to their mean heading
+  ParticleLikelihoodKind likelihood = ParticleLikelihoodKind::kGrid;  ///< see ParticleLikelihoodKind
+  double grid_cell_m = 0.1;  ///< kGrid: the visibility grid's cell (grown so it has at most 2^22 cells)
 };
 
 /// The fields of ParticleFilterParams as parameters (sim/params.cpp mounts them as "pf.*").
@@ -207,6 +218,9 @@ class ParticleFilter {
   std::size_t KldBound(const std::vector<ParticleCluster>& clusters) const;
 
   double w_slow() const { return w_slow_; }
+  /// The visibility grid of the kernel floor's margin (kGrid, after the first update; else null).
+  const VisibilityGrid* visibility_grid() const { return visibility_.get(); }
+
   /// Augmented MCL's current injection fraction max(0, 1 - w_fast / w_slow).
   double injection_fraction() const { return injection_fraction_; }
   double w_fast() const { return w_fast_; }
@@ -239,6 +253,7 @@ class ParticleFilter {
   std::uint64_t updates_ = 0;       // stream index of the next measurement update / resampling
   std::uint64_t initializations_ = 0;
   PoseBinGrid grid_;
+  std::shared_ptr<const VisibilityGrid> visibility_;  // built on the first update that needs it
   // Scratch reused across updates.
   std::vector<double> block_a_, block_b_, block_c_;
   std::vector<double> weights_;

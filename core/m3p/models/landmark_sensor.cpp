@@ -249,38 +249,130 @@ void LandmarkSensor::PredictVisibleAt(const PositionView& view, double heading, 
   }
 }
 
+inline void LandmarkSensor::PredictOne(const Vec2& p, double heading, int i, double dist, double margin_m,
+                                       double margin_rad, bool occlusion_clear, std::vector<PredictedLandmark>* out) const {
+  if (dist <= 1e-9 || dist < p_.min_range_m - margin_m) return;
+  Visibility vis =
+      dist < p_.range_m - margin_m && !p_.NearTheNearLimit(dist, margin_m) ? Visibility::kYes : Visibility::kMaybe;
+  if (p_.half_fov_rad < kPi) {
+    // From a point within margin_m the bearing of a landmark at distance dist turns by at most
+    // asin(margin_m / dist), and by any angle once margin_m >= dist.
+    if (margin_m >= dist) {
+      vis = Visibility::kMaybe;
+    } else {
+      const Vec2 d = landmarks_[i].position - p;
+      const double off = std::abs(WrapAngle(std::atan2(d.y(), d.x()) - heading));
+      const double slack = margin_rad + std::asin(margin_m / dist);
+      if (off > p_.half_fov_rad + slack) return;
+      if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
+    }
+  }
+  if (!occlusion_clear && !OcclusionAllows(p, i, margin_m, &vis)) return;
+  out->push_back({i, landmarks_[i].id, vis});
+}
+
 void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double margin_rad,
                                     std::vector<PredictedLandmark>* out) const {
   out->clear();
   margin_m = std::clamp(margin_m, 0.0, max_margin_m_);
   const Vec2 p = Position(mean);
-  ForEachNear(p, p_.range_m + margin_m, [&](int i, double dist) {
-    if (dist <= 1e-9 || dist < p_.min_range_m - margin_m) return;
-    Visibility vis =
-        dist < p_.range_m - margin_m && !p_.NearTheNearLimit(dist, margin_m)
-            ? Visibility::kYes
-            : Visibility::kMaybe;
-    const Vec2 l = landmarks_[i].position;
-    const Vec2 d = l - p;
-    if (p_.half_fov_rad < kPi) {
-      // From a point within margin_m the bearing of a landmark at distance dist turns by at most
-      // asin(margin_m / dist), and by any angle once margin_m >= dist.
-      if (margin_m >= dist) {
-        vis = Visibility::kMaybe;
-      } else {
-        const double off = std::abs(WrapAngle(std::atan2(d.y(), d.x()) - mean[2]));
-        const double slack = margin_rad + std::asin(margin_m / dist);
-        if (off > p_.half_fov_rad + slack) return;
-        if (off > p_.half_fov_rad - slack) vis = Visibility::kMaybe;
-      }
-    }
-    if (!OcclusionAllows(p, i, margin_m, &vis)) return;
-    out->push_back({i, landmarks_[i].id, vis});
-  });
+  ForEachNear(p, p_.range_m + margin_m,
+              [&](int i, double dist) { PredictOne(p, mean[2], i, dist, margin_m, margin_rad, false, out); });
   // ForEachNear visits landmarks in ascending index: *out is sorted by landmark.
   assert(std::is_sorted(out->begin(), out->end(), [](const PredictedLandmark& a, const PredictedLandmark& b) {
     return a.landmark < b.landmark;
   }));
+}
+
+VisibilityGrid LandmarkSensor::BuildVisibilityGrid(double margin_m, double cell_m, const Executor& ex,
+                                                   std::size_t max_cells) const {
+  M3P_CHECK(cell_m > 0.0 && max_cells > 0, "BuildVisibilityGrid: the cell size and the cell bound must be positive");
+  VisibilityGrid g;
+  g.margin_m_ = std::clamp(margin_m, 0.0, max_margin_m_);
+  const Bounds& b = map_->bounds();
+  const double area = std::max(b.Width(), cell_m) * std::max(b.Height(), cell_m);
+  g.cell_m_ = std::max(cell_m, std::sqrt(area / static_cast<double>(max_cells)) * 1.0001);
+  g.x0_ = b.x_min;
+  g.y0_ = b.y_min;
+  for (;;) {
+    g.nx_ = std::max(1, static_cast<int>(std::ceil(b.Width() / g.cell_m_)));
+    g.ny_ = std::max(1, static_cast<int>(std::ceil(b.Height() / g.cell_m_)));
+    if (static_cast<std::size_t>(g.nx_) * static_cast<std::size_t>(g.ny_) <= max_cells) break;
+    g.cell_m_ *= 1.01;
+  }
+  // Every point of a cell is within `half` of its centre (the half diagonal, and a little more so
+  // that rounding and the sight line's 1 mm stop short of the landmark, which moves with the
+  // viewpoint, cannot matter): a disk of margin_m about any such point lies in the disk of
+  // margin_m + half about the centre, and so does every sight line from it.
+  const double half = 0.5 * std::sqrt(2.0) * g.cell_m_ + 5e-3;
+  const double grown = g.margin_m_ + half;
+  const double list_radius = p_.range_m + g.margin_m_ + half;
+  std::vector<std::vector<std::uint32_t>> rows(static_cast<std::size_t>(g.ny_));
+  std::vector<std::vector<std::uint32_t>> row_counts(static_cast<std::size_t>(g.ny_));
+  std::vector<std::size_t> row_clear(static_cast<std::size_t>(g.ny_), 0);
+  ex.ForRange(rows.size(), 1, [&](std::size_t r0, std::size_t r1) {
+    for (std::size_t iy = r0; iy < r1; ++iy) {
+      std::vector<std::uint32_t>& row = rows[iy];
+      std::vector<std::uint32_t>& counts = row_counts[iy];
+      counts.assign(static_cast<std::size_t>(g.nx_), 0);
+      for (int ix = 0; ix < g.nx_; ++ix) {
+        const Vec2 c(g.x0_ + (ix + 0.5) * g.cell_m_, g.y0_ + (static_cast<double>(iy) + 0.5) * g.cell_m_);
+        const auto visit = [&](int i) {
+          if ((landmarks_[i].position - c).norm() > list_radius) return;
+          Visibility vis = Visibility::kYes;
+          // Certainly hidden from the grown disk: hidden from every particle of the cell.
+          if (!OcclusionAllows(c, i, grown, &vis)) return;
+          const bool clear = vis == Visibility::kYes;
+          row.push_back(static_cast<std::uint32_t>(i) | (clear ? VisibilityGrid::kClearBit : 0u));
+          row_clear[iy] += clear;
+          ++counts[static_cast<std::size_t>(ix)];
+        };
+        if (list_radius <= reach_m_) {
+          ForEachNear(c, list_radius, [&](int i, double) { visit(i); });
+        } else {
+          for (std::size_t i = 0; i < landmarks_.size(); ++i) visit(static_cast<int>(i));
+        }
+      }
+    }
+  });
+  std::size_t total = 0;
+  for (const auto& r : rows) total += r.size();
+  M3P_CHECK(total < VisibilityGrid::kClearBit, "BuildVisibilityGrid: too many entries");
+  g.begin_.assign(static_cast<std::size_t>(g.nx_) * g.ny_ + 1, 0);
+  g.entries_.reserve(total);
+  std::size_t cell = 0;
+  for (std::size_t iy = 0; iy < rows.size(); ++iy) {
+    g.entries_.insert(g.entries_.end(), rows[iy].begin(), rows[iy].end());
+    for (std::uint32_t n : row_counts[iy]) {
+      g.begin_[cell + 1] = g.begin_[cell] + n;
+      ++cell;
+    }
+    g.clear_ += row_clear[iy];
+  }
+  return g;
+}
+
+void LandmarkSensor::PredictVisible(const VisibilityGrid& grid, const Pose& mean, double margin_rad,
+                                    std::vector<PredictedLandmark>* out) const {
+  const Vec2 p = Position(mean);
+  const std::ptrdiff_t cell = grid.CellOf(p);
+  if (cell < 0) {
+    PredictVisible(mean, grid.margin_m(), margin_rad, out);
+    return;
+  }
+  out->clear();
+  const double margin_m = grid.margin_m();
+  const double radius = p_.range_m + margin_m;
+  const double r2 = radius * radius;
+  const std::uint32_t* e = grid.entries_.data() + grid.begin_[static_cast<std::size_t>(cell)];
+  const std::uint32_t* end = grid.entries_.data() + grid.begin_[static_cast<std::size_t>(cell) + 1];
+  for (; e != end; ++e) {
+    const int i = static_cast<int>(*e & ~VisibilityGrid::kClearBit);
+    // ForEachNear's distance rule, the same expressions.
+    const double d2 = (landmarks_[i].position - p).squaredNorm();
+    if (!(d2 <= r2)) continue;
+    PredictOne(p, mean[2], i, std::sqrt(d2), margin_m, margin_rad, (*e & VisibilityGrid::kClearBit) != 0, out);
+  }
 }
 
 }  // namespace m3p

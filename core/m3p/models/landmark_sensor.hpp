@@ -15,9 +15,12 @@
 // Thread safety: all methods are const and touch only immutable data.
 
 #include <Eigen/Core>
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
+#include "m3p/common/executor.hpp"
 #include "m3p/common/rng.hpp"
 #include "m3p/common/types.hpp"
 #include "m3p/geometry/collision_map.hpp"
@@ -65,6 +68,43 @@ struct PredictedLandmark {
 
 using Mat23 = Eigen::Matrix<double, 2, 3>;
 
+/// PredictVisible's occlusion rule answered ahead of time for one position margin, on a grid of
+/// square cells over the map's bounds (LandmarkSensor::BuildVisibilityGrid): each cell lists, in
+/// ascending index, the landmarks within range + margin of some point of the cell, each either
+/// `clear` (no sight line from within the margin of any point of the cell can be cut: the rule,
+/// asked at the cell's centre with the margin grown by the cell's half diagonal, says certainly
+/// visible) or to be checked exactly; landmarks the grown rule says are certainly hidden are left
+/// out. Because the grown disk holds every particle's disk, the answers are the exact rule's
+/// (PredictVisible(grid, ...) equals PredictVisible(mean, margin, ...): tested), only without the
+/// segment tests for the clear ones. Immutable once built: share it between threads.
+class VisibilityGrid {
+ public:
+  double margin_m() const { return margin_m_; }  ///< the position margin it answers (clamped)
+  double cell_m() const { return cell_m_; }
+  int nx() const { return nx_; }
+  int ny() const { return ny_; }
+  std::size_t entries() const { return entries_.size(); }
+  /// Entries whose occlusion is settled by the grid (the rest are checked per query).
+  std::size_t clear_entries() const { return clear_; }
+  std::size_t bytes() const { return entries_.size() * sizeof(std::uint32_t) + begin_.size() * sizeof(std::uint32_t); }
+
+ private:
+  friend class LandmarkSensor;
+  static constexpr std::uint32_t kClearBit = 0x80000000u;
+  /// The cell of p, or -1 outside the grid.
+  std::ptrdiff_t CellOf(const Vec2& p) const {
+    const double fx = std::floor((p.x() - x0_) / cell_m_), fy = std::floor((p.y() - y0_) / cell_m_);
+    if (!(fx >= 0.0 && fy >= 0.0 && fx < nx_ && fy < ny_)) return -1;
+    return static_cast<std::ptrdiff_t>(fy) * nx_ + static_cast<std::ptrdiff_t>(fx);
+  }
+  double margin_m_ = 0.0, cell_m_ = 0.1;
+  double x0_ = 0.0, y0_ = 0.0;
+  int nx_ = 0, ny_ = 0;
+  std::size_t clear_ = 0;
+  std::vector<std::uint32_t> begin_;    // CSR offsets per cell
+  std::vector<std::uint32_t> entries_;  // landmark index | kClearBit
+};
+
 class LandmarkSensor {
  public:
   /// `max_margin_m` bounds the position margin of PredictVisible (it sizes the landmark-local
@@ -75,6 +115,7 @@ class LandmarkSensor {
   const std::vector<Landmark>& landmarks() const { return landmarks_; }
   const SensorParams& params() const { return p_; }
   const CollisionMap& map() const { return *map_; }
+  double max_margin_m() const { return max_margin_m_; }
 
   /// h(x, 0) for landmark position l: (range, wrapped bearing).
   static Vec2 Measure(const Pose& x, const Vec2& l) {
@@ -124,11 +165,26 @@ class LandmarkSensor {
   void PredictVisibleAt(const PositionView& view, double heading, double margin_rad,
                         std::vector<PredictedLandmark>* out) const;
 
+  /// The grid of PredictVisible's occlusion rule for position margin `margin_m` (clamped as
+  /// PredictVisible clamps it), with cells of `cell_m` (grown, if need be, so that the grid has at
+  /// most `max_cells` cells). Rows are built through `ex`; the grid is the same with any executor.
+  VisibilityGrid BuildVisibilityGrid(double margin_m, double cell_m, const Executor& ex = Serial(),
+                                     std::size_t max_cells = std::size_t{1} << 22) const;
+  /// PredictVisible(mean, grid.margin_m(), margin_rad, out) through the grid (the same result; a
+  /// position outside the grid takes the direct path).
+  void PredictVisible(const VisibilityGrid& grid, const Pose& mean, double margin_rad,
+                      std::vector<PredictedLandmark>* out) const;
+
  private:
   /// The occlusion rule of PredictVisible for landmark i from p with position margin `margin_m`:
   /// false when the landmark is certainly hidden; otherwise *vis is lowered to kMaybe where a sight
   /// line from within the margin may be cut (never raised).
   bool OcclusionAllows(const Vec2& p, int i, double margin_m, Visibility* vis) const;
+  /// PredictVisible's rules for landmark i at distance `dist` (> 0, within range + margin) from p:
+  /// appends it to *out unless it is certainly invisible. `occlusion_clear`: the occlusion rule is
+  /// known to leave it visible (a VisibilityGrid's clear entry), so it is not asked.
+  inline void PredictOne(const Vec2& p, double heading, int i, double dist, double margin_m, double margin_rad,
+                  bool occlusion_clear, std::vector<PredictedLandmark>* out) const;
   template <typename Fn>
   void ForEachNear(const Vec2& p, double radius, Fn&& fn) const;
   bool LineOfSight(const Vec2& p, int index) const;
