@@ -8,6 +8,7 @@
 // writes every result.
 //
 //   m3p_pf_peers --scenario six_corridor --kidnap random --first 6001 --count 50 --json peers.json
+//   m3p_pf_peers ... --set pf.initial_kernel_m=0.02 --set pf.initial_kernel_rad=0.01   (m3p without annealing)
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
@@ -45,9 +46,21 @@ int main(int argc, char** argv) {
   app.add_option("--count", count, "number of seeds")->check(CLI::PositiveNumber);
   app.add_option("--threads", threads, "threads of the episode and of m3p's filter")->check(CLI::PositiveNumber);
   app.add_option("--json", json_path, "write every result here");
+  bool without_mrpt = false;
+  app.add_flag("--without-mrpt", without_mrpt, "replay through m3p's filter only (parameter studies)");
+  std::vector<std::string> sets;
+  app.add_option("--set", sets, "NAME=VALUE: a parameter of the configuration (repeatable; m3p params lists them)");
   CLI11_PARSE(app, argc, argv);
   try {
-    const m3p::PlannerConfig config = m3p::MakePlannerConfig(planner, {}, "command line", "--planner", "--set");
+    m3p::PlannerConfig config = m3p::MakePlannerConfig(planner, {}, "command line", "--planner", "--set");
+    // Set directly: the pf.* parameters configure the replayed filters, which the episode's planner
+    // (on the mixture) does not read, so MakePlannerConfig would refuse them as inapplicable.
+    for (const std::string& text : sets) {
+      const std::size_t eq = text.find('=');
+      if (eq == std::string::npos || eq == 0)
+        throw m3p::InputError("command line", "--set", "expected NAME=VALUE, got '" + text + "'");
+      m3p::SetPlannerParam(&config, text.substr(0, eq), text.substr(eq + 1), "command line", "--set");
+    }
     const m3p::KidnapSpec kidnap = m3p::KidnapSpec::Parse(kidnap_text, "command line", "--kidnap");
     const m3p::Scenario loaded = m3p::LoadScenario(scenario_name);
     const std::unique_ptr<m3p::Executor> executor = m3p::MakeExecutor(threads);
@@ -66,8 +79,10 @@ int main(int argc, char** argv) {
       std::vector<m3p::ReplayResult> results;
       results.push_back(m3p::ReplayOurs(world, effective, data, m3p::ParticleLikelihoodKind::kExact, seed, *executor));
       results.push_back(m3p::ReplayOurs(world, effective, data, m3p::ParticleLikelihoodKind::kGrid, seed, *executor));
-      results.push_back(m3p::ReplayMrpt(world, effective, data, m3p::MrptLikelihood::kShared, seed));
-      results.push_back(m3p::ReplayMrpt(world, effective, data, m3p::MrptLikelihood::kTextbook, seed));
+      if (!without_mrpt) {
+        results.push_back(m3p::ReplayMrpt(world, effective, data, m3p::MrptLikelihood::kShared, seed));
+        results.push_back(m3p::ReplayMrpt(world, effective, data, m3p::MrptLikelihood::kTextbook, seed));
+      }
       if (results[0].localized != results[1].localized || results[0].localized_step != results[1].localized_step ||
           results[0].correct != results[1].correct)
         throw m3p::InvariantError("m3p_pf_peers: the exact and the grid likelihood disagree on seed " +
@@ -104,7 +119,7 @@ int main(int argc, char** argv) {
                        {"compute_s", r.compute_s},
                        {"ns_per_particle", r.ns_per_particle()}});
       }
-      if (results[0].correct != results[2].correct || results[0].localized != results[2].localized)
+      if (!without_mrpt && (results[0].correct != results[2].correct || results[0].localized != results[2].localized))
         disagreements.push_back(std::to_string(seed));
       std::fflush(stdout);
     }

@@ -603,12 +603,19 @@ std::size_t ParticleFilter::ResampleImpl(double injection_fraction, std::uint64_
   // particles than were laid, the set is laid again at the larger count (more teeth can reach more
   // bins), at most a few times; when it asks for fewer, the final set is laid at that count.
   if (p_.kld_sampling) {
+    // The hypotheses of the weighted set, each to be kept dense (particles_per_hypothesis).
+    std::size_t dense_floor = 0;
+    if (p_.particles_per_hypothesis > 0) {
+      std::size_t hypotheses = 0;
+      for (const ParticleCluster& c : grid_.Cluster(poses_, weights_)) hypotheses += c.weight >= p_.min_cluster_weight;
+      dense_floor = p_.particles_per_hypothesis * std::max<std::size_t>(hypotheses, 1);
+    }
     for (int round = 0; round < 4; ++round) {
       lay(n);
       const std::size_t k = grid_.CountOccupied(new_poses_);
       *occupied = k;
-      const std::size_t wanted =
-          std::clamp(KldSampleBound(k, p_.kld_epsilon, kld_z_), p_.min_particles, p_.max_particles);
+      const std::size_t wanted = std::clamp(std::max(KldSampleBound(k, p_.kld_epsilon, kld_z_), dense_floor),
+                                            p_.min_particles, p_.max_particles);
       const bool done = wanted <= n;
       n = wanted;
       if (done) break;
@@ -721,6 +728,11 @@ const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls() {
     d.Size("particles_min", "particles", 1, 1e8, "KLD-sampling's lower clamp (the particle budget)",
            &ParticleFilterParams::min_particles);
     d.Size("particles_max", "particles", 1, 1e8, "KLD-sampling's upper clamp", &ParticleFilterParams::max_particles).Probe("4000");
+    d.Size("particles_per_hypothesis", "particles", 0, 1e8,
+           "KLD-sampling keeps at least this many per hypothesis (cluster of at least min_cluster_weight; 0: Fox's "
+           "bound alone)",
+           &ParticleFilterParams::particles_per_hypothesis)
+        .Probe("20000");
     d.Size("block_size", "particles", 1, 1e8, "particles per random stream and parallel task",
            &ParticleFilterParams::block_size);
     d.Real("resample_ess_fraction", "", 1e-9, 1, "resample when N_eff falls below this fraction of N",

@@ -70,6 +70,12 @@ struct ParticleFilterParams {
   bool lattice_initialization = true;
   std::size_t min_particles = 3000;        ///< KLD-sampling's lower clamp
   std::size_t max_particles = 50000;       ///< KLD-sampling's upper clamp
+  /// KLD-sampling keeps at least this many particles per hypothesis (a connected cluster of at least
+  /// min_cluster_weight, counted before each resampling): n = clamp(max(Fox's bound, this x
+  /// hypotheses), min, max). Fox's bound sizes one posterior histogram; with look-alike hypotheses a
+  /// thinly sampled one dies of noise (ALGORITHMS.md, "KLD-sampling that keeps every hypothesis
+  /// dense"). 0: Fox's bound alone.
+  std::size_t particles_per_hypothesis = 0;
   std::size_t block_size = 256;            ///< particles per random stream and per parallel task
   double resample_ess_fraction = 0.5;      ///< resample when N_eff < this x N
   bool kld_sampling = true;                ///< adapt the count (false: keep the current count)
