@@ -441,6 +441,23 @@ TEST(ParticleFilterTest, KldResamplingAdaptsTheCount) {
   pf.SetParticles(six, logw);
   EXPECT_EQ(pf.KldBound(pf.Clusters()), KldSampleBound(k - 2, p.kld_epsilon, NormalQuantile(p.kld_confidence)));
   EXPECT_EQ(small.Resample(), bound);
+  // particles_per_hypothesis: the same six clouds (six hypotheses, each 1/6 of the weight) keep 400
+  // particles each whatever Fox's bound says; with one cloud left, 400 (above the bound of its bins).
+  p.particles_per_hypothesis = 400;
+  ParticleFilter dense = f.Make(p);
+  dense.SetParticles(six, std::vector<double>(six.size(), 0.0));
+  EXPECT_EQ(dense.Resample(), 2400u);
+  dense.SetParticles(six, logw);  // five clouds of weight
+  EXPECT_EQ(dense.Resample(), 2000u);
+  std::vector<double> one(six.size(), -std::numeric_limits<double>::infinity());
+  for (std::size_t i = 0; i < 1000; ++i) one[i] = 0.0;
+  dense.SetParticles(six, one);
+  EXPECT_EQ(dense.Resample(), 400u);
+  // A cloud below min_cluster_weight is not a hypothesis: it asks for nothing.
+  std::vector<double> light(six.size(), 0.0);
+  for (std::size_t i = 1000; i < 2000; ++i) light[i] = std::log(1e-5);
+  dense.SetParticles(six, light);
+  EXPECT_EQ(dense.Resample(), 2000u);
 }
 
 // Augmented MCL: a filter that has converged on the robot and then sees what it cannot explain (the
