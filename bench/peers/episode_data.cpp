@@ -82,6 +82,26 @@ class Judge {
   Pose last_truth_ = Pose::Zero();
 };
 
+// The replay loop every filter shares: a truth event goes to the judge; a data event is `update(e)`
+// (timed: the filter's own work; it returns the particles it updated), then `look(step)` (the
+// judging, not timed).
+template <typename Update, typename Look>
+void Replay(const EpisodeData& data, Judge& judge, ReplayResult* r, Update&& update, Look&& look) {
+  for (const EpisodeData::Event& e : data.events) {
+    if (!e.data) {
+      judge.Truth(e.truth, r);
+      continue;
+    }
+    const Clock::time_point t0 = Clock::now();
+    const std::size_t n = update(e);
+    r->compute_s += Seconds(t0, Clock::now());
+    r->particle_updates += static_cast<double>(n);
+    ++r->updates;
+    look(e.step);
+  }
+  judge.Finish(r);
+}
+
 }  // namespace
 
 EpisodeData RecordEpisode(const RecoveryWorld& world, const PlannerConfig& config, std::uint64_t seed,
@@ -101,26 +121,20 @@ ReplayResult ReplayOurs(const RecoveryWorld& world, const PlannerConfig& config,
   ParticleFilter pf = MakeParticleFilter(world, c, seed);
   Judge judge(world, c, seed);
   bool initialized = false;
-  for (const EpisodeData::Event& e : data.events) {
-    if (!e.data) {
-      judge.Truth(e.truth, &r);
-      continue;
-    }
-    const Clock::time_point t0 = Clock::now();
-    if (!initialized) {
-      pf.InitializeGlobal(executor);
-      r.initial_particles = pf.size();
-      initialized = true;
-    }
-    const std::size_t n = pf.size();
-    if (e.has_control) pf.Predict(e.control, executor);
-    pf.Update(e.z, c.gmm.measurement, executor);
-    r.compute_s += Seconds(t0, Clock::now());
-    r.particle_updates += static_cast<double>(n);
-    ++r.updates;
-    judge.Look(pf, e.step);
-  }
-  judge.Finish(&r);
+  Replay(
+      data, judge, &r,
+      [&](const EpisodeData::Event& e) {
+        if (!initialized) {
+          pf.InitializeGlobal(executor);
+          r.initial_particles = pf.size();
+          initialized = true;
+        }
+        const std::size_t n = pf.size();
+        if (e.has_control) pf.Predict(e.control, executor);
+        pf.Update(e.z, c.gmm.measurement, executor);
+        return n;
+      },
+      [&](int step) { judge.Look(pf, step); });
   return r;
 }
 
@@ -130,29 +144,22 @@ ReplayResult ReplayMrpt(const RecoveryWorld& world, const PlannerConfig& config,
   r.filter = std::string("MRPT (") + MrptLikelihoodName(likelihood) + ")";
   MrptMcl mcl(world.sensor(), world.motion(), config.particle_filter, config.gmm.measurement, likelihood, seed);
   Judge judge(world, config, seed);
-  bool initialized = false;
-  for (const EpisodeData::Event& e : data.events) {
-    if (!e.data) {
-      judge.Truth(e.truth, &r);
-      continue;
-    }
-    if (!initialized) {
-      // The same initial particles as m3p's filter (its global initialisation for this seed).
-      ParticleFilter init = MakeParticleFilter(world, config, seed);
-      init.InitializeGlobal();
-      mcl.SetParticles(init.poses(), init.log_weights());
-      r.initial_particles = init.size();
-      initialized = true;
-    }
-    const std::size_t n = mcl.size();
-    const Clock::time_point t0 = Clock::now();
-    mcl.Step(e.has_control ? &e.control : nullptr, e.z);
-    r.compute_s += Seconds(t0, Clock::now());
-    r.particle_updates += static_cast<double>(n);
-    ++r.updates;
-    judge.Look(mcl.poses(), mcl.log_weights(), e.step);
+  {
+    // The same initial particles as m3p's filter (its global initialisation for this seed), not
+    // part of MRPT's timed work.
+    ParticleFilter init = MakeParticleFilter(world, config, seed);
+    init.InitializeGlobal();
+    mcl.SetParticles(init.poses(), init.log_weights());
+    r.initial_particles = init.size();
   }
-  judge.Finish(&r);
+  Replay(
+      data, judge, &r,
+      [&](const EpisodeData::Event& e) {
+        const std::size_t n = mcl.size();
+        mcl.Step(e.has_control ? &e.control : nullptr, e.z);
+        return n;
+      },
+      [&](int step) { judge.Look(mcl.poses(), mcl.log_weights(), step); });
   return r;
 }
 

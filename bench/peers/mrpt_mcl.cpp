@@ -182,18 +182,13 @@ void MrptMcl::SetParticles(const std::vector<Pose>& poses, const std::vector<dou
 void MrptMcl::Step(const Control* control, const std::vector<LandmarkObservation>& z) {
   Impl& m = *impl_;
   m.SetObservation(z);
+  // Standing still is a zero increment (MRPT's filter needs an action; the model's floors still jitter).
+  const Control u = control != nullptr ? *control : Control::Zero();
+  const double dt = m.motion->params().dt_s;
+  mrpt::obs::CActionRobotMovement2D move;
+  move.computeFromOdometry(mrpt::poses::CPose2D(u[0] * dt, 0.0, u[1] * dt), m.motion_options);
   mrpt::obs::CActionCollection actions;
-  if (control != nullptr) {
-    const double dt = m.motion->params().dt_s;
-    mrpt::obs::CActionRobotMovement2D move;
-    move.computeFromOdometry(mrpt::poses::CPose2D((*control)[0] * dt, 0.0, (*control)[1] * dt), m.motion_options);
-    actions.insert(move);
-  } else {
-    // Standing still: a zero increment (MRPT's filter needs an action; the model's floors still jitter).
-    mrpt::obs::CActionRobotMovement2D move;
-    move.computeFromOdometry(mrpt::poses::CPose2D(0.0, 0.0, 0.0), m.motion_options);
-    actions.insert(move);
-  }
+  actions.insert(move);
   m.filter.executeOn(m.mcl, &actions, &m.frame);
 }
 

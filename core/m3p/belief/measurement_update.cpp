@@ -149,7 +149,7 @@ ParticleLikelihood::ParticleLikelihood(const LandmarkSensor& sensor, const Measu
   Mat3 kernel_cov = Mat3::Zero();
   kernel_cov.diagonal() << var_m_, var_m_, var_rad_;
   margins_ = MarginsFor(kernel_cov, params_);
-  if (grid != nullptr && grid->margin_m() == std::clamp(margins_.position_m, 0.0, sensor.max_margin_m())) grid_ = grid;
+  if (grid != nullptr && grid->margin_m() == sensor.ClampMargin(margins_.position_m)) grid_ = grid;
 }
 
 MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const {

@@ -132,7 +132,6 @@ class ParticleLikelihood {
                      const VisibilityGrid* grid = nullptr);
   MeasurementFit Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const;
   const VisibilityMargins& margins() const { return margins_; }
-  bool uses_grid() const { return grid_ != nullptr; }
 
  private:
   const LandmarkSensor* sensor_;

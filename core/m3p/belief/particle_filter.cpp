@@ -501,7 +501,7 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
   if (p_.likelihood == ParticleLikelihoodKind::kGrid) {
     // The particles at the kernel floor (after a few resamplings, nearly all) predict through the
     // grid of the floor's margin; coarser generations, few and short-lived, take the direct path.
-    const double margin = std::clamp(likelihoods[floor_generation].margins().position_m, 0.0, sensor_->max_margin_m());
+    const double margin = sensor_->ClampMargin(likelihoods[floor_generation].margins().position_m);
     if (!visibility_ || visibility_->margin_m() != margin) {
       trace::Span grid_span("pf.visibility_grid");
       visibility_ = std::make_shared<const VisibilityGrid>(sensor_->BuildVisibilityGrid(margin, p_.grid_cell_m, ex));

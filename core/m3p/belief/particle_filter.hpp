@@ -224,12 +224,12 @@ class ParticleFilter {
   std::size_t KldBound(const std::vector<ParticleCluster>& clusters) const;
 
   double w_slow() const { return w_slow_; }
-  /// The visibility grid of the kernel floor's margin (kGrid, after the first update; else null).
-  const VisibilityGrid* visibility_grid() const { return visibility_.get(); }
-
   /// Augmented MCL's current injection fraction max(0, 1 - w_fast / w_slow).
   double injection_fraction() const { return injection_fraction_; }
   double w_fast() const { return w_fast_; }
+
+  /// The visibility grid of the kernel floor's margin (kGrid, after the first update; else null).
+  const VisibilityGrid* visibility_grid() const { return visibility_.get(); }
 
  private:
   void LatticePoses(std::uint64_t epoch, std::vector<Pose>* out) const;

@@ -215,7 +215,7 @@ bool LandmarkSensor::OcclusionAllows(const Vec2& p, int i, double margin_m, Visi
 
 void LandmarkSensor::PreparePosition(const Vec2& p, double margin_m, PositionView* out) const {
   out->entries.clear();
-  margin_m = std::clamp(margin_m, 0.0, max_margin_m_);
+  margin_m = ClampMargin(margin_m);
   out->p = p;
   out->margin_m = margin_m;
   ForEachNear(p, p_.range_m + margin_m, [&](int i, double dist) {
@@ -274,7 +274,7 @@ inline void LandmarkSensor::PredictOne(const Vec2& p, double heading, int i, dou
 void LandmarkSensor::PredictVisible(const Pose& mean, double margin_m, double margin_rad,
                                     std::vector<PredictedLandmark>* out) const {
   out->clear();
-  margin_m = std::clamp(margin_m, 0.0, max_margin_m_);
+  margin_m = ClampMargin(margin_m);
   const Vec2 p = Position(mean);
   ForEachNear(p, p_.range_m + margin_m,
               [&](int i, double dist) { PredictOne(p, mean[2], i, dist, margin_m, margin_rad, false, out); });
@@ -288,7 +288,7 @@ VisibilityGrid LandmarkSensor::BuildVisibilityGrid(double margin_m, double cell_
                                                    std::size_t max_cells) const {
   M3P_CHECK(cell_m > 0.0 && max_cells > 0, "BuildVisibilityGrid: the cell size and the cell bound must be positive");
   VisibilityGrid g;
-  g.margin_m_ = std::clamp(margin_m, 0.0, max_margin_m_);
+  g.margin_m_ = ClampMargin(margin_m);
   const Bounds& b = map_->bounds();
   const double area = std::max(b.Width(), cell_m) * std::max(b.Height(), cell_m);
   g.cell_m_ = std::max(cell_m, std::sqrt(area / static_cast<double>(max_cells)) * 1.0001);

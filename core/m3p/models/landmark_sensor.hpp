@@ -15,6 +15,7 @@
 // Thread safety: all methods are const and touch only immutable data.
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cmath>
 #include <cstddef>
 #include <cstdint>
@@ -115,7 +116,9 @@ class LandmarkSensor {
   const std::vector<Landmark>& landmarks() const { return landmarks_; }
   const SensorParams& params() const { return p_; }
   const CollisionMap& map() const { return *map_; }
-  double max_margin_m() const { return max_margin_m_; }
+  /// A position margin as PredictVisible uses it: clamped to [0, max_margin_m] (the occluder lists'
+  /// reach). A VisibilityGrid answers for the clamped margin it was built with.
+  double ClampMargin(double margin_m) const { return std::clamp(margin_m, 0.0, max_margin_m_); }
 
   /// h(x, 0) for landmark position l: (range, wrapped bearing).
   static Vec2 Measure(const Pose& x, const Vec2& l) {
