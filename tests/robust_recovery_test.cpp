@@ -16,6 +16,7 @@
 #include "m3p/parallel/tbb_executor.hpp"
 #include "m3p/planning/distinguishing_targets.hpp"
 #include "m3p/planning/exploration.hpp"
+#include "m3p/scenario/scenario.hpp"
 #include "m3p/sim/episode.hpp"
 #include "m3p/sim/mission.hpp"
 #include "m3p/sim/params.hpp"
@@ -327,6 +328,52 @@ TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
   const RecoveryRecord r = RunRecovery(scenario, old, 535, ex);
   EXPECT_EQ(r.initial_modes, 1);
   EXPECT_TRUE(r.wrong_localization);
+}
+
+// Issue 23's step-0 wrong localizations on generated offices, each on the truth's look-alike image
+// after Algorithm 1 alone. Two rules of Algorithm 1 lost the truth's mode:
+//  - office:10009 random 9013 (an unseen-study trial): the prefilter scored every sample by the plain
+//    EKF's linearised fit at N(sample, Sigma_0); with landmarks 1-2 m away that fit of samples a
+//    quarter cell and 15 degrees off the truth was far worse than the exact one, while the image had a
+//    sample nearer its pose: no sample of the truth survived (3912 of 15348 did). The prefilter now
+//    iterates the fit as Algorithm 1's updates do (initial_belief.prefilter_iterations, 5).
+//  - office:13 random 5 and office:16 paper 5 (development worlds): the first observation was an
+//    unlucky one for the truth (D^2 21.8 at the true pose over 3 landmarks, a 0.1% draw) and a lucky
+//    one for the image (2.6), so the relative prune removed every mode of the truth although each had
+//    explained every landmark; the image failed to explain the next observation (a certain landmark
+//    missed) with nothing left to replace it. The relative prune now follows gmm.prune_rule
+//    unexplained: a mode that has explained everything is kept unless it is below
+//    initial_belief.explained_relative_delta_w (1e-6, the prefilter's ratio) x the heaviest.
+// With both old rules each case is wrong again (the release build's negative control, as above).
+TEST(RobustRecovery, AlgorithmOneKeepsATruthThatExplainsEverything) {
+  const TbbExecutor ex(2);
+  struct Case {
+    const char* scenario;
+    const char* kidnap;
+    std::uint64_t seed;
+  };
+  const std::vector<Case> cases = {{"office:10009", "random", 9013}, {"office:13", "random", 5}, {"office:16", "paper", 5}};
+  for (const Case& c : cases) {
+    const Scenario scenario = WithKidnap(LoadScenario(c.scenario), KidnapSpec::Parse(c.kidnap, "test", "kidnap"), c.seed);
+    for (bool old_rules : {false, true}) {
+      if (old_rules && SanitizedBuild()) continue;
+      std::vector<std::pair<std::string, std::string>> set = {{"execution.max_steps", "1"}};
+      if (old_rules) {
+        set.push_back({"initial_belief.prefilter_iterations", "1"});
+        set.push_back({"initial_belief.explained_relative_delta_w", "0.01"});
+      }
+      const PlannerConfig config = MakePlannerConfig("nbm3p", set, "robust_recovery_test");
+      const RecoveryRecord r = RunRecovery(scenario, config, c.seed, ex);
+      Print(std::string(c.scenario) + (old_rules ? " old rules" : ""), r);
+      if (old_rules) {
+        EXPECT_TRUE(r.wrong_localization) << c.scenario << " " << c.seed;
+        EXPECT_EQ(r.true_mode_lost_cause, "initial_belief") << c.scenario << " " << c.seed;
+      } else {
+        EXPECT_FALSE(r.wrong_localization) << c.scenario << " " << c.seed;
+        EXPECT_NE(r.true_mode_lost_cause, "initial_belief") << c.scenario << " " << c.seed;
+      }
+    }
+  }
 }
 
 // Issue 23's wrong localization at seed 1017 of the paper study (evaluation seeds): the random kidnap

@@ -111,10 +111,12 @@ class GaussianMixture {
                         const GmmParams& params, double dt_s, const Executor& ex = Serial());
 
   /// Same as Update but prunes modes lighter than `relative_delta_w` times the heaviest (used while
-  /// Algorithm 1 still holds thousands of sample modes, where no mode can reach delta_w).
+  /// Algorithm 1 still holds thousands of sample modes, where no mode can reach delta_w). With
+  /// params.prune_rule kUnexplained, a mode that has explained every observation so far goes only
+  /// below `explained_relative_delta_w` times the heaviest (negative: relative_delta_w, every mode alike).
   GmmUpdateStats UpdateRelative(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                 const GmmParams& params, double dt_s, double relative_delta_w,
-                                const Executor& ex = Serial());
+                                const Executor& ex = Serial(), double explained_relative_delta_w = -1.0);
 
   void Normalize();
   /// Removes modes with weight < threshold (never the heaviest); renormalises. Returns the count.
@@ -161,7 +163,8 @@ class GaussianMixture {
   // Removes the modes with drop[i] set (`count` of them) and renormalises.
   void RemoveMarked(const std::vector<char>& drop, int count);
   GmmUpdateStats UpdateImpl(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
-                            const GmmParams& params, double dt_s, double threshold, bool relative, const Executor& ex);
+                            const GmmParams& params, double dt_s, double threshold, bool relative, const Executor& ex,
+                            double explained_threshold = -1.0);
   std::vector<Mode> modes_;
 };
 

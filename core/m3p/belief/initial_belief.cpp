@@ -130,6 +130,8 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
     // occlusion rules) is done once per cell (LandmarkSensor::PreparePosition), the field of view per
     // heading: the same predictions as UpdateWithObservations makes, so the same scores.
     const VisibilityMargins margins = MarginsFor(sigma0, gmm.measurement);
+    MeasurementUpdateParams fit_params = gmm.measurement;
+    fit_params.iterations = std::max(1, params.prefilter_iterations);
     const std::size_t nh = cells.headings.size();
     const std::size_t grain = std::max<std::size_t>(1, static_cast<std::size_t>(params.parallel_grain) / nh);
     ex.ForRange(cells.centres.size(), grain, [&](std::size_t begin, std::size_t end) {
@@ -141,7 +143,7 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
           const std::size_t i = c * nh + k;
           sensor.PredictVisibleAt(view, cells.headings[k], margins.heading_rad, &predicted);
           Gaussian g{cells.pose(i), sigma0};
-          score[i] = -0.5 * UpdateWithPredictions(sensor, z, gmm.measurement, predicted, &g, /*update_state=*/false)
+          score[i] = -0.5 * UpdateWithPredictions(sensor, z, fit_params, predicted, &g, /*update_state=*/false)
                                 .mahalanobis_sq;
         }
       }
@@ -180,7 +182,8 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
       sense(it, &z);
       belief.Predict(motion, stay, ex);
     }
-    belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w, ex);
+    belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w, ex,
+                          params.explained_relative_delta_w);
     const int count = static_cast<int>(belief.size());
     result.modes_per_iteration.push_back(count);
     result.iterations = it + 1;
@@ -222,8 +225,15 @@ const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
           &InitialBeliefParams::wall_subcells);
     d.Real("prefilter_log_ratio", "", 0, 1e9, "drop samples whose log-likelihood is this far below the best",
            &InitialBeliefParams::prefilter_log_ratio);
+    d.Int("prefilter_iterations", "", 1, 100,
+          "iterated-EKF iterations of the prefilter's fit (1: the plain EKF's sequential linearised fit)",
+          &InitialBeliefParams::prefilter_iterations);
     d.Real("relative_delta_w", "", 0, 1, "while thousands of modes remain, prune below this fraction of the heaviest",
            &InitialBeliefParams::relative_delta_w);
+    d.Real("explained_relative_delta_w", "", 0, 1,
+           "with gmm.prune_rule unexplained, a mode that has explained every observation is pruned only below this "
+           "fraction of the heaviest (relative_delta_w: the same rule for every mode)",
+           &InitialBeliefParams::explained_relative_delta_w);
     d.Int("iekf_iterations", "", 1, 100, "iterated-EKF iterations inside Algorithm 1",
           &InitialBeliefParams::iekf_iterations);
     d.Int("max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",

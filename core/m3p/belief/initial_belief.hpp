@@ -14,9 +14,13 @@
 //   - Before the first full update every sample is scored by the association counts and the
 //     Mahalanobis distance at its prior, and samples more than `prefilter_log_ratio` below the best
 //     are dropped; only survivors pay for the EKF update. This is a cheaper evaluation of the same
-//     likelihood, lenient enough never to drop a sample in a true basin.
+//     likelihood (the iterated fit of Algorithm 1's updates, prefilter_iterations, without the
+//     state update), lenient enough never to drop a sample in a true basin.
 //   - While thousands of samples remain, "below delta_w" is read relative to the heaviest mode (no
 //     mode of 10^4 can reach 1% of the total); the final belief is pruned with the absolute delta_w.
+//     As in execution (gmm.prune_rule unexplained), a mode that has explained every observation is
+//     kept unless it is far lighter (explained_relative_delta_w): one unlucky first look must not
+//     remove the truth's modes in favour of a look-alike that happens to fit it better.
 //   - Updates inside Algorithm 1 are iterated EKF updates (iekf_iterations): a sample up to half a
 //     cell off its hypothesis is far outside the EKF's linear range.
 //   - Converged = the same number of modes for `stable_iterations` consecutive observations.
@@ -40,7 +44,11 @@ struct InitialBeliefParams {
   double sigma_position_m = 0.3;            ///< Sigma_0 position std
   double sigma_heading_rad = 0.3490658504;  ///< Sigma_0 heading std (20 degrees)
   double prefilter_log_ratio = 13.8;        ///< drop samples with log-likelihood below best - this
+  int prefilter_iterations = 5;             ///< iterated-EKF iterations of the prefilter's fit (1: the plain EKF's)
   double relative_delta_w = 0.01;           ///< prune below this fraction of the heaviest mode
+  /// With gmm.prune_rule unexplained, a mode that has explained every observation goes only below this
+  /// fraction of the heaviest (e^-13.8, the prefilter's ratio; relative_delta_w: every mode alike).
+  double explained_relative_delta_w = 1e-6;
   int iekf_iterations = 5;
   int max_iterations = 40;
   int stable_iterations = 3;
