@@ -70,6 +70,9 @@ const std::vector<Episode>& RecoverProbes() {
   static const std::vector<Episode> probes = {
       {"paper pose", MissionKind::kRecover, KidnapSpec{}, 7, {}},
       {"blind pose", MissionKind::kRecover, Random(), 4, {{"execution.max_steps", "400"}}},
+      // A decision among several candidates on a belief of more than 32 modes (nbm3p.max_candidate_modes),
+      // which the blind pose no longer reaches with Algorithm 1's rules of issue 23.
+      {"random pose", MissionKind::kRecover, Random(), 36, {{"execution.max_steps", "400"}}},
       // On particles this pose replans at every step until the compute budget (71 s): cut at 250 steps.
       {"top hall", MissionKind::kRecover, At(Pose(10.0, 29.0, 0.0)), 3, {}, false, {{"execution.max_steps", "250"}}},
   };
@@ -217,24 +220,20 @@ const std::vector<Beyond>& BeyondTheCorpus() {
       {"gmm.impossible_margin_sigmas", {"nbm3p/gmm"}, "robot_disk removals of modes grazing a wall (no probe mode grazes one)"},
       {"gmm.impossible_min_margin_m", {"nbm3p/gmm"}, "robot_disk removals of modes grazing a wall (no probe mode grazes one)"},
       {"measurement.margin_min_rad", {"nbm3p/gmm", "nbm3p/particles"}, "association of a bearing within the smallest heading margin"},
-      {"nbm3p.skip_visited_targets", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "a mode that reaches its target with no mode removed"},
+      {"nbm3p.skip_visited_targets", {"nbm3p/gmm", "mlh/gmm", "nbm3p/particles"}, "a mode that reaches its target with no mode removed"},
       {"distinguish.max_replay_error_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "the indistinguishable verdict (twin rooms: robust_recovery_test)"},
       {"tracking.end_tolerance_m", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "a tracked path whose noise-free end misses its target (1e-6 to 10 m: no change)"},
       {"exploration.max_uninformative_motions", {"nbm3p/particles", "nbm3p/gmm"}, "that many exploratory motions in a row expected to learn nothing without a bumper (the corpus's robot has one; the blind pose's mixture reached it before Algorithm 1's near-wall samples, issue 23)"},
       {"exploration.constraint_margin_m", {"nbm3p/gmm"}, "a mode removed while exploring because its disk shrunk by the margin collides (since Algorithm 1's near-wall samples, the blind pose's two exploratory motions remove the same modes at 0 and 0.3 m)"},
       {"exploration.bump_max_uninformative_motions", {"nbm3p/gmm", "mlh/gmm", "random/gmm", "nbm3p/particles"}, "... with the bumper's rules"},
-      {"exploration.info_tolerance", {"random/gmm"}, "the random policy's exploratory motions that tie in expected information"},
       {"execution.lookahead_skips_accepted_modes", {"nbm3p/gmm"}, "a look-ahead collision of a mode whose risk the policy accepted"},
       {"execution.replan_every_change_up_to_modes", {"nbm3p/gmm"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
       {"execution.replan_drop_fraction", {"nbm3p/gmm", "nbm3p/particles"}, "replan trigger rule (recovery_loop_test, rule by rule)"},
-      {"execution.bump_tolerance_min_m", {"nbm3p/particles"}, "a particle's bump evidence (the top hall, the corpus's bumping episode, is cut at 250 steps on particles, before its first bump)"},
       {"execution.fallback_targets_per_mode", {"random/gmm", "nbm3p/particles"}, "a decision where no candidate of the primary targets is informative"},
       {"pomcp.collision_penalty", {"pomcp/gmm"}, "a simulated collision of the truth without a bumper (six_corridor's robot has one)"},
       {"exploration.plan_large_when_stuck", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "a belief of more than max_planning_modes that cannot explore (rooms_test: rooms:256); the blind probe explores"},
       {"exploration.plan_large_max_modes", {"nbm3p/gmm", "mlh/gmm", "random/gmm"}, "the largest belief plan_large_when_stuck plans for (rooms_test: rooms:256); the blind probe explores"},
       {"firm.stabilizer_timeout", {"nbm3p/gmm", "nbm3p/particles"}, "a FIRM stabilizer that times out (none does on six_corridor)"},
-      {"exploration.max_drive_m", {"nbm3p/gmm", "random/gmm"}, "an exploratory drive longer than 1 m under the rules without a bumper (bump_max_drive_m replaces it with one); the probe episode that reached it no longer does with the sensor's near limit (issue 23)"},
-      {"local_search.escape_radius_m", {"pomcp/gmm"}, "a macro-action's search from a hypothesis within the clearance of a wall (the probe episodes' hypotheses no longer start that close with the sensor's near limit, issue 23)"},
       {"pf.min_injection_fraction", {"nbm3p/particles"}, "an augmented-MCL injection below the smallest fraction; the probe episode that reached it no longer does with the sensor's near limit (issue 23)"},
   };
   return beyond;

@@ -255,9 +255,10 @@ TEST(RobustRecovery, IndistinguishableTwinsEndUnsolvable) {
 }
 
 // The top hall at (10, 29, 0) sees one landmark: every pose on a circle around each of its look-alikes
-// explains it (142-190 modes at seeds 1-3), and every motion that could show a second landmark drives
-// a tenth or more of those hypotheses into a wall (required risk 0.10-0.15 with the sensor's near limit,
-// above 0.5 without it: the limit leaves out the landmark's nearest circle of look-alike poses). The recovery says so at once (and what risk it would take) instead of spending
+// explains it (152-206 modes at seeds 1-3), and every motion that could show a second landmark drives
+// more of those hypotheses into a wall than the risk bound allows (required risk 0.087-0.13 with the
+// sensor's near limit and Algorithm 1's rules of issue 23, which keep more of the circle's modes; above
+// 0.5 without the limit: it leaves out the landmark's nearest circle of look-alike poses). The recovery says so at once (and what risk it would take) instead of spending
 // minutes of planning; it never localizes wrongly. This is a robot without a bumper; with one, the bumps
 // are evidence and the same kidnap localizes (BumpSensing.TopHallKidnapLocalizes).
 TEST(RobustRecovery, TopHallSingleLandmarkEndsHonestlyAndFast) {
@@ -270,7 +271,7 @@ TEST(RobustRecovery, TopHallSingleLandmarkEndsHonestlyAndFast) {
     EXPECT_TRUE(r.correct || r.termination == "unsolvable") << r.termination;
     if (r.termination == "unsolvable") {
       // What it would take is more than the risk bound allows.
-      EXPECT_GT(r.required_risk, 2 * ExplorationParams{}.max_collision_risk);
+      EXPECT_GT(r.required_risk, ExplorationParams{}.max_collision_risk);
     }
     EXPECT_LT(r.replans.size(), 20u);
   }
@@ -324,7 +325,13 @@ TEST(RobustRecovery, AlgorithmOneKeepsTheTruthHardByAWall) {
   if (SanitizedBuild()) return;
   Scenario scenario = RandomlyKidnapped(535);
   scenario.sensor.min_range_m = 0.0;
-  const PlannerConfig old = MakePlannerConfig("nbm3p", {{"initial_belief.wall_subcells", "0"}}, "test");
+  // (Algorithm 1's later rules, the iterated prefilter and the explained modes' prune, keep the truth
+  // there too: 2 modes, correct; the control takes them back as well.)
+  const PlannerConfig old = MakePlannerConfig("nbm3p",
+                                              {{"initial_belief.wall_subcells", "0"},
+                                               {"initial_belief.prefilter_iterations", "1"},
+                                               {"initial_belief.explained_relative_delta_w", "0.01"}},
+                                              "test");
   const RecoveryRecord r = RunRecovery(scenario, old, 535, ex);
   EXPECT_EQ(r.initial_modes, 1);
   EXPECT_TRUE(r.wrong_localization);

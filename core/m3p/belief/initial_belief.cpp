@@ -229,11 +229,11 @@ const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
           "iterated-EKF iterations of the prefilter's fit (1: the plain EKF's sequential linearised fit)",
           &InitialBeliefParams::prefilter_iterations);
     d.Real("relative_delta_w", "", 0, 1, "while thousands of modes remain, prune below this fraction of the heaviest",
-           &InitialBeliefParams::relative_delta_w);
+           &InitialBeliefParams::relative_delta_w).Probe("1e-8");
     d.Real("explained_relative_delta_w", "", 0, 1,
            "with gmm.prune_rule unexplained, a mode that has explained every observation is pruned only below this "
            "fraction of the heaviest (relative_delta_w: the same rule for every mode)",
-           &InitialBeliefParams::explained_relative_delta_w);
+           &InitialBeliefParams::explained_relative_delta_w).Probe("1e-4");
     d.Int("iekf_iterations", "", 1, 100, "iterated-EKF iterations inside Algorithm 1",
           &InitialBeliefParams::iekf_iterations);
     d.Int("max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",

@@ -55,7 +55,7 @@ const ParamDecls<EntropyGreedyParams>& EntropyGreedyParamDecls() {
     d.Real("travel_cost_per_m", "1/m", 0, 1e6,
            "weight of the travel against the expected entropy (nats per metre; Burgard et al.'s action cost)",
            &EntropyGreedyParams::travel_cost_per_m)
-        .Probe("0");
+        .Probe("1");
     return d;
   }();
   return decls;

@@ -399,7 +399,7 @@ const ParamDecls<Nbm3pParams>& Nbm3pParamDecls() {
         &Nbm3pParams::information);
     d.Real("max_collision_risk", "", 0, 1,
            "chance_constrained: largest weight of hypotheses whose own robot may collide",
-           &Nbm3pParams::max_collision_risk).Probe("0");
+           &Nbm3pParams::max_collision_risk).Probe("0.5");
     d.Int("targets_per_mode", "targets", 1, 1000, "candidates per mode: its best targets",
           &Nbm3pParams::targets_per_mode);
     d.Bool("skip_visited_targets", "do not send a mode again to a target it reached without progress",
