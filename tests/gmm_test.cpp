@@ -244,36 +244,33 @@ TEST(GaussianMixtureTest, RelativePruneSparesModesThatExplainEverything) {
   const Mat3 p = Mat3::Identity() * 1e-4;
   const LandmarkObservation z{5, 1.0, 0.0};
   const auto d2 = [&](const Pose& mu) {
-    const Vec2 l(14, 5);
-    const Vec2 h = LandmarkSensor::Measure(mu, l);
-    const Mat23 hj = LandmarkSensor::Jacobian(mu, l);
-    const Mat2 s = hj * p * hj.transpose() + sensor.NoiseCovariance(h[0]);
-    const Vec2 nu(z.range_m - h[0], WrapAngle(z.bearing_rad - h[1]));
-    return nu.dot(s.inverse() * nu);
+    return InnovationMahalanobisSq(sensor, Vec2(14, 5), Vec2(z.range_m, z.bearing_rad), Gaussian{mu, p});
   };
   double offset = 0.0;
-  for (double o = 0.005; o < 0.5 && offset == 0.0; o += 0.005)
-    if (d2(Pose(13.0 - o, 5, 0)) >= 10.0 && d2(Pose(13.0 - o, 5, 0)) <= 18.0) offset = o;
+  for (double o = 0.005; o < 0.5 && offset == 0.0; o += 0.005) {
+    const double d = d2(Pose(13.0 - o, 5, 0));
+    if (d >= 10.0 && d <= 18.0) offset = o;
+  }
   ASSERT_GT(offset, 0.0);
   const GaussianMixture start({MakeMode(Pose(3, 5, 0), 1.0, p, 0), MakeMode(Pose(13.0 - offset, 5, 0), 1.0, p, 1),
                                MakeMode(Pose(10, 5, 0), 1.0, p, 2)});
   GmmParams params;
   params.prune_rule = PruneRule::kUnexplained;
   GaussianMixture spared = start, alike = start, negligible = start;
-  spared.UpdateRelative(sensor, {z}, params, 0.1, 0.01, Serial(), 1e-6);
+  spared.UpdateRelative(sensor, {z}, params, 0.1, 0.01, 1e-6);
   ASSERT_EQ(spared.size(), 2u);  // C went (unexplained, below 1%); B stays (explained, above 1e-6)
   EXPECT_EQ(spared[0].label, 0);
   EXPECT_EQ(spared[1].label, 1);
   EXPECT_LT(spared[1].weight, 0.01 * spared[0].weight);
   EXPECT_GT(spared[1].weight, 1e-4 * spared[0].weight);
   EXPECT_NEAR(spared[0].weight + spared[1].weight, 1.0, 1e-12);
-  // The rule before (explained_relative_delta_w = relative_delta_w, or not given): both go.
-  alike.UpdateRelative(sensor, {z}, params, 0.1, 0.01, Serial(), 0.01);
+  // The rule before (explained_relative_delta_w = relative_delta_w): both go.
+  alike.UpdateRelative(sensor, {z}, params, 0.1, 0.01, 0.01);
   ASSERT_EQ(alike.size(), 1u);
   EXPECT_EQ(alike[0].label, 0);
   // Another prune rule ignores the explained threshold.
   params.prune_rule = PruneRule::kNegligible;
-  negligible.UpdateRelative(sensor, {z}, params, 0.1, 0.01, Serial(), 1e-6);
+  negligible.UpdateRelative(sensor, {z}, params, 0.1, 0.01, 1e-6);
   EXPECT_EQ(negligible.size(), 1u);
 }
 

@@ -335,18 +335,18 @@ int GaussianMixture::Merge(double distance_m, double angle_rad) {
 
 GmmUpdateStats GaussianMixture::Update(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                        const GmmParams& params, double dt_s, const Executor& ex) {
-  return UpdateImpl(sensor, z, params, dt_s, 0.0, false, ex);
+  return UpdateImpl(sensor, z, params, dt_s, 0.0, 0.0, false, ex);
 }
 
 GmmUpdateStats GaussianMixture::UpdateRelative(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                                const GmmParams& params, double dt_s, double relative_delta_w,
-                                               const Executor& ex, double explained_relative_delta_w) {
-  return UpdateImpl(sensor, z, params, dt_s, relative_delta_w, true, ex, explained_relative_delta_w);
+                                               double explained_relative_delta_w, const Executor& ex) {
+  return UpdateImpl(sensor, z, params, dt_s, relative_delta_w, explained_relative_delta_w, true, ex);
 }
 
 GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
-                                           const GmmParams& params, double dt_s, double threshold, bool relative,
-                                           const Executor& ex, double explained_threshold) {
+                                           const GmmParams& params, double dt_s, double threshold,
+                                           double explained_threshold, bool relative, const Executor& ex) {
   GmmUpdateStats stats;
   stats.modes_before = static_cast<int>(modes_.size());
   if (modes_.empty()) return stats;
@@ -386,11 +386,10 @@ GmmUpdateStats GaussianMixture::UpdateImpl(const LandmarkSensor& sensor, const s
     for (const Mode& m : modes_) wmax = std::max(wmax, m.weight);
     stats.pruned = Prune(threshold * wmax);
   } else if (relative) {
-    // kUnexplained: a mode that explained every observation goes only below explained_threshold.
-    const bool only_unexplained = params.prune_rule == PruneRule::kUnexplained && explained_threshold >= 0.0 &&
-                                  explained_threshold < threshold;
-    stats.pruned = PruneNegligible(1.0, threshold, params.prune_mass_budget, &stats.pruned_mass, only_unexplained,
-                                   explained_threshold);
+    // kUnexplained: a mode that explained every observation goes only below explained_threshold (at or
+    // above threshold that is every light mode, the rule of the other prune rules).
+    stats.pruned = PruneNegligible(1.0, threshold, params.prune_mass_budget, &stats.pruned_mass,
+                                   params.prune_rule == PruneRule::kUnexplained, explained_threshold);
   } else if (params.prune_rule != PruneRule::kPaper) {
     stats.pruned = PruneNegligible(params.delta_w, params.prune_relative, params.prune_mass_budget, &stats.pruned_mass,
                                    params.prune_rule == PruneRule::kUnexplained, params.prune_strong_relative);

@@ -113,10 +113,10 @@ class GaussianMixture {
   /// Same as Update but prunes modes lighter than `relative_delta_w` times the heaviest (used while
   /// Algorithm 1 still holds thousands of sample modes, where no mode can reach delta_w). With
   /// params.prune_rule kUnexplained, a mode that has explained every observation so far goes only
-  /// below `explained_relative_delta_w` times the heaviest (negative: relative_delta_w, every mode alike).
+  /// below `explained_relative_delta_w` times the heaviest (at or above relative_delta_w: every mode alike).
   GmmUpdateStats UpdateRelative(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
                                 const GmmParams& params, double dt_s, double relative_delta_w,
-                                const Executor& ex = Serial(), double explained_relative_delta_w = -1.0);
+                                double explained_relative_delta_w, const Executor& ex = Serial());
 
   void Normalize();
   /// Removes modes with weight < threshold (never the heaviest); renormalises. Returns the count.
@@ -163,8 +163,8 @@ class GaussianMixture {
   // Removes the modes with drop[i] set (`count` of them) and renormalises.
   void RemoveMarked(const std::vector<char>& drop, int count);
   GmmUpdateStats UpdateImpl(const LandmarkSensor& sensor, const std::vector<LandmarkObservation>& z,
-                            const GmmParams& params, double dt_s, double threshold, bool relative, const Executor& ex,
-                            double explained_threshold = -1.0);
+                            const GmmParams& params, double dt_s, double threshold, double explained_threshold,
+                            bool relative, const Executor& ex);
   std::vector<Mode> modes_;
 };
 

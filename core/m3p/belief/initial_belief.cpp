@@ -182,8 +182,8 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
       sense(it, &z);
       belief.Predict(motion, stay, ex);
     }
-    belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w, ex,
-                          params.explained_relative_delta_w);
+    belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w,
+                          params.explained_relative_delta_w, ex);
     const int count = static_cast<int>(belief.size());
     result.modes_per_iteration.push_back(count);
     result.iterations = it + 1;
