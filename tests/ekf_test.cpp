@@ -148,6 +148,62 @@ TEST(EkfTest, UpdateScalarClosedForm) {
   EXPECT_NEAR(g.cov(0, 1), 0.0, 1e-12);
 }
 
+// The information a covariance holds about rotating the pose about landmark l, at the pose x:
+// N^T P^-1 N with N = d(pose)/d(angle) of that rotation.
+double RotationInformation(const Mat3& p, const Pose& x, const Vec2& l) {
+  const Eigen::Vector3d n(-(x[1] - l.y()), x[0] - l.x(), 1.0);
+  return n.dot(p.ldlt().solve(n));
+}
+
+// One landmark's range and bearing do not change when the pose rotates about it. The constrained
+// update moves the mean as the plain one does and returns its NIS, and keeps exactly the prior's
+// information about that rotation: at the updated mean as much as the prior held at the prior mean
+// (the plain update keeps it along the prior's direction only, and with its mean moved the direction
+// the next prediction carries is another: its information there differs, the inconsistency). P stays
+// symmetric positive definite, and a zero innovation is the plain update.
+TEST(EkfTest, ObservabilityConstrainedUpdateLearnsNothingAboutTheRotationAboutTheLandmark) {
+  const CollisionMap map(World{Bounds{-10, 10, -10, 10}, {}});
+  const LandmarkSensor sensor({}, NoisySensor(3.0), map);
+  Rng rng(StreamKey(37, StreamPurpose::kMonteCarlo));
+  const int cases = 300;
+  int plain_changes = 0;  // cases where the plain EKF's information there moved by more than 1%
+  for (int n = 0; n < cases; ++n) {
+    Gaussian g;
+    g.mean = Pose(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-kPi, kPi));
+    g.cov = RandomSpd(rng, rng.Uniform(0.05, 0.3));
+    const double ang = rng.Uniform(-kPi, kPi), dist = rng.Uniform(0.5, 2.5);
+    const Vec2 l = Position(g.mean) + dist * Vec2(std::cos(ang), std::sin(ang));
+    const Vec2 h = LandmarkSensor::Measure(g.mean, l);
+    const Vec2 z(h[0] + 0.1 * rng.Normal(), WrapAngle(h[1] + 0.05 * rng.Normal()));
+    Gaussian plain = g, constrained = g;
+    const double nis_plain = EkfUpdateLandmark(sensor, l, z, &plain);
+    const double nis = EkfUpdateLandmarkObservabilityConstrained(sensor, l, z, &constrained);
+    EXPECT_NEAR(nis, nis_plain, 1e-9 * std::max(1.0, nis_plain)) << "n=" << n;
+    EXPECT_LT((constrained.mean - plain.mean).cwiseAbs().maxCoeff(), 1e-12) << "n=" << n;
+    EXPECT_LT((constrained.cov - constrained.cov.transpose()).cwiseAbs().maxCoeff(), 1e-12) << "n=" << n;
+    EXPECT_GT(Eigen::SelfAdjointEigenSolver<Mat3>(constrained.cov).eigenvalues().minCoeff(), 0.0) << "n=" << n;
+    const double prior = RotationInformation(g.cov, g.mean, l);
+    EXPECT_NEAR(RotationInformation(constrained.cov, constrained.mean, l), prior, 1e-8 * prior) << "n=" << n;
+    // The plain update: unchanged along the prior's direction (H's null space) ...
+    EXPECT_NEAR(RotationInformation(plain.cov, g.mean, l), prior, 1e-8 * prior) << "n=" << n;
+    // ... but not along the updated mean's.
+    plain_changes += std::abs(RotationInformation(plain.cov, plain.mean, l) - prior) > 0.01 * prior;
+  }
+  EXPECT_GT(plain_changes, cases / 3);
+
+  // Zero innovation: the mean does not move, the same update.
+  Gaussian g;
+  g.mean = Pose(0.3, -0.2, 0.4);
+  g.cov = RandomSpd(rng, 0.2);
+  const Vec2 l(1.5, 0.7);
+  const Vec2 z = LandmarkSensor::Measure(g.mean, l);
+  Gaussian plain = g, constrained = g;
+  EkfUpdateLandmark(sensor, l, z, &plain);
+  EkfUpdateLandmarkObservabilityConstrained(sensor, l, z, &constrained);
+  EXPECT_LT((plain.cov - constrained.cov).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((plain.mean - constrained.mean).cwiseAbs().maxCoeff(), 1e-12);
+}
+
 // After many random predictions and updates (some with huge innovations) P stays symmetric positive
 // definite and the heading wrapped.
 TEST(EkfTest, CovarianceStaysSymmetricPositiveDefinite) {

@@ -18,6 +18,43 @@ namespace {
 using namespace m3p;
 using test::SixCorridor;
 
+// A lone landmark in an empty room: Algorithm 1's modes are poses that see it alike (a ring about
+// it). Range and bearing do not change when the pose rotates about the landmark, so no look says
+// anything about that rotation; the sequential updates, each linearised at a different estimate,
+// still gain information about it. The batch refit (initial_belief.batch_refit_iterations) leaves
+// each mode with Sigma_0's information along it; without it (the negative control) modes hold
+// several times Sigma_0's.
+TEST(InitialBelief, BatchRefitKeepsSigmaZeroAlongTheRotationAboutALoneLandmark) {
+  Scenario lone = SixCorridor();
+  lone.world = World{Bounds{0, 5, 0, 5}, {}};
+  lone.landmarks = {Landmark{7, Vec2(2.5, 2.5)}};
+  const Pose truth(2.0, 2.1, 0.3);  // 0.64 m from the landmark
+  PlannerConfig config;
+  for (int refit : {0, 5}) {
+    config.initial_belief.batch_refit_iterations = refit;
+    const RecoveryWorld world(lone, config, 3);
+    const SenseFn sense = [&](int it, std::vector<LandmarkObservation>* z) {
+      Rng rng(3, StreamPurpose::kInitialSensing, {static_cast<std::uint64_t>(it)});
+      world.sensor().ObserveNoisy(truth, rng, z);
+    };
+    const InitialBeliefResult r = GenerateInitialBelief(world.map(), lone.robot_radius_m, world.sensor(),
+                                                        world.motion(), config.gmm, config.initial_belief, 3, sense);
+    ASSERT_GT(r.belief.size(), 3u);
+    Mat3 sigma0 = Mat3::Zero();
+    sigma0(0, 0) = sigma0(1, 1) = std::pow(config.initial_belief.sigma_position_m, 2);
+    sigma0(2, 2) = std::pow(config.initial_belief.sigma_heading_rad, 2);
+    const Vec2 l = lone.landmarks[0].position;
+    double largest = 0.0;
+    for (const Mode& m : r.belief.modes()) {
+      const Eigen::Vector3d n(-(m.g.mean[1] - l.y()), m.g.mean[0] - l.x(), 1.0);
+      const double ratio = n.dot(m.g.cov.ldlt().solve(n)) / n.dot(sigma0.ldlt().solve(n));
+      largest = std::max(largest, ratio);
+      if (refit > 0) EXPECT_NEAR(ratio, 1.0, 0.01) << "mode " << m.label << " at " << m.g.mean.transpose();
+    }
+    if (refit == 0) EXPECT_GT(largest, 2.0) << "the sequential updates' spurious information (negative control)";
+  }
+}
+
 // Algorithm 1 from the paper's kidnap pose yields exactly the six look-alike corridor poses, with
 // equal weights (the world is symmetric, so every hypothesis explains the observations equally).
 TEST(InitialBelief, FindsTheSixCorridorHypotheses) {

@@ -26,6 +26,19 @@ void EkfPredict(const UnicycleModel& model, const Control& u, Gaussian* g);
 /// update, at the current linearisation point).
 double EkfUpdateLandmark(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z, Gaussian* g);
 
+/// EkfUpdateLandmark for a hypothesis that sees this one landmark and no other: the same update of
+/// the mean and the same NIS, then the covariance re-anchored so that the information about the
+/// rotation of the pose about the landmark at the updated mean equals what the prior held about it
+/// at the prior mean. One landmark's range and bearing do not change under that rotation, so the
+/// exact system learns nothing about it; the plain EKF's update leaves the information along the
+/// prior's direction unchanged, but its correction moves the mean, and the next prediction
+/// (linearised at the updated mean) carries the updated mean's direction onward, which the prior
+/// knew more about: over a long stretch with one landmark in view a mode becomes confidently wrong
+/// along the rotation (the inconsistency the observability-constrained EKF of Huang, Mourikis and
+/// Roumeliotis removes, here for a known landmark, moved from the propagation Jacobian to the update).
+double EkfUpdateLandmarkObservabilityConstrained(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z,
+                                                 Gaussian* g);
+
 /// Mahalanobis distance squared of z against the prediction of g, S = H P H^T + R; no update.
 double InnovationMahalanobisSq(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z, const Gaussian& g);
 

@@ -6,6 +6,9 @@
 #include <limits>
 #include <memory>
 
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+
 #include "m3p/belief/measurement_update.hpp"
 #include "m3p/common/rng.hpp"
 
@@ -118,6 +121,7 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
     trace::Span sense_span("algorithm1.sense");
     sense(0, &z);
   }
+  std::vector<std::vector<LandmarkObservation>> looks{z};  // every look, for the batch fit
 
   // Prefilter: the likelihood at each sample's prior, without updating it.
   // Left uninitialised (every slot is written below): zeroing half a million doubles first cost 9 ms
@@ -180,6 +184,7 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
     update_span.Arg("iteration", it).Arg("modes", static_cast<long long>(belief.size()));
     if (it > 0) {
       sense(it, &z);
+      looks.push_back(z);
       belief.Predict(motion, stay, ex);
     }
     belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w,
@@ -195,6 +200,64 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
     }
   }
   belief.PruneWith(gmm);
+  if (params.batch_refit_iterations > 0) {
+    trace::Span refit_span("algorithm1.batch_refit");
+    const Mat3 prior_info = sigma0.inverse();
+    auto& modes = belief.mutable_modes();
+    ex.ForRange(modes.size(), 8, [&](std::size_t begin, std::size_t end) {
+      std::vector<PredictedLandmark> predicted;
+      std::vector<Association> assoc;
+      for (std::size_t mi = begin; mi < end; ++mi) {
+        Mode& m = modes[mi];
+        // Every mode of Algorithm 1 comes from one lattice sample (its label, until relabelled below).
+        const Pose x0 = cells.pose(static_cast<std::size_t>(m.label));
+        // The pairs of each look, associated once at the sequential estimate. (A mode that merged
+        // others keeps its own sample's prior: the merges of Algorithm 1 are within 5 cm / 3 degrees.)
+        std::vector<std::pair<int, int>> pairs;  // (look, observation); its landmark in `pair_landmark`
+        std::vector<int> pair_landmark;
+        const VisibilityMargins margins = MarginsFor(m.g.cov, gmm.measurement);
+        sensor.PredictVisible(m.g.mean, margins.position_m, margins.heading_rad, &predicted);
+        for (std::size_t k = 0; k < looks.size(); ++k) {
+          AssociateById(sensor, looks[k], predicted, m.g, gmm.measurement.gate_mahalanobis_sq, &assoc);
+          for (const Association& a : assoc) {
+            pairs.emplace_back(static_cast<int>(k), a.obs);
+            pair_landmark.push_back(a.landmark);
+          }
+        }
+        Pose x = m.g.mean;
+        for (int it = 0; it < params.batch_refit_iterations; ++it) {
+          Mat3 info = prior_info;
+          Pose dx0 = x0 - x;
+          dx0[2] = WrapAngle(dx0[2]);
+          Pose b = prior_info * dx0;
+          for (std::size_t j = 0; j < pairs.size(); ++j) {
+            const Vec2& l = sensor.landmarks()[pair_landmark[j]].position;
+            const LandmarkObservation& o = looks[pairs[j].first][pairs[j].second];
+            const Vec2 h = LandmarkSensor::Measure(x, l);
+            const Mat23 hj = LandmarkSensor::Jacobian(x, l);
+            const Mat2 r_inv = sensor.NoiseCovariance(h[0]).inverse();
+            const Vec2 nu(o.range_m - h[0], WrapAngle(o.bearing_rad - h[1]));
+            info += hj.transpose() * r_inv * hj;
+            b += hj.transpose() * r_inv * nu;
+          }
+          const Pose step = info.ldlt().solve(b);
+          x += step;
+          x[2] = WrapAngle(x[2]);
+          if (step.head<2>().norm() < 1e-6 && std::abs(step[2]) < 1e-7) break;
+        }
+        // The information at the final estimate.
+        Mat3 info = prior_info;
+        for (std::size_t j = 0; j < pairs.size(); ++j) {
+          const Vec2& l = sensor.landmarks()[pair_landmark[j]].position;
+          const Mat23 hj = LandmarkSensor::Jacobian(x, l);
+          info += hj.transpose() * sensor.NoiseCovariance(LandmarkSensor::Measure(x, l)[0]).inverse() * hj;
+        }
+        m.g.mean = x;
+        m.g.cov = info.inverse();
+        Symmetrize(&m.g.cov);
+      }
+    });
+  }
   // Stable, readable labels: modes numbered 0.. in order of their position (x, then y).
   auto& ms = belief.mutable_modes();
   std::sort(ms.begin(), ms.end(), [](const Mode& a, const Mode& b) {
@@ -238,6 +301,9 @@ const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
           &InitialBeliefParams::iekf_iterations);
     d.Int("max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",
           &InitialBeliefParams::max_iterations).Probe("1");
+    d.Int("batch_refit_iterations", "", 0, 100,
+          "Gauss-Newton iterations of Algorithm 1's final batch fit of each mode to all its looks (0: off)",
+          &InitialBeliefParams::batch_refit_iterations);
     d.Int("stable_iterations", "observations", 1, 10000,
           "converged = the same mode count this many observations in a row", &InitialBeliefParams::stable_iterations);
     return d;

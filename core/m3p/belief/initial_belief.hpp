@@ -50,6 +50,14 @@ struct InitialBeliefParams {
   /// fraction of the heaviest (e^-13.8, the prefilter's ratio; relative_delta_w: every mode alike).
   double explained_relative_delta_w = 1e-6;
   int iekf_iterations = 5;
+  /// Gauss-Newton iterations of the final batch fit (0: off). The sequential updates linearise each
+  /// look at a different estimate, and with one landmark in view that gives a mode spurious
+  /// information about the rotation of the pose about the landmark (which range and bearing do not
+  /// see): office:10037 random 42001 left Algorithm 1 with 0.09 rad of spread along that rotation
+  /// where Sigma_0 alone allows 0.27. The batch fit redoes each mode as the MAP of its lattice
+  /// sample's prior N(sample, Sigma_0) and all its looks, every look linearised at the same estimate,
+  /// so the information along an unobservable direction is Sigma_0's and no more.
+  int batch_refit_iterations = 0;
   int max_iterations = 40;
   int stable_iterations = 3;
   int wall_subcells = 4;  ///< a colliding lattice point's cell is searched on this n x n sub-lattice (0: dropped)

@@ -122,10 +122,13 @@ MeasurementFit UpdateWithPredictions(const LandmarkSensor& sensor, const std::ve
     // joint innovation's, with the correlation through the shared prior accounted for.
     Gaussian scratch = *g;
     Gaussian* target = update_state ? g : &scratch;
+    const bool constrained = params.observability_constrained && assoc.size() == 1;
     for (const Association& a : assoc) {
       const LandmarkObservation& o = z[a.obs];
-      fit.matched_nis +=
-          EkfUpdateLandmark(sensor, sensor.landmarks()[a.landmark].position, Vec2(o.range_m, o.bearing_rad), target);
+      const Vec2& l = sensor.landmarks()[a.landmark].position;
+      const Vec2 zo(o.range_m, o.bearing_rad);
+      fit.matched_nis += constrained ? EkfUpdateLandmarkObservabilityConstrained(sensor, l, zo, target)
+                                     : EkfUpdateLandmark(sensor, l, zo, target);
     }
   } else {
     Gaussian scratch = *g;
@@ -215,6 +218,9 @@ const ParamDecls<MeasurementUpdateParams>& MeasurementUpdateParamDecls() {
     d.Real("margin_max_m", "m", 0, 10, "largest position margin", &MeasurementUpdateParams::margin_max_m);
     d.Real("margin_min_rad", "rad", 0, kPi, "smallest heading margin", &MeasurementUpdateParams::margin_min_rad).Probe("0.5");
     d.Int("iterations", "", 1, 100, "EKF update iterations (> 1: iterated EKF)", &MeasurementUpdateParams::iterations);
+    d.Bool("observability_constrained",
+           "a mode that associates one landmark only gains no information about the rotation about it (observability-constrained EKF)",
+           &MeasurementUpdateParams::observability_constrained);
     return d;
   }();
   return decls;

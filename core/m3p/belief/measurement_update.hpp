@@ -37,6 +37,9 @@ struct MeasurementUpdateParams {
   double margin_max_m = 0.5;                ///< largest position margin
   double margin_min_rad = 0.02;             ///< smallest heading margin
   int iterations = 1;                       ///< > 1: iterated EKF (Gauss-Newton relinearisation)
+  /// A hypothesis that associates one landmark only keeps its information about the rotation about
+  /// that landmark (EkfUpdateLandmarkObservabilityConstrained; the plain EKF path, iterations 1).
+  bool observability_constrained = false;
 };
 
 /// The fields of MeasurementUpdateParams as parameters (sim/params.cpp mounts them as "measurement.*").
