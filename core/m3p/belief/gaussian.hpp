@@ -32,8 +32,8 @@ double EkfUpdateLandmark(const LandmarkSensor& sensor, const Vec2& landmark, con
 /// at the prior mean. One landmark's range and bearing do not change under that rotation, so the
 /// exact system learns nothing about it; the plain EKF's update leaves the information along the
 /// prior's direction unchanged, but its correction moves the mean, and the next prediction
-/// (linearised at the updated mean) carries the updated mean's direction onward, which the prior
-/// knew more about: over a long stretch with one landmark in view a mode becomes confidently wrong
+/// (linearised at the updated mean) carries the updated mean's direction onward, about which the
+/// prior held other (in practice more) information: over a long stretch with one landmark in view a mode becomes confidently wrong
 /// along the rotation (the inconsistency the observability-constrained EKF of Huang, Mourikis and
 /// Roumeliotis removes, here for a known landmark, moved from the propagation Jacobian to the update).
 double EkfUpdateLandmarkObservabilityConstrained(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z,
