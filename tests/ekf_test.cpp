@@ -90,19 +90,34 @@ TEST(EkfTest, SymmetrizeAveragesWithTranspose) {
   EXPECT_EQ(p, p.transpose());
 }
 
+// A random hypothesis g (cov scale drawn from [cov_lo, cov_hi]), a landmark l at a distance drawn
+// from [dist_lo, dist_hi] of its mean, and a measurement z of l with Gaussian noise added to the
+// prediction (range_noise, bearing_noise).
+struct LandmarkCase {
+  Gaussian g;
+  Vec2 l;
+  Vec2 z;
+};
+LandmarkCase RandomLandmarkCase(Rng& rng, double cov_lo, double cov_hi, double dist_lo, double dist_hi,
+                                double range_noise, double bearing_noise) {
+  LandmarkCase c;
+  c.g.mean = Pose(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-kPi, kPi));
+  c.g.cov = RandomSpd(rng, rng.Uniform(cov_lo, cov_hi));
+  const double ang = rng.Uniform(-kPi, kPi), dist = rng.Uniform(dist_lo, dist_hi);
+  c.l = Position(c.g.mean) + dist * Vec2(std::cos(ang), std::sin(ang));
+  const Vec2 h = LandmarkSensor::Measure(c.g.mean, c.l);
+  c.z = Vec2(h[0] + range_noise * rng.Normal(), WrapAngle(h[1] + bearing_noise * rng.Normal()));
+  return c;
+}
+
 // EkfUpdateLandmark equals the information-form update of the linearised model; it returns nu^T S^-1 nu.
 TEST(EkfTest, UpdateMatchesInformationForm) {
   const CollisionMap map(World{Bounds{-10, 10, -10, 10}, {}});
   const LandmarkSensor sensor({}, NoisySensor(3.0), map);
   Rng rng(StreamKey(31, StreamPurpose::kMonteCarlo));
   for (int n = 0; n < 500; ++n) {
-    Gaussian g;
-    g.mean = Pose(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-kPi, kPi));
-    g.cov = RandomSpd(rng, rng.Uniform(0.02, 0.4));
-    const double ang = rng.Uniform(-kPi, kPi), dist = rng.Uniform(0.5, 3.0);
-    const Vec2 l = Position(g.mean) + dist * Vec2(std::cos(ang), std::sin(ang));
+    auto [g, l, z] = RandomLandmarkCase(rng, 0.02, 0.4, 0.5, 3.0, 0.2, 0.3);
     const Vec2 h = LandmarkSensor::Measure(g.mean, l);
-    const Vec2 z(h[0] + 0.2 * rng.Normal(), WrapAngle(h[1] + 0.3 * rng.Normal()));
     // Reference: information form with H and R at the prior mean.
     const Mat23 hj = LandmarkSensor::Jacobian(g.mean, l);
     const Mat2 r = sensor.NoiseCovariance(h[0]);
@@ -151,7 +166,7 @@ TEST(EkfTest, UpdateScalarClosedForm) {
 // The information a covariance holds about rotating the pose about landmark l, at the pose x:
 // N^T P^-1 N with N = d(pose)/d(angle) of that rotation.
 double RotationInformation(const Mat3& p, const Pose& x, const Vec2& l) {
-  const Eigen::Vector3d n(-(x[1] - l.y()), x[0] - l.x(), 1.0);
+  const Eigen::Vector3d n = RotationAboutLandmark(x, l);
   return n.dot(p.ldlt().solve(n));
 }
 
@@ -168,13 +183,7 @@ TEST(EkfTest, ObservabilityConstrainedUpdateLearnsNothingAboutTheRotationAboutTh
   const int cases = 300;
   int plain_changes = 0;  // cases where the plain EKF's information there moved by more than 1%
   for (int n = 0; n < cases; ++n) {
-    Gaussian g;
-    g.mean = Pose(rng.Uniform(-3, 3), rng.Uniform(-3, 3), rng.Uniform(-kPi, kPi));
-    g.cov = RandomSpd(rng, rng.Uniform(0.05, 0.3));
-    const double ang = rng.Uniform(-kPi, kPi), dist = rng.Uniform(0.5, 2.5);
-    const Vec2 l = Position(g.mean) + dist * Vec2(std::cos(ang), std::sin(ang));
-    const Vec2 h = LandmarkSensor::Measure(g.mean, l);
-    const Vec2 z(h[0] + 0.1 * rng.Normal(), WrapAngle(h[1] + 0.05 * rng.Normal()));
+    const auto [g, l, z] = RandomLandmarkCase(rng, 0.05, 0.3, 0.5, 2.5, 0.1, 0.05);
     Gaussian plain = g, constrained = g;
     const double nis_plain = EkfUpdateLandmark(sensor, l, z, &plain);
     const double nis = EkfUpdateLandmarkObservabilityConstrained(sensor, l, z, &constrained);

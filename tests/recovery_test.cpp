@@ -46,7 +46,7 @@ TEST(InitialBelief, BatchRefitKeepsSigmaZeroAlongTheRotationAboutALoneLandmark) 
     const Vec2 l = lone.landmarks[0].position;
     double largest = 0.0;
     for (const Mode& m : r.belief.modes()) {
-      const Eigen::Vector3d n(-(m.g.mean[1] - l.y()), m.g.mean[0] - l.x(), 1.0);
+      const Eigen::Vector3d n = RotationAboutLandmark(m.g.mean, l);
       const double ratio = n.dot(m.g.cov.ldlt().solve(n)) / n.dot(sigma0.ldlt().solve(n));
       largest = std::max(largest, ratio);
       if (refit > 0) EXPECT_NEAR(ratio, 1.0, 0.01) << "mode " << m.label << " at " << m.g.mean.transpose();

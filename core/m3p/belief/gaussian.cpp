@@ -35,15 +35,13 @@ double EkfUpdateLandmark(const LandmarkSensor& sensor, const Vec2& landmark, con
 
 double EkfUpdateLandmarkObservabilityConstrained(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z,
                                                  Gaussian* g) {
-  // d(pose)/d(rotation about the landmark) at x: the position turns about it, the heading with it.
-  const auto rotation = [&](const Pose& x) { return Eigen::Vector3d(-(x[1] - landmark.y()), x[0] - landmark.x(), 1.0); };
-  const Eigen::Vector3d n_prior = rotation(g->mean);
+  const Eigen::Vector3d n_prior = RotationAboutLandmark(g->mean, landmark);
   const double nis = EkfUpdateLandmark(sensor, landmark, z, g);
   // The update's H has n_prior in its null space, so the information along n_prior is the prior's.
   // The next prediction, linearised at the updated mean, carries the direction n_post onward:
   // re-anchor the covariance so that the information along n_post is what it was along n_prior
   // (T n_prior = n_post; (T P T^T)^-1 along n_post = P^-1 along n_prior).
-  const Eigen::Vector3d n_post = rotation(g->mean);
+  const Eigen::Vector3d n_post = RotationAboutLandmark(g->mean, landmark);
   const Mat3 t = Mat3::Identity() + (n_post - n_prior) * n_prior.transpose() / n_prior.squaredNorm();
   g->cov = t * g->cov * t.transpose();
   Symmetrize(&g->cov);

@@ -26,6 +26,12 @@ void EkfPredict(const UnicycleModel& model, const Control& u, Gaussian* g);
 /// update, at the current linearisation point).
 double EkfUpdateLandmark(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z, Gaussian* g);
 
+/// d(pose)/d(angle) of rotating the pose x about the landmark at l: the position turns about it, the
+/// heading with it. One landmark's range and bearing do not change along it.
+inline Eigen::Vector3d RotationAboutLandmark(const Pose& x, const Vec2& l) {
+  return Eigen::Vector3d(-(x[1] - l.y()), x[0] - l.x(), 1.0);
+}
+
 /// EkfUpdateLandmark for a hypothesis that sees this one landmark and no other: the same update of
 /// the mean and the same NIS, then the covariance re-anchored so that the information about the
 /// rotation of the pose about the landmark at the updated mean equals what the prior held about it
@@ -33,8 +39,8 @@ double EkfUpdateLandmark(const LandmarkSensor& sensor, const Vec2& landmark, con
 /// exact system learns nothing about it; the plain EKF's update leaves the information along the
 /// prior's direction unchanged, but its correction moves the mean, and the next prediction
 /// (linearised at the updated mean) carries the updated mean's direction onward, about which the
-/// prior held other (in practice more) information: over a long stretch with one landmark in view a mode becomes confidently wrong
-/// along the rotation (the inconsistency the observability-constrained EKF of Huang, Mourikis and
+/// prior held other (in practice more) information: over a long stretch with one landmark in view a
+/// mode becomes confidently wrong along the rotation (the inconsistency the observability-constrained EKF of Huang, Mourikis and
 /// Roumeliotis removes, here for a known landmark, moved from the propagation Jacobian to the update).
 double EkfUpdateLandmarkObservabilityConstrained(const LandmarkSensor& sensor, const Vec2& landmark, const Vec2& z,
                                                  Gaussian* g);

@@ -121,7 +121,8 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
     trace::Span sense_span("algorithm1.sense");
     sense(0, &z);
   }
-  std::vector<std::vector<LandmarkObservation>> looks{z};  // every look, for the batch fit
+  std::vector<std::vector<LandmarkObservation>> looks;  // every look, for the batch fit
+  if (params.batch_refit_iterations > 0) looks.push_back(z);
 
   // Prefilter: the likelihood at each sample's prior, without updating it.
   // Left uninitialised (every slot is written below): zeroing half a million doubles first cost 9 ms
@@ -184,7 +185,7 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
     update_span.Arg("iteration", it).Arg("modes", static_cast<long long>(belief.size()));
     if (it > 0) {
       sense(it, &z);
-      looks.push_back(z);
+      if (params.batch_refit_iterations > 0) looks.push_back(z);
       belief.Predict(motion, stay, ex);
     }
     belief.UpdateRelative(sensor, z, inner, motion.params().dt_s, params.relative_delta_w,
@@ -224,34 +225,37 @@ InitialBeliefResult GenerateInitialBelief(const CollisionMap& map, double robot_
             pair_landmark.push_back(a.landmark);
           }
         }
-        Pose x = m.g.mean;
-        for (int it = 0; it < params.batch_refit_iterations; ++it) {
-          Mat3 info = prior_info;
-          Pose dx0 = x0 - x;
-          dx0[2] = WrapAngle(dx0[2]);
-          Pose b = prior_info * dx0;
+        // The information of the prior and the looks at x, and (with b) the Gauss-Newton gradient.
+        const auto linearise = [&](const Pose& x, Mat3* info, Pose* b) {
+          *info = prior_info;
+          if (b != nullptr) {
+            Pose dx0 = x0 - x;
+            dx0[2] = WrapAngle(dx0[2]);
+            *b = prior_info * dx0;
+          }
           for (std::size_t j = 0; j < pairs.size(); ++j) {
             const Vec2& l = sensor.landmarks()[pair_landmark[j]].position;
-            const LandmarkObservation& o = looks[pairs[j].first][pairs[j].second];
             const Vec2 h = LandmarkSensor::Measure(x, l);
             const Mat23 hj = LandmarkSensor::Jacobian(x, l);
             const Mat2 r_inv = sensor.NoiseCovariance(h[0]).inverse();
-            const Vec2 nu(o.range_m - h[0], WrapAngle(o.bearing_rad - h[1]));
-            info += hj.transpose() * r_inv * hj;
-            b += hj.transpose() * r_inv * nu;
+            *info += hj.transpose() * r_inv * hj;
+            if (b != nullptr) {
+              const LandmarkObservation& o = looks[pairs[j].first][pairs[j].second];
+              *b += hj.transpose() * r_inv * Vec2(o.range_m - h[0], WrapAngle(o.bearing_rad - h[1]));
+            }
           }
+        };
+        Pose x = m.g.mean;
+        Mat3 info;
+        Pose b;
+        for (int it = 0; it < params.batch_refit_iterations; ++it) {
+          linearise(x, &info, &b);
           const Pose step = info.ldlt().solve(b);
           x += step;
           x[2] = WrapAngle(x[2]);
           if (step.head<2>().norm() < 1e-6 && std::abs(step[2]) < 1e-7) break;
         }
-        // The information at the final estimate.
-        Mat3 info = prior_info;
-        for (std::size_t j = 0; j < pairs.size(); ++j) {
-          const Vec2& l = sensor.landmarks()[pair_landmark[j]].position;
-          const Mat23 hj = LandmarkSensor::Jacobian(x, l);
-          info += hj.transpose() * sensor.NoiseCovariance(LandmarkSensor::Measure(x, l)[0]).inverse() * hj;
-        }
+        linearise(x, &info, nullptr);  // the information at the final estimate
         m.g.mean = x;
         m.g.cov = info.inverse();
         Symmetrize(&m.g.cov);
