@@ -1,7 +1,8 @@
-// The particle filter's grid likelihood (pf.likelihood = grid): LandmarkSensor::BuildVisibilityGrid
+// The particle filter's precomputed grids. The grid likelihood (pf.likelihood = grid): LandmarkSensor::BuildVisibilityGrid
 // settles the occlusion rule per cell ahead of time, and PredictVisible through the grid gives the
 // direct rule's predictions for every pose, on real worlds, omnidirectional and with a limited field
 // of view; so ParticleLikelihood gives the same fit and the filter the same weights with either.
+// The motion update's FreeDiskGrid: it says free only where CollisionMap::IsDiskFree does.
 
 #include <gtest/gtest.h>
 
@@ -38,7 +39,7 @@ std::vector<Pose> TestPoses(const LandmarkSensor& sensor, int n, std::uint64_t s
 }
 
 TEST(VisibilityGrid, PredictsWhatPredictVisiblePredicts) {
-  long compared = 0, nonempty = 0, maybes = 0, clear = 0, entries = 0;
+  long compared = 0, nonempty = 0, maybes = 0, clear = 0, certain = 0, entries = 0;
   for (const char* name : {"six_corridor", "rooms:8", "office:10001"}) {
     const Scenario sc = LoadScenario(name);
     const PlannerConfig config;
@@ -53,6 +54,9 @@ TEST(VisibilityGrid, PredictsWhatPredictVisiblePredicts) {
           const VisibilityGrid grid = sensor->BuildVisibilityGrid(margin_m, cell_m);
           entries += static_cast<long>(grid.entries());
           clear += static_cast<long>(grid.clear_entries());
+          certain += static_cast<long>(grid.certain_entries());
+          // Settled whole only for the omnidirectional sensor (a field of view is checked per pose).
+          if (sensor == &limited) EXPECT_EQ(grid.certain_entries(), 0u) << name;
           std::vector<PredictedLandmark> direct, via_grid;
           for (const Pose& x : TestPoses(*sensor, 3000, 23)) {
             for (double margin_rad : {0.0, 0.02}) {
@@ -75,12 +79,14 @@ TEST(VisibilityGrid, PredictsWhatPredictVisiblePredicts) {
       }
     }
   }
-  std::printf("compared %ld, non-empty %ld, maybe entries %ld; grid entries %ld, clear %ld\n", compared, nonempty,
-              maybes, entries, clear);
+  std::printf("compared %ld, non-empty %ld, maybe entries %ld; grid entries %ld, clear %ld, certain %ld\n", compared,
+              nonempty, maybes, entries, clear, certain);
   EXPECT_GT(nonempty, compared / 4);
   EXPECT_GT(maybes, 1000);
   // The grid settles most entries (else it would not be faster).
   EXPECT_GT(clear, entries / 2);
+  // ... and settles many whole (the omnidirectional half of the grids).
+  EXPECT_GT(certain, entries / 10);
 }
 
 TEST(VisibilityGrid, TheSameGridOnAnyExecutorAndBoundedCells) {
@@ -98,6 +104,52 @@ TEST(VisibilityGrid, TheSameGridOnAnyExecutorAndBoundedCells) {
   EXPECT_LE(static_cast<long>(small.nx()) * small.ny(), 1000);
   EXPECT_GT(small.cell_m(), 0.1);
   EXPECT_THROW(sensor.BuildVisibilityGrid(0.06, 0.0), std::exception);
+}
+
+// The motion update's FreeDiskGrid: where it says a disk is certainly free, IsDiskFree agrees (so
+// the filter's collision check gives the same answers), on real worlds, for several radii and cells,
+// and it settles most of the free space; the same grid on any executor; the cell bound.
+TEST(FreeDiskGrid, CertainlyFreeOnlyWhereTheDiskIsFree) {
+  long points = 0, free = 0, certain = 0;
+  for (const char* name : {"six_corridor", "rooms:8", "office:10001"}) {
+    const Scenario sc = LoadScenario(name);
+    const PlannerConfig config;
+    const RecoveryWorld world(sc, config, 1);
+    const CollisionMap& map = world.map();
+    const Bounds& b = map.bounds();
+    for (double radius : {0.0, sc.robot_radius_m, 0.5}) {
+      for (double cell_m : {0.1, 0.37}) {
+        const FreeDiskGrid grid = map.BuildFreeDiskGrid(radius, cell_m);
+        EXPECT_GT(grid.free_cells(), 0u) << name;
+        Rng rng(StreamKey(41, StreamPurpose::kMonteCarlo));
+        for (int k = 0; k < 40000; ++k) {
+          // Beyond the bounds by a little too (CertainlyFree must say no there).
+          const Vec2 p(rng.Uniform(b.x_min - 0.3, b.x_max + 0.3), rng.Uniform(b.y_min - 0.3, b.y_max + 0.3));
+          const bool is_free = map.IsDiskFree(p, radius), says = grid.CertainlyFree(p);
+          if (says) ASSERT_TRUE(is_free) << name << " at " << p.transpose() << " radius " << radius << " cell " << cell_m;
+          ++points;
+          free += is_free;
+          certain += says && cell_m == 0.1;
+        }
+      }
+    }
+  }
+  std::printf("points %ld, free %ld, certainly free (0.1 m cells) %ld\n", points, free, certain);
+  // Half the points are on 0.1 m grids: most of their free ones are settled.
+  EXPECT_GT(certain, free / 2 * 6 / 10);
+  const Scenario sc = LoadScenario("six_corridor");
+  const PlannerConfig config;
+  const RecoveryWorld world(sc, config, 1);
+  const FreeDiskGrid a = world.map().BuildFreeDiskGrid(sc.robot_radius_m, 0.1);
+  const FreeDiskGrid c = world.map().BuildFreeDiskGrid(sc.robot_radius_m, 0.1, TbbExecutor(2));
+  EXPECT_EQ(a.free_cells(), c.free_cells());
+  EXPECT_EQ(a.cells(), c.cells());
+  const FreeDiskGrid small = world.map().BuildFreeDiskGrid(sc.robot_radius_m, 0.1, Serial(), 1000);
+  EXPECT_LE(small.cells(), 1000u);
+  EXPECT_GT(small.cell_m(), 0.1);
+  // A radius whose grown disk exceeds the map's largest query radius settles nothing.
+  EXPECT_EQ(world.map().BuildFreeDiskGrid(world.map().options().max_radius_m, 0.1).free_cells(), 0u);
+  EXPECT_THROW(world.map().BuildFreeDiskGrid(0.2, 0.0), std::exception);
 }
 
 // The filter's weights are the same with either likelihood (bit for bit), over an episode's worth

@@ -96,8 +96,13 @@ void SetParticleCounters(benchmark::State& state, double particles) {
   state.SetItemsProcessed(static_cast<std::int64_t>(particles));
 }
 
-// pf.likelihood: 0 exact (the occlusion rule per particle), 1 grid (the default; the same weights).
-const char* LikelihoodName(int which) { return which == 0 ? "exact" : "grid"; }
+// pf.likelihood: 0 exact (the occlusion rule per particle), 1 grid (the default; the same weights),
+// 2 fast (grid and the pair cost linearised at the observations: other weights).
+const char* LikelihoodName(int which) { return which == 0 ? "exact" : which == 1 ? "grid" : "fast"; }
+m3p::ParticleLikelihoodKind LikelihoodKind(int which) {
+  return which == 0 ? m3p::ParticleLikelihoodKind::kExact
+                    : which == 1 ? m3p::ParticleLikelihoodKind::kGrid : m3p::ParticleLikelihoodKind::kFast;
+}
 
 void BM_ParticleStep(benchmark::State& state) {
   const int which = static_cast<int>(state.range(0));
@@ -105,7 +110,7 @@ void BM_ParticleStep(benchmark::State& state) {
   constexpr std::size_t kN = 10000;
   const ParticleSet set = MakeSet(which, kN);
   m3p::ParticleFilterParams params = FixedCountParams(kN);
-  params.likelihood = variant != 0 ? m3p::ParticleLikelihoodKind::kGrid : m3p::ParticleLikelihoodKind::kExact;
+  params.likelihood = LikelihoodKind(variant);
   m3p::ParticleFilter pf = MakeFilter(params);
   const m3p::Control u = StepControl();
   double matched_weight = 0.0;
@@ -129,7 +134,7 @@ void BM_ParticleStep(benchmark::State& state) {
 }
 BENCHMARK(BM_ParticleStep)
     ->ArgNames({"set", "likelihood"})
-    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgsProduct({{0, 1}, {0, 1, 2}})
     ->Unit(benchmark::kMicrosecond);
 
 void BM_ParticleMotion(benchmark::State& state) {
@@ -159,8 +164,9 @@ void BM_ParticleLikelihood(benchmark::State& state) {
   const m3p::ParticleLikelihood exact(World().sensor(), Config().gmm.measurement, Config().particle_filter.kernel);
   const m3p::VisibilityGrid grid = World().sensor().BuildVisibilityGrid(exact.margins().position_m,
                                                                         Config().particle_filter.grid_cell_m);
-  const m3p::ParticleLikelihood likelihood(World().sensor(), Config().gmm.measurement,
-                                           Config().particle_filter.kernel, variant != 0 ? &grid : nullptr);
+  m3p::ParticleLikelihood likelihood(World().sensor(), Config().gmm.measurement, Config().particle_filter.kernel,
+                                     variant != 0 ? &grid : nullptr);
+  if (variant == 2) likelihood.LinearizeAt(KidnapScan());
   double matched = 0.0;
   for (auto _ : state) {
     double sum = 0.0;
@@ -177,7 +183,7 @@ void BM_ParticleLikelihood(benchmark::State& state) {
 }
 BENCHMARK(BM_ParticleLikelihood)
     ->ArgNames({"set", "likelihood"})
-    ->ArgsProduct({{0, 1}, {0, 1}})
+    ->ArgsProduct({{0, 1}, {0, 1, 2}})
     ->Unit(benchmark::kMicrosecond);
 
 // Building the floor kernel's visibility grid for six_corridor (once per filter with pf.likelihood =

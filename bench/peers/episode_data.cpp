@@ -117,7 +117,9 @@ ReplayResult ReplayOurs(const RecoveryWorld& world, const PlannerConfig& config,
   PlannerConfig c = config;
   c.particle_filter.likelihood = likelihood;
   ReplayResult r;
-  r.filter = likelihood == ParticleLikelihoodKind::kGrid ? "m3p (grid)" : "m3p (exact)";
+  r.filter = likelihood == ParticleLikelihoodKind::kExact  ? "m3p (exact)"
+             : likelihood == ParticleLikelihoodKind::kGrid ? "m3p (grid)"
+                                                           : "m3p (fast)";
   ParticleFilter pf = MakeParticleFilter(world, c, seed);
   Judge judge(world, c, seed);
   bool initialized = false;

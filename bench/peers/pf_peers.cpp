@@ -1,8 +1,8 @@
 // m3p_pf_peers: m3p's particle filter and MRPT's Monte Carlo localization on the same episodes
 // (issue 20). For each seed it runs one recovery of the scenario (the given planner, the kidnap pose
 // of --kidnap for that seed), records the controls and observations the belief received, and replays
-// them through: m3p's filter with the exact and the grid likelihood (which must agree bit for bit),
-// and MRPT's filter with m3p's shared likelihood and with the textbook landmark likelihood
+// them through: m3p's filter with the exact and the grid likelihood (which must agree bit for bit)
+// and with the fast one (its own results: the pair cost linearised at the observations), and MRPT's filter with m3p's shared likelihood and with the textbook landmark likelihood
 // (peers/mrpt_mcl.hpp says what MRPT can and cannot express). Every filter starts from the same
 // initial particles and is judged by the shadow filter's rules. Prints per seed and a table; --json
 // writes every result.
@@ -67,7 +67,7 @@ int main(int argc, char** argv) {
     std::map<std::string, Totals> totals;
     std::vector<std::string> order;
     nlohmann::json out = nlohmann::json::array();
-    std::vector<std::string> disagreements;
+    std::vector<std::string> disagreements, fast_differs;
     std::printf("%-6s %-22s %-12s %-5s %-9s %-7s %-7s %-8s\n", "seed", "filter", "particles", "loc", "step", "correct",
                 "at_end", "ns/part");
     for (int k = 0; k < count; ++k) {
@@ -79,6 +79,7 @@ int main(int argc, char** argv) {
       std::vector<m3p::ReplayResult> results;
       results.push_back(m3p::ReplayOurs(world, effective, data, m3p::ParticleLikelihoodKind::kExact, seed, *executor));
       results.push_back(m3p::ReplayOurs(world, effective, data, m3p::ParticleLikelihoodKind::kGrid, seed, *executor));
+      results.push_back(m3p::ReplayOurs(world, effective, data, m3p::ParticleLikelihoodKind::kFast, seed, *executor));
       if (!without_mrpt) {
         results.push_back(m3p::ReplayMrpt(world, effective, data, m3p::MrptLikelihood::kShared, seed));
         results.push_back(m3p::ReplayMrpt(world, effective, data, m3p::MrptLikelihood::kTextbook, seed));
@@ -119,8 +120,13 @@ int main(int argc, char** argv) {
                        {"compute_s", r.compute_s},
                        {"ns_per_particle", r.ns_per_particle()}});
       }
-      if (!without_mrpt && (results[0].correct != results[2].correct || results[0].localized != results[2].localized))
+      // results: m3p exact, grid, fast, then MRPT shared and textbook.
+      constexpr std::size_t kGrid = 1, kFast = 2, kMrptShared = 3;
+      if (!without_mrpt &&
+          (results[0].correct != results[kMrptShared].correct || results[0].localized != results[kMrptShared].localized))
         disagreements.push_back(std::to_string(seed));
+      if (results[kGrid].correct != results[kFast].correct || results[kGrid].localized != results[kFast].localized)
+        fast_differs.push_back(std::to_string(seed));
       std::fflush(stdout);
     }
     std::printf("\n| filter | trials | localized | correct | wrong | correct at the end | mean step of a correct "
@@ -135,6 +141,9 @@ int main(int argc, char** argv) {
     std::printf("\nseeds where MRPT (shared) and m3p disagree on localized/correct: %s\n",
                 disagreements.empty() ? "none" : "");
     for (const std::string& s : disagreements) std::printf("  %s\n", s.c_str());
+    std::printf("seeds where m3p's fast and grid likelihoods differ on localized/correct: %s\n",
+                fast_differs.empty() ? "none" : "");
+    for (const std::string& s : fast_differs) std::printf("  %s\n", s.c_str());
     if (!json_path.empty()) {
       std::ofstream f(json_path);
       f << out.dump(1) << "\n";

@@ -1,5 +1,7 @@
 #include "m3p/belief/measurement_update.hpp"
 
+#include "m3p/common/error.hpp"
+
 #include <Eigen/Dense>
 #include <algorithm>
 #include <boost/container/small_vector.hpp>
@@ -155,10 +157,35 @@ ParticleLikelihood::ParticleLikelihood(const LandmarkSensor& sensor, const Measu
   if (grid != nullptr && grid->margin_m() == sensor.ClampMargin(margins_.position_m)) grid_ = grid;
 }
 
+void ParticleLikelihood::LinearizeAt(const std::vector<LandmarkObservation>& z) {
+  const SensorParams& sp = sensor_->params();
+  linearized_.clear();
+  for (const LandmarkObservation& o : z) {
+    LinearizedObservation q;
+    q.ux = std::cos(o.bearing_rad);
+    q.uy = std::sin(o.bearing_rad);
+    q.range = o.range_m;
+    const double sr = sp.eta_range * o.range_m + sp.sigma_range_m;
+    const double sb = sp.eta_bearing * o.range_m + sp.sigma_bearing_rad;
+    // The exact S's terms (see Fit) at d = r_o; the bearing term times r_o^2, since the offset
+    // across the ray is r_o times the bearing error.
+    q.w_along = 1.0 / (sr * sr + var_m_);
+    q.w_across = 1.0 / (o.range_m * o.range_m * (sb * sb + var_rad_) + var_m_);
+    linearized_.push_back(q);
+  }
+  linearized_for_ = &z;
+}
+
 MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const {
   MeasurementFit fit;
-  thread_local std::vector<PredictedLandmark> predicted;
-  thread_local std::vector<Association> assoc;
+  // One thread-local lookup per fit (in a shared library each costs a call).
+  struct Scratch {
+    std::vector<PredictedLandmark> predicted;
+    std::vector<Association> assoc;
+  };
+  thread_local Scratch scratch;
+  std::vector<PredictedLandmark>& predicted = scratch.predicted;
+  std::vector<Association>& assoc = scratch.assoc;
   if (grid_ != nullptr) {
     sensor_->PredictVisible(*grid_, x, margins_.heading_rad, &predicted);
   } else {
@@ -173,6 +200,34 @@ MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z
   }
   const SensorParams& sp = sensor_->params();
   const std::vector<Landmark>& landmarks = sensor_->landmarks();
+  if (linearized_for_ != nullptr) {
+    M3P_CHECK(&z == linearized_for_ && z.size() == linearized_.size(),
+              "ParticleLikelihood::Fit: asked with a scan other than the one it was linearised at");
+    // The observations' directions in the world frame: u_o = R(theta) (cos b_o, sin b_o), with
+    // theta's cosine and sine taken at the first same-ID pair (many particles have none).
+    double c = 0.0, s = 0.0;
+    bool rotation = false;
+    const Vec2 p = Position(x);
+    AssociateByIdWith(
+        z, predicted, params_.gate_mahalanobis_sq,
+        [&](int o, int k) {
+          if (!rotation) {
+            ApproxSinCos(x[2], &s, &c);
+            rotation = true;
+          }
+          const LinearizedObservation& q = linearized_[static_cast<std::size_t>(o)];
+          const double ux = c * q.ux - s * q.uy, uy = s * q.ux + c * q.uy;
+          const Vec2 d = landmarks[predicted[k].landmark].position - p;
+          const double along = ux * d.x() + uy * d.y() - q.range;
+          const double across = ux * d.y() - uy * d.x();
+          return along * along * q.w_along + across * across * q.w_across;
+        },
+        &assoc);
+    CountAssociations(predicted, assoc, static_cast<int>(z.size()), &fit);
+    for (const Association& a : assoc) fit.matched_nis += a.cost;
+    fit.mahalanobis_sq = ChargedMahalanobisSq(fit, params_);
+    return fit;
+  }
   AssociateByIdWith(
       z, predicted, params_.gate_mahalanobis_sq,
       [&](int o, int k) {

@@ -129,19 +129,47 @@ struct ParticleKernel {
 /// With a VisibilityGrid built for its position margin (`grid`, optional: one whose margin_m() is
 /// not this likelihood's margin is not used), the visibility prediction goes through the grid: the
 /// same fit, without the occlusion tests the grid settles.
+///
+/// LinearizeAt(z) switches the pair cost to its linearisation at the observations (the particle
+/// filter's `pf.likelihood = fast`; it changes results, so it is measured on results in
+/// ALGORITHMS.md): observation o, seen at range r_o and bearing b_o, puts the landmark it saw at
+/// the endpoint e_o = p + r_o u_o, u_o = (cos(theta + b_o), sin(theta + b_o)), of the particle
+/// (p, theta). A landmark l of its ID at d = l - p is charged
+///     ((d . u_o - r_o)^2 / s_range(r_o)) + ((u_o x d)^2 / (r_o^2 s_bearing(r_o))),
+/// its offset from the endpoint along the ray (the range error, to first order) and across it
+/// (r_o times the bearing error, to first order), with the noises (and the kernel's terms) taken at
+/// the observed range r_o rather than the predicted |d|. Everything but u_o's rotation by theta is
+/// computed once per scan, so a pair costs a few multiplies: no arctangent, square root or division.
+/// Against the exact cost the differences are of second order in the errors (|d| phi^2 / 2 along the
+/// ray for a bearing error phi, sin phi for phi across it) and the noise's range at r_o instead of
+/// |d|: within the gate at the kernel floor of six_corridor's sensor, a few percent of the cost
+/// (tests/visibility_grid_test.cpp bounds it). Association, charges and visibility are unchanged.
 class ParticleLikelihood {
  public:
   ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params, const ParticleKernel& kernel,
                      const VisibilityGrid* grid = nullptr);
+  /// Fit's pair cost from now on is the linearisation at `z` (see above); Fit must be asked with
+  /// this z (the same vector, unchanged) from then on.
+  void LinearizeAt(const std::vector<LandmarkObservation>& z);
+  bool linearized() const { return linearized_for_ != nullptr; }
   MeasurementFit Fit(const std::vector<LandmarkObservation>& z, const Pose& x) const;
   const VisibilityMargins& margins() const { return margins_; }
 
  private:
+  // One observation's terms of the linearised pair cost (body frame: the bearing's unit vector).
+  struct LinearizedObservation {
+    double ux = 1.0, uy = 0.0;     // (cos b_o, sin b_o)
+    double range = 0.0;            // r_o
+    double w_along = 0.0;          // 1 / s_range(r_o)
+    double w_across = 0.0;         // 1 / (r_o^2 s_bearing(r_o))
+  };
   const LandmarkSensor* sensor_;
   MeasurementUpdateParams params_;
   double var_m_, var_rad_;
   VisibilityMargins margins_;
   const VisibilityGrid* grid_ = nullptr;
+  const std::vector<LandmarkObservation>* linearized_for_ = nullptr;
+  std::vector<LinearizedObservation> linearized_;
 };
 
 /// Convenience: ParticleLikelihood(sensor, params, kernel).Fit(z, x).
@@ -156,12 +184,18 @@ void AssociateByIdWith(const std::vector<LandmarkObservation>& z, const std::vec
   out->clear();
   // Stack scratch for the usual handful of landmarks (no allocation, no thread-local lookup).
   boost::container::small_vector<Association, 16> pairs;
-  boost::container::small_vector<unsigned char, 32> pairs_of_prediction(predicted.size(), 0);
+  // The sizes and elements read through locals: the pushes below could otherwise alias them, and
+  // the compiler would reload (and re-divide) the sizes on every pair.
+  const std::size_t n_z = z.size(), n_predicted = predicted.size();
+  const LandmarkObservation* const zs = z.data();
+  const PredictedLandmark* const ps = predicted.data();
+  boost::container::small_vector<unsigned char, 32> pairs_of_prediction(n_predicted, 0);
   bool conflict = false;  // some observation or prediction is in more than one gated pair
-  for (std::size_t o = 0; o < z.size(); ++o) {
+  for (std::size_t o = 0; o < n_z; ++o) {
     int pairs_of_observation = 0;
-    for (std::size_t p = 0; p < predicted.size(); ++p) {
-      if (predicted[p].id != z[o].id) continue;
+    const int id = zs[o].id;
+    for (std::size_t p = 0; p < n_predicted; ++p) {
+      if (ps[p].id != id) continue;
       const double c = pair_cost(static_cast<int>(o), static_cast<int>(p));
       if (!(c <= gate_mahalanobis_sq)) continue;
       // `landmark` holds the prediction's index until the greedy pass below.
@@ -173,7 +207,7 @@ void AssociateByIdWith(const std::vector<LandmarkObservation>& z, const std::vec
   if (!conflict) {
     // Every gated pair is the only one of its observation and of its prediction: the greedy pass
     // would accept them all, and they are already in observation order.
-    for (const Association& pr : pairs) out->push_back({pr.obs, predicted[pr.landmark].landmark, pr.cost});
+    for (const Association& pr : pairs) out->push_back({pr.obs, ps[pr.landmark].landmark, pr.cost});
     return;
   }
   std::sort(pairs.begin(), pairs.end(), [](const Association& a, const Association& b) {

@@ -430,6 +430,13 @@ void ParticleFilter::Predict(const Control& u, const Executor& ex) {
   const std::size_t n = poses_.size();
   const std::size_t blocks = NumBlocks(n);
   block_a_.assign(blocks, 0.0);
+  if (!free_disk_) {
+    // IsDiskFree's answer settled ahead of time where it is certain (the same answers).
+    trace::Span grid_span("pf.free_disk_grid");
+    free_disk_ = std::make_shared<const FreeDiskGrid>(map_->BuildFreeDiskGrid(robot_radius_m_, p_.grid_cell_m, ex));
+    grid_span.Arg("free_cells", static_cast<long long>(free_disk_->free_cells()));
+  }
+  const FreeDiskGrid& free_disk = *free_disk_;
   ex.ForRange(blocks, 1, [&](std::size_t b0, std::size_t b1) {
     for (std::size_t blk = b0; blk < b1; ++blk) {
       Rng rng(seed_, StreamPurpose::kParticleFilter, {kMotion, step, static_cast<std::uint64_t>(blk)});
@@ -438,7 +445,8 @@ void ParticleFilter::Predict(const Control& u, const Executor& ex) {
       for (std::size_t i = blk * p_.block_size; i < end; ++i) {
         if (logw_[i] == kNegInf) continue;
         poses_[i] = motion_->Propagate(poses_[i], u, motion_->SampleNoiseFast(u, rng));
-        if (!map_->IsDiskFree(Position(poses_[i]), robot_radius_m_)) {
+        const Vec2 q = Position(poses_[i]);
+        if (!free_disk.CertainlyFree(q) && !map_->IsDiskFree(q, robot_radius_m_)) {
           logw_[i] = kNegInf;
           ruled_out += 1.0;
         }
@@ -498,7 +506,7 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
   const int floor_generation = FloorGeneration();
   boost::container::small_vector<ParticleLikelihood, 16> likelihoods;
   for (int g = 0; g <= floor_generation; ++g) likelihoods.emplace_back(*sensor_, rules, KernelOfGeneration(g));
-  if (p_.likelihood == ParticleLikelihoodKind::kGrid) {
+  if (p_.likelihood == ParticleLikelihoodKind::kGrid || p_.likelihood == ParticleLikelihoodKind::kFast) {
     // The particles at the kernel floor (after a few resamplings, nearly all) predict through the
     // grid of the floor's margin; coarser generations, few and short-lived, take the direct path.
     const double margin = sensor_->ClampMargin(likelihoods[floor_generation].margins().position_m);
@@ -509,6 +517,7 @@ ParticleUpdateStats ParticleFilter::Update(const std::vector<LandmarkObservation
     }
     likelihoods[floor_generation] =
         ParticleLikelihood(*sensor_, rules, KernelOfGeneration(floor_generation), visibility_.get());
+    if (p_.likelihood == ParticleLikelihoodKind::kFast) likelihoods[floor_generation].LinearizeAt(z);
   }
   ex.ForRange(NumBlocks(n), 1, [&](std::size_t b0, std::size_t b1) {
     const std::size_t end = std::min(n, b1 * p_.block_size);
@@ -769,12 +778,17 @@ const ParamDecls<ParticleFilterParams>& ParticleFilterParamDecls() {
     d.Real("converged_heading_rad", "rad", 1e-6, kPi, "... and within this heading of their mean",
            &ParticleFilterParams::converged_heading_rad).Probe("0.01");
     d.Enum<ParticleLikelihoodKind>(
-         "likelihood", {{"grid", ParticleLikelihoodKind::kGrid}, {"exact", ParticleLikelihoodKind::kExact}},
+         "likelihood",
+         {{"grid", ParticleLikelihoodKind::kGrid},
+          {"exact", ParticleLikelihoodKind::kExact},
+          {"fast", ParticleLikelihoodKind::kFast}},
          "grid: the particles at the kernel floor predict their landmarks through a precomputed visibility grid "
-         "(the same predictions and weights, faster); exact: the occlusion rule per particle (the reference)",
+         "(the same predictions and weights as exact, faster); exact: the occlusion rule per particle (the "
+         "reference); fast: grid, and at the kernel floor each pair's cost linearised at the observation "
+         "(changes results)",
          &ParticleFilterParams::likelihood)
-        .ComputeOnly();
-    d.Real("grid_cell_m", "m", 0.01, 10, "grid likelihood: the visibility grid's cell size",
+        .Probe("fast");
+    d.Real("grid_cell_m", "m", 0.01, 10, "the cell of the visibility grid (grid and fast likelihoods) and of the motion update's free-disk grid",
            &ParticleFilterParams::grid_cell_m)
         .ComputeOnly();
     return d;

@@ -54,12 +54,16 @@
 
 namespace m3p {
 
-/// How a particle's likelihood predicts the landmarks it should see. Both give the same predictions,
-/// so the same weights, bit for bit (tests/visibility_grid_test.cpp): the grid only answers the
-/// occlusion rule ahead of time.
+/// How a particle's likelihood is computed. kExact and kGrid give the same predictions, so the same
+/// weights, bit for bit (tests/visibility_grid_test.cpp): the grid only answers the occlusion rule
+/// ahead of time. kFast changes results (measured on results: ALGORITHMS.md, "The fast likelihood").
 enum class ParticleLikelihoodKind {
   kExact,  ///< LandmarkSensor::PredictVisible per particle (the reference)
   kGrid,   ///< the particles at the kernel floor through a VisibilityGrid built on the first update
+  /// kGrid, and the particles at the kernel floor charge each pair the cost linearised at the
+  /// observation (ParticleLikelihood::LinearizeAt: no arctangent, square root or division per pair);
+  /// the coarser kernels keep the exact cost, which their spread needs.
+  kFast,
 };
 
 struct ParticleFilterParams {
@@ -99,7 +103,9 @@ struct ParticleFilterParams {
   double converged_radius_m = 0.5;           ///< converged: every particle of the hypotheses this close ...
   double converged_heading_rad = 0.2;        ///< ... to their mean, and this close to their mean heading
   ParticleLikelihoodKind likelihood = ParticleLikelihoodKind::kGrid;  ///< see ParticleLikelihoodKind
-  double grid_cell_m = 0.1;  ///< kGrid: the visibility grid's cell (grown so it has at most 2^22 cells)
+  /// The cell of the filter's precomputed grids: the visibility grid (kGrid, kFast; grown so that it
+  /// has at most 2^22 cells) and the motion update's FreeDiskGrid (at most 2^20 cells).
+  double grid_cell_m = 0.1;
 };
 
 /// The fields of ParticleFilterParams as parameters (sim/params.cpp mounts them as "pf.*").
@@ -228,7 +234,7 @@ class ParticleFilter {
   double injection_fraction() const { return injection_fraction_; }
   double w_fast() const { return w_fast_; }
 
-  /// The visibility grid of the kernel floor's margin (kGrid, after the first update; else null).
+  /// The visibility grid of the kernel floor's margin (kGrid or kFast, after the first update; else null).
   const VisibilityGrid* visibility_grid() const { return visibility_.get(); }
 
  private:
@@ -260,6 +266,7 @@ class ParticleFilter {
   std::uint64_t initializations_ = 0;
   PoseBinGrid grid_;
   std::shared_ptr<const VisibilityGrid> visibility_;  // built on the first update that needs it
+  std::shared_ptr<const FreeDiskGrid> free_disk_;     // the robot's disk, built on the first Predict
   // Scratch reused across updates.
   std::vector<double> block_a_, block_b_, block_c_;
   std::vector<double> weights_;

@@ -176,6 +176,45 @@ bool CollisionMap::IsDiskFree(const Vec2& p, double radius) const {
   return !InsideObstacle(p, cell, radius);
 }
 
+FreeDiskGrid CollisionMap::BuildFreeDiskGrid(double radius, double cell_m, const Executor& ex,
+                                             std::size_t max_cells) const {
+  M3P_CHECK(cell_m > 0.0 && max_cells > 0 && radius >= 0.0,
+            "BuildFreeDiskGrid: the cell size and the cell bound must be positive, the radius non-negative");
+  FreeDiskGrid g;
+  g.radius_m_ = radius;
+  const Bounds& b = world_.bounds;
+  const double area = std::max(b.Width(), cell_m) * std::max(b.Height(), cell_m);
+  g.cell_m_ = std::max(cell_m, std::sqrt(area / static_cast<double>(max_cells)) * 1.0001);
+  g.x0_ = b.x_min;
+  g.y0_ = b.y_min;
+  for (;;) {
+    g.nx_ = std::max(1, static_cast<int>(std::ceil(b.Width() / g.cell_m_)));
+    g.ny_ = std::max(1, static_cast<int>(std::ceil(b.Height() / g.cell_m_)));
+    if (static_cast<std::size_t>(g.nx_) * static_cast<std::size_t>(g.ny_) <= max_cells) break;
+    g.cell_m_ *= 1.01;
+  }
+  // Every point p of a cell is within the half diagonal of its centre c, so p's disk of `radius`
+  // lies in c's disk of `grown`: free when that one is (the micrometre covers the rounding of p's
+  // cell and of the distances).
+  g.inv_cell_ = 1.0 / g.cell_m_;
+  const double grown = radius + 0.5 * std::sqrt(2.0) * g.cell_m_ + 1e-6;
+  g.free_.assign(static_cast<std::size_t>(g.nx_) * static_cast<std::size_t>(g.ny_), 0);
+  if (grown > options_.max_radius_m) return g;
+  std::vector<std::size_t> row_free(static_cast<std::size_t>(g.ny_), 0);
+  ex.ForRange(static_cast<std::size_t>(g.ny_), 1, [&](std::size_t r0, std::size_t r1) {
+    for (std::size_t iy = r0; iy < r1; ++iy) {
+      for (int ix = 0; ix < g.nx_; ++ix) {
+        const Vec2 c(g.x0_ + (ix + 0.5) * g.cell_m_, g.y0_ + (static_cast<double>(iy) + 0.5) * g.cell_m_);
+        const bool free = IsDiskFree(c, grown);
+        g.free_[iy * static_cast<std::size_t>(g.nx_) + static_cast<std::size_t>(ix)] = free ? 1 : 0;
+        row_free[iy] += free;
+      }
+    }
+  });
+  for (std::size_t n : row_free) g.free_cells_ += n;
+  return g;
+}
+
 bool CollisionMap::IsPointBlocked(const Vec2& p) const {
   int ix, iy;
   if (!CellOf(p, &ix, &iy)) return true;

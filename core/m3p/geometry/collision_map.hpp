@@ -11,12 +11,44 @@
 // shared by two obstacles on opposite sides (the diagonals of a triangulated mesh) are interior to
 // the obstacle union and are dropped.
 
+#include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
+#include "m3p/common/executor.hpp"
 #include "m3p/geometry/world.hpp"
 
 namespace m3p {
+
+/// IsDiskFree for one radius answered ahead of time where the answer is certain, on a grid of
+/// square cells over the map's bounds (CollisionMap::BuildFreeDiskGrid): a cell is marked when the
+/// disk of radius + the cell's half diagonal (+ 1 micrometre for rounding) about its centre is
+/// free, so every point of the cell has a free disk of the radius. CertainlyFree(p) true implies
+/// IsDiskFree(p, radius_m()) true; false says nothing (ask IsDiskFree). A particle filter's motion
+/// update asks it first: the same answers, without the edge distances of most particles.
+class FreeDiskGrid {
+ public:
+  double radius_m() const { return radius_m_; }
+  double cell_m() const { return cell_m_; }
+  std::size_t cells() const { return free_.size(); }
+  std::size_t free_cells() const { return free_cells_; }
+  std::size_t bytes() const { return free_.size(); }
+  bool CertainlyFree(const Vec2& p) const {
+    // A point a rounding away from its cell is as near the neighbour's centre: the slack covers it.
+    const double fx = std::floor((p.x() - x0_) * inv_cell_), fy = std::floor((p.y() - y0_) * inv_cell_);
+    if (!(fx >= 0.0 && fy >= 0.0 && fx < nx_ && fy < ny_)) return false;
+    return free_[static_cast<std::size_t>(fy) * static_cast<std::size_t>(nx_) + static_cast<std::size_t>(fx)] != 0;
+  }
+
+ private:
+  friend class CollisionMap;
+  double radius_m_ = 0.0, cell_m_ = 0.1, inv_cell_ = 10.0;
+  double x0_ = 0.0, y0_ = 0.0;
+  int nx_ = 0, ny_ = 0;
+  std::size_t free_cells_ = 0;
+  std::vector<std::uint8_t> free_;
+};
 
 class CollisionMap {
  public:
@@ -46,6 +78,12 @@ class CollisionMap {
   /// Distance from p to the nearest obstacle edge or bound, capped at max_radius_m; 0 when p is
   /// inside an obstacle or outside the bounds.
   double Clearance(const Vec2& p) const;
+
+  /// The FreeDiskGrid of `radius` with cells of `cell_m`, grown (if need be) so that the grid has at
+  /// most `max_cells` cells; radius + the half diagonal must stay within max_radius_m (cells that
+  /// would need more are left unmarked).
+  FreeDiskGrid BuildFreeDiskGrid(double radius, double cell_m, const Executor& executor = Serial(),
+                                 std::size_t max_cells = std::size_t{1} << 20) const;
 
   /// Indices (into edges()) of the edges within `radius` of p; brute force, for precomputation.
   std::vector<int> EdgesWithin(const Vec2& p, double radius) const;

@@ -307,9 +307,11 @@ VisibilityGrid LandmarkSensor::BuildVisibilityGrid(double margin_m, double cell_
   const double half = 0.5 * std::sqrt(2.0) * g.cell_m_ + 5e-3;
   const double grown = g.margin_m_ + half;
   const double list_radius = p_.range_m + g.margin_m_ + half;
+  const bool omnidirectional = p_.half_fov_rad >= kPi;
+  M3P_CHECK(landmarks_.size() <= VisibilityGrid::kIndexMask, "BuildVisibilityGrid: too many landmarks");
   std::vector<std::vector<std::uint32_t>> rows(static_cast<std::size_t>(g.ny_));
   std::vector<std::vector<std::uint32_t>> row_counts(static_cast<std::size_t>(g.ny_));
-  std::vector<std::size_t> row_clear(static_cast<std::size_t>(g.ny_), 0);
+  std::vector<std::size_t> row_clear(static_cast<std::size_t>(g.ny_), 0), row_certain(row_clear);
   ex.ForRange(rows.size(), 1, [&](std::size_t r0, std::size_t r1) {
     for (std::size_t iy = r0; iy < r1; ++iy) {
       std::vector<std::uint32_t>& row = rows[iy];
@@ -323,8 +325,16 @@ VisibilityGrid LandmarkSensor::BuildVisibilityGrid(double margin_m, double cell_
           // Certainly hidden from the grown disk: hidden from every particle of the cell.
           if (!OcclusionAllows(c, i, grown, &vis)) return;
           const bool clear = vis == Visibility::kYes;
-          row.push_back(static_cast<std::uint32_t>(i) | (clear ? VisibilityGrid::kClearBit : 0u));
+          // PredictOne's distance rules give kYes from every point of the cell (all within `half`
+          // of c, whose 5 mm dwarf any rounding of the distance), and no field of view to check.
+          const double dc = (landmarks_[i].position - c).norm();
+          const bool certain = clear && omnidirectional && dc - half > 1e-9 && dc - half >= p_.min_range_m - g.margin_m_ &&
+                               dc + half < p_.range_m - g.margin_m_ &&
+                               (p_.min_range_m <= 0.0 || dc - half >= p_.min_range_m + g.margin_m_);
+          row.push_back(static_cast<std::uint32_t>(i) | (clear ? VisibilityGrid::kClearBit : 0u) |
+                        (certain ? VisibilityGrid::kCertainBit : 0u));
           row_clear[iy] += clear;
+          row_certain[iy] += certain;
           ++counts[static_cast<std::size_t>(ix)];
         };
         if (list_radius <= reach_m_) {
@@ -348,6 +358,7 @@ VisibilityGrid LandmarkSensor::BuildVisibilityGrid(double margin_m, double cell_
       ++cell;
     }
     g.clear_ += row_clear[iy];
+    g.certain_ += row_certain[iy];
   }
   return g;
 }
@@ -367,7 +378,11 @@ void LandmarkSensor::PredictVisible(const VisibilityGrid& grid, const Pose& mean
   const std::uint32_t* e = grid.entries_.data() + grid.begin_[static_cast<std::size_t>(cell)];
   const std::uint32_t* end = grid.entries_.data() + grid.begin_[static_cast<std::size_t>(cell) + 1];
   for (; e != end; ++e) {
-    const int i = static_cast<int>(*e & ~VisibilityGrid::kClearBit);
+    const int i = static_cast<int>(*e & VisibilityGrid::kIndexMask);
+    if ((*e & VisibilityGrid::kCertainBit) != 0) {
+      out->push_back({i, landmarks_[i].id, Visibility::kYes});
+      continue;
+    }
     // ForEachNear's distance rule, the same expressions.
     const double d2 = (landmarks_[i].position - p).squaredNorm();
     if (!(d2 <= r2)) continue;

@@ -87,11 +87,18 @@ class VisibilityGrid {
   std::size_t entries() const { return entries_.size(); }
   /// Entries whose occlusion is settled by the grid (the rest are checked per query).
   std::size_t clear_entries() const { return clear_; }
+  /// Entries settled whole (kCertainBit: certainly visible from every point of their cell).
+  std::size_t certain_entries() const { return certain_; }
   std::size_t bytes() const { return entries_.size() * sizeof(std::uint32_t) + begin_.size() * sizeof(std::uint32_t); }
 
  private:
   friend class LandmarkSensor;
   static constexpr std::uint32_t kClearBit = 0x80000000u;
+  /// With kClearBit, for an omnidirectional sensor: every point of the cell sees the landmark
+  /// certainly by the distance rules too (beyond the near limit's band and within range less the
+  /// margin), so the query appends it as certainly visible without computing its distance.
+  static constexpr std::uint32_t kCertainBit = 0x40000000u;
+  static constexpr std::uint32_t kIndexMask = 0x3fffffffu;
   /// The cell of p, or -1 outside the grid.
   std::ptrdiff_t CellOf(const Vec2& p) const {
     const double fx = std::floor((p.x() - x0_) / cell_m_), fy = std::floor((p.y() - y0_) / cell_m_);
@@ -101,9 +108,9 @@ class VisibilityGrid {
   double margin_m_ = 0.0, cell_m_ = 0.1;
   double x0_ = 0.0, y0_ = 0.0;
   int nx_ = 0, ny_ = 0;
-  std::size_t clear_ = 0;
+  std::size_t clear_ = 0, certain_ = 0;
   std::vector<std::uint32_t> begin_;    // CSR offsets per cell
-  std::vector<std::uint32_t> entries_;  // landmark index | kClearBit
+  std::vector<std::uint32_t> entries_;  // landmark index | kClearBit | kCertainBit
 };
 
 class LandmarkSensor {
