@@ -251,7 +251,9 @@ TEST(RobustRecovery, IndistinguishableTwinsEndUnsolvable) {
   EXPECT_EQ(r.termination, "unsolvable");
   EXPECT_EQ(r.unsolvable_reason, "indistinguishable");
   EXPECT_EQ(r.initial_modes, 2);
-  EXPECT_LT(r.steps, 100);
+  // It gives up after a look around, not after wandering (123 steps since the batch refit became
+  // the default: its modes' consistent covariances let it try one more motion).
+  EXPECT_LT(r.steps, 200);
 }
 
 // The top hall at (10, 29, 0) sees one landmark: every pose on a circle around each of its look-alikes
@@ -390,7 +392,9 @@ TEST(RobustRecovery, AlgorithmOneKeepsATruthThatExplainsEverything) {
 // step 52 the truth's mode could not explain the landmark (pruned_unexplained): localized 20 m away on
 // the half-turn image. The sensor's near limit (sensor.min_range_m, 0.3 m) senses no landmark that close;
 // the same seed then localizes correctly, and so does seed 1036 (whose truth Algorithm 1 lost the same
-// way). Without the limit seed 1017 is wrong again (the release build's negative control, as above).
+// way). Without the limit and without Algorithm 1's batch refit (the default since the eighth
+// session) seed 1017 is wrong again (the release build's negative control, as above); the refit alone,
+// without the limit, localizes it correctly too.
 TEST(RobustRecovery, ALandmarkUnderTheRobotDoesNotCollapseTheTruthsMode) {
   const TbbExecutor ex(2);
   for (std::uint64_t seed : {1017u, 1036u}) {
@@ -403,8 +407,13 @@ TEST(RobustRecovery, ALandmarkUnderTheRobotDoesNotCollapseTheTruthsMode) {
   if (SanitizedBuild()) return;
   Scenario scenario = RandomlyKidnapped(1017);
   scenario.sensor.min_range_m = 0.0;
-  const RecoveryRecord r = RunRecovery(scenario, PlannerConfig{}, 1017, ex);
-  Print("no near limit", r);
+  const RecoveryRecord refit = RunRecovery(scenario, PlannerConfig{}, 1017, ex);
+  Print("no near limit", refit);
+  EXPECT_TRUE(refit.correct) << refit.termination;
+  PlannerConfig no_refit;
+  no_refit.initial_belief.batch_refit_iterations = 0;
+  const RecoveryRecord r = RunRecovery(scenario, no_refit, 1017, ex);
+  Print("no near limit, no refit", r);
   EXPECT_TRUE(r.wrong_localization);
   EXPECT_EQ(r.true_mode_lost_cause, "pruned_unexplained");
 }

@@ -6,6 +6,7 @@
 //     cloud around the kidnap pose, every particle seeing its 3 landmarks: the converged filter's
 //     cost). Anchor (ANCHORS.md): 175 ns per particle.
 //   - BM_ParticleMotion / BM_ParticleLikelihood: the two halves of the step, for profiling.
+//   - BM_VisibilityGridBuild / BM_FreeDiskGridBuild: the filter's two precomputed grids (once per filter).
 //   - BM_ResampleCluster/N: systematic resampling (with roughening) plus the connected-component
 //     clustering, at N = 1e3, 1e4, 1e5 particles, KLD off (the count stays N) and on; the complexity
 //     fit (BigO, RMS) and the ns/particle counter give the slope.
@@ -114,9 +115,11 @@ void BM_ParticleStep(benchmark::State& state) {
   m3p::ParticleFilter pf = MakeFilter(params);
   const m3p::Control u = StepControl();
   double matched_weight = 0.0;
-  // One update outside the timed loop: the grid likelihood builds its grid there (a once-per-filter
-  // cost, BM_VisibilityGridBuild), and both likelihoods start from the same motion stream.
+  // One step outside the timed loop: the motion update builds its free-disk grid and the grid
+  // likelihoods their visibility grid there (once-per-filter costs: BM_FreeDiskGridBuild,
+  // BM_VisibilityGridBuild), and every likelihood starts from the same motion stream.
   pf.SetParticles(set.poses, set.log_weights);
+  pf.Predict(u);
   pf.Update(KidnapScan(), Config().gmm.measurement);
   for (auto _ : state) {
     state.PauseTiming();
@@ -143,6 +146,8 @@ void BM_ParticleMotion(benchmark::State& state) {
   const ParticleSet set = MakeSet(which, kN);
   m3p::ParticleFilter pf = MakeFilter(FixedCountParams(kN));
   const m3p::Control u = StepControl();
+  pf.SetParticles(set.poses, set.log_weights);
+  pf.Predict(u);  // builds the free-disk grid outside the timed loop
   for (auto _ : state) {
     state.PauseTiming();
     pf.SetParticles(set.poses, set.log_weights);
@@ -203,6 +208,21 @@ void BM_VisibilityGridBuild(benchmark::State& state) {
 }
 BENCHMARK(BM_VisibilityGridBuild)->Unit(benchmark::kMillisecond);
 
+// Building the motion update's free-disk grid for six_corridor's robot (once per filter), one thread.
+void BM_FreeDiskGridBuild(benchmark::State& state) {
+  std::size_t cells = 0, free = 0;
+  for (auto _ : state) {
+    const m3p::FreeDiskGrid grid =
+        World().map().BuildFreeDiskGrid(m3p_bench::SixCorridor().robot_radius_m, Config().particle_filter.grid_cell_m);
+    cells = grid.cells();
+    free = grid.free_cells();
+    benchmark::DoNotOptimize(free);
+  }
+  state.counters["cells"] = static_cast<double>(cells);
+  state.counters["free_cells"] = static_cast<double>(free);
+}
+BENCHMARK(BM_FreeDiskGridBuild)->Unit(benchmark::kMillisecond);
+
 // Resampling (systematic comb, roughening, KLD when on) + clustering of a set of six clouds around
 // the six corridor hypotheses of the kidnap pose with uneven weights (N_eff well below N).
 void BM_ResampleCluster(benchmark::State& state) {
@@ -256,6 +276,10 @@ void BM_ParticleUpdate1e5(benchmark::State& state) {
   m3p::ParticleFilter pf = MakeFilter(FixedCountParams(kN));
   const m3p::Executor& ex = m3p_bench::ExecutorFor(threads);
   const m3p::Control u = StepControl();
+  // The filter's grids built outside the timed loop (once-per-filter costs).
+  pf.SetParticles(set.poses, set.log_weights);
+  pf.Predict(u, ex);
+  pf.Update(KidnapScan(), Config().gmm.measurement, ex);
   for (auto _ : state) {
     state.PauseTiming();
     pf.SetParticles(set.poses, set.log_weights);

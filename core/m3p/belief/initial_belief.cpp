@@ -306,8 +306,10 @@ const ParamDecls<InitialBeliefParams>& InitialBeliefParamDecls() {
     d.Int("max_iterations", "observations", 1, 10000, "observations Algorithm 1 may use",
           &InitialBeliefParams::max_iterations).Probe("1");
     d.Int("batch_refit_iterations", "", 0, 100,
-          "Gauss-Newton iterations of Algorithm 1's final batch fit of each mode to all its looks (0: off)",
-          &InitialBeliefParams::batch_refit_iterations);
+          "Gauss-Newton iterations of Algorithm 1's final batch fit of each mode to all its looks (0: off, the "
+          "sequential fit's modes as they are)",
+          &InitialBeliefParams::batch_refit_iterations)
+        .Probe("0");
     d.Int("stable_iterations", "observations", 1, 10000,
           "converged = the same mode count this many observations in a row", &InitialBeliefParams::stable_iterations);
     return d;

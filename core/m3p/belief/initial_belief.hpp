@@ -56,8 +56,11 @@ struct InitialBeliefParams {
   /// see): office:10037 random 42001 left Algorithm 1 with 0.09 rad of spread along that rotation
   /// where Sigma_0 alone allows 0.27. The batch fit redoes each mode as the MAP of its lattice
   /// sample's prior N(sample, Sigma_0) and all its looks, every look linearised at the same estimate,
-  /// so the information along an unobservable direction is Sigma_0's and no more.
-  int batch_refit_iterations = 0;
+  /// so the information along an unobservable direction is Sigma_0's and no more. On by default
+  /// since the eighth session (ALGORITHMS.md, "One landmark in view"): six_corridor seeds 45470 and
+  /// 45531 localized wrong without it, from truth modes Algorithm 1 had left 3x too sure along the
+  /// rotation about their one landmark.
+  int batch_refit_iterations = 5;
   int max_iterations = 40;
   int stable_iterations = 3;
   int wall_subcells = 4;  ///< a colliding lattice point's cell is searched on this n x n sub-lattice (0: dropped)

@@ -143,7 +143,7 @@ struct ParticleKernel {
 /// Against the exact cost the differences are of second order in the errors (|d| phi^2 / 2 along the
 /// ray for a bearing error phi, sin phi for phi across it) and the noise's range at r_o instead of
 /// |d|: within the gate at the kernel floor of six_corridor's sensor, a few percent of the cost
-/// (tests/visibility_grid_test.cpp bounds it). Association, charges and visibility are unchanged.
+/// (tests/fast_likelihood_test.cpp measures it). Association, charges and visibility are unchanged.
 class ParticleLikelihood {
  public:
   ParticleLikelihood(const LandmarkSensor& sensor, const MeasurementUpdateParams& params, const ParticleKernel& kernel,
