@@ -223,30 +223,27 @@ MeasurementFit ParticleLikelihood::Fit(const std::vector<LandmarkObservation>& z
           return along * along * q.w_along + across * across * q.w_across;
         },
         &assoc);
-    CountAssociations(predicted, assoc, static_cast<int>(z.size()), &fit);
-    for (const Association& a : assoc) fit.matched_nis += a.cost;
-    fit.mahalanobis_sq = ChargedMahalanobisSq(fit, params_);
-    return fit;
+  } else {
+    AssociateByIdWith(
+        z, predicted, params_.gate_mahalanobis_sq,
+        [&](int o, int k) {
+          const Vec2 d = landmarks[predicted[k].landmark].position - Position(x);
+          const double r2 = d.squaredNorm();
+          const double r = std::sqrt(r2);
+          const double sr = sp.eta_range * r + sp.sigma_range_m;
+          const double sb = sp.eta_bearing * r + sp.sigma_bearing_rad;
+          // The pair's S = R + H K H^T, diagonal for the diagonal kernel (see the header).
+          const double s_range = sr * sr + var_m_;
+          const double e_range = z[o].range_m - r;
+          const double range_term = e_range * e_range / s_range;
+          // Beyond the gate on range alone: the pair cannot be associated, whatever its bearing.
+          if (range_term > params_.gate_mahalanobis_sq) return range_term;
+          const double s_bearing = sb * sb + var_m_ / r2 + var_rad_;
+          const double e_bearing = WrapAngle(z[o].bearing_rad - WrapAngle(std::atan2(d.y(), d.x()) - x[2]));
+          return range_term + e_bearing * e_bearing / s_bearing;
+        },
+        &assoc);
   }
-  AssociateByIdWith(
-      z, predicted, params_.gate_mahalanobis_sq,
-      [&](int o, int k) {
-        const Vec2 d = landmarks[predicted[k].landmark].position - Position(x);
-        const double r2 = d.squaredNorm();
-        const double r = std::sqrt(r2);
-        const double sr = sp.eta_range * r + sp.sigma_range_m;
-        const double sb = sp.eta_bearing * r + sp.sigma_bearing_rad;
-        // The pair's S = R + H K H^T, diagonal for the diagonal kernel (see the header).
-        const double s_range = sr * sr + var_m_;
-        const double e_range = z[o].range_m - r;
-        const double range_term = e_range * e_range / s_range;
-        // Beyond the gate on range alone: the pair cannot be associated, whatever its bearing.
-        if (range_term > params_.gate_mahalanobis_sq) return range_term;
-        const double s_bearing = sb * sb + var_m_ / r2 + var_rad_;
-        const double e_bearing = WrapAngle(z[o].bearing_rad - WrapAngle(std::atan2(d.y(), d.x()) - x[2]));
-        return range_term + e_bearing * e_bearing / s_bearing;
-      },
-      &assoc);
   CountAssociations(predicted, assoc, static_cast<int>(z.size()), &fit);
   // The pairs' NIS, each with its own S, summed (see the header for why not jointly).
   for (const Association& a : assoc) fit.matched_nis += a.cost;

@@ -182,17 +182,12 @@ FreeDiskGrid CollisionMap::BuildFreeDiskGrid(double radius, double cell_m, const
             "BuildFreeDiskGrid: the cell size and the cell bound must be positive, the radius non-negative");
   FreeDiskGrid g;
   g.radius_m_ = radius;
-  const Bounds& b = world_.bounds;
-  const double area = std::max(b.Width(), cell_m) * std::max(b.Height(), cell_m);
-  g.cell_m_ = std::max(cell_m, std::sqrt(area / static_cast<double>(max_cells)) * 1.0001);
-  g.x0_ = b.x_min;
-  g.y0_ = b.y_min;
-  for (;;) {
-    g.nx_ = std::max(1, static_cast<int>(std::ceil(b.Width() / g.cell_m_)));
-    g.ny_ = std::max(1, static_cast<int>(std::ceil(b.Height() / g.cell_m_)));
-    if (static_cast<std::size_t>(g.nx_) * static_cast<std::size_t>(g.ny_) <= max_cells) break;
-    g.cell_m_ *= 1.01;
-  }
+  const CellGrid layout = FitCellGrid(world_.bounds, cell_m, max_cells);
+  g.cell_m_ = layout.cell_m;
+  g.x0_ = layout.x0;
+  g.y0_ = layout.y0;
+  g.nx_ = layout.nx;
+  g.ny_ = layout.ny;
   // Every point p of a cell is within the half diagonal of its centre c, so p's disk of `radius`
   // lies in c's disk of `grown`: free when that one is (the micrometre covers the rounding of p's
   // cell and of the distances).

@@ -36,6 +36,21 @@ void MakeCounterClockwise(Polygon* polygon) {
   if (polygon->SignedArea() < 0.0) std::reverse(polygon->vertices.begin(), polygon->vertices.end());
 }
 
+CellGrid FitCellGrid(const Bounds& b, double cell_m, std::size_t max_cells) {
+  CellGrid g;
+  const double area = std::max(b.Width(), cell_m) * std::max(b.Height(), cell_m);
+  g.cell_m = std::max(cell_m, std::sqrt(area / static_cast<double>(max_cells)) * 1.0001);
+  g.x0 = b.x_min;
+  g.y0 = b.y_min;
+  for (;;) {
+    g.nx = std::max(1, static_cast<int>(std::ceil(b.Width() / g.cell_m)));
+    g.ny = std::max(1, static_cast<int>(std::ceil(b.Height() / g.cell_m)));
+    if (static_cast<std::size_t>(g.nx) * static_cast<std::size_t>(g.ny) <= max_cells) break;
+    g.cell_m *= 1.01;
+  }
+  return g;
+}
+
 double PointSegmentDistance(const Vec2& p, const Vec2& a, const Vec2& b) {
   const Vec2 ab = b - a;
   const double len2 = ab.squaredNorm();

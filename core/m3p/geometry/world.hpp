@@ -1,6 +1,7 @@
 #pragma once
 // The static world: a rectangular workspace and polygonal obstacles (their footprints).
 
+#include <cstddef>
 #include <string>
 #include <vector>
 
@@ -32,6 +33,17 @@ struct World {
   Bounds bounds;
   std::vector<Polygon> obstacles;
 };
+
+/// A grid of square cells over a world's bounds, for tables precomputed per cell (the particle
+/// filter's visibility and free-disk grids): cells of the requested size, grown so that the grid has
+/// at most `max_cells` cells (FitCellGrid).
+struct CellGrid {
+  double cell_m = 0.0;
+  double x0 = 0.0, y0 = 0.0;  ///< the bounds' lower corner
+  int nx = 1, ny = 1;
+};
+/// The CellGrid over `b` with cells of `cell_m` (> 0), grown by 1% steps until nx x ny <= max_cells.
+CellGrid FitCellGrid(const Bounds& b, double cell_m, std::size_t max_cells);
 
 struct Segment {
   Vec2 a, b;

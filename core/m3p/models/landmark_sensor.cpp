@@ -289,17 +289,12 @@ VisibilityGrid LandmarkSensor::BuildVisibilityGrid(double margin_m, double cell_
   M3P_CHECK(cell_m > 0.0 && max_cells > 0, "BuildVisibilityGrid: the cell size and the cell bound must be positive");
   VisibilityGrid g;
   g.margin_m_ = ClampMargin(margin_m);
-  const Bounds& b = map_->bounds();
-  const double area = std::max(b.Width(), cell_m) * std::max(b.Height(), cell_m);
-  g.cell_m_ = std::max(cell_m, std::sqrt(area / static_cast<double>(max_cells)) * 1.0001);
-  g.x0_ = b.x_min;
-  g.y0_ = b.y_min;
-  for (;;) {
-    g.nx_ = std::max(1, static_cast<int>(std::ceil(b.Width() / g.cell_m_)));
-    g.ny_ = std::max(1, static_cast<int>(std::ceil(b.Height() / g.cell_m_)));
-    if (static_cast<std::size_t>(g.nx_) * static_cast<std::size_t>(g.ny_) <= max_cells) break;
-    g.cell_m_ *= 1.01;
-  }
+  const CellGrid layout = FitCellGrid(map_->bounds(), cell_m, max_cells);
+  g.cell_m_ = layout.cell_m;
+  g.x0_ = layout.x0;
+  g.y0_ = layout.y0;
+  g.nx_ = layout.nx;
+  g.ny_ = layout.ny;
   // Every point of a cell is within `half` of its centre (the half diagonal, and a little more so
   // that rounding and the sight line's 1 mm stop short of the landmark, which moves with the
   // viewpoint, cannot matter): a disk of margin_m about any such point lies in the disk of
